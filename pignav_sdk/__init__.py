@@ -1,0 +1,47 @@
+"""pignav-sdk: PIG-Nav image-goal navigation as a Python SDK.
+
+    from pignav_sdk import Policy
+    policy = Policy.from_pretrained("pignav-sim-apt0")
+    out = policy.step(obs_rgb, goal_rgb)     # metres and radians, robot frame
+"""
+
+from .checkpoint import list_bundled as list_pretrained
+from .config import PigNavConfig, PreprocessConfig
+from .control import CommandWatchdog, VelocityCommand, WaypointController
+from .errors import (
+    CheckpointError,
+    CheckpointFormatError,
+    CheckpointIntegrityError,
+    CheckpointNotFoundError,
+    ConfigError,
+    InvalidInputError,
+    PigNavError,
+    StateDictMismatchError,
+)
+from .modeling import PigNavModel
+from .policy import Policy, StepOutput
+from .vit_import import ImportReport, load_vit_weights
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Policy",
+    "StepOutput",
+    "PigNavConfig",
+    "PreprocessConfig",
+    "PigNavModel",
+    "WaypointController",
+    "CommandWatchdog",
+    "VelocityCommand",
+    "load_vit_weights",
+    "ImportReport",
+    "list_pretrained",
+    "PigNavError",
+    "ConfigError",
+    "InvalidInputError",
+    "CheckpointError",
+    "CheckpointNotFoundError",
+    "CheckpointFormatError",
+    "CheckpointIntegrityError",
+    "StateDictMismatchError",
+]

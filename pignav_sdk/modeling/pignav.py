@@ -1,0 +1,122 @@
+"""The PIG-Nav model: an early-fusion ViT over (observation, goal) with named output heads.
+
+Early fusion (the paper): both images are patch-embedded by the same layer; every patch token gets
+the positional embedding of its grid cell plus a learnable *image-type* embedding (0 = observation,
+1 = goal); a learnable CLS token is prepended and one encoder attends over all 1 + 2N tokens.
+
+Late fusion (the paper's ablation): each image goes through the encoder on its own (1 + N tokens, so
+it never attends across images); the two CLS outputs are combined as [obs, goal, obs - goal].
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from ..config import PigNavConfig
+from .heads import DistanceHead, PoseHead, PoseSequenceHead
+from .vit import Block, PatchEmbed
+
+OBS, GOAL = 0, 1
+
+
+class PigNavModel(nn.Module):
+    """Images in, normalised predictions out.
+
+    forward(obs, goal): obs and goal are (B, 3, S, S) float tensors, already preprocessed
+    (`pignav_sdk.preprocess`). Returns a dict with one entry per enabled head, in normalised units:
+    ``waypoints`` (B, N, 4), ``relative_pose`` (B, 4), ``distance`` (B,), ``global_path`` (B, N, 4).
+    """
+
+    def __init__(self, config: PigNavConfig) -> None:
+        super().__init__()
+        self.config = config
+        C = config.width
+        self.patch_embed = PatchEmbed(config.patch_size, C)
+        self.cls_token = nn.Parameter(torch.zeros(1, 1, C))
+        self.pos_embed = nn.Parameter(torch.zeros(1, 1 + config.num_patches, C))  # [CLS] + grid
+        self.type_embed = nn.Parameter(torch.zeros(2, C))  # (obs, goal)
+        self.blocks = nn.ModuleList(
+            Block(C, config.num_heads, config.mlp_ratio, config.layer_scale) for _ in range(config.depth)
+        )
+        self.norm = nn.LayerNorm(C, eps=1e-6)
+        feature_dim = C if config.fusion == "early" else 3 * C
+        hidden, N = config.head_hidden, config.num_waypoints
+        heads = {
+            "waypoints": lambda: PoseSequenceHead(feature_dim, hidden, N),
+            "relative_pose": lambda: PoseHead(feature_dim, hidden),
+            "distance": lambda: DistanceHead(feature_dim, hidden),
+            "global_path": lambda: PoseSequenceHead(feature_dim, hidden, N),
+        }
+        self.heads = nn.ModuleDict({name: heads[name]() for name in config.heads})
+        self.reset_parameters()
+
+    def reset_parameters(self) -> None:
+        for p in (self.cls_token, self.pos_embed, self.type_embed):
+            nn.init.trunc_normal_(p, std=0.02)
+        for m in self.modules():
+            if isinstance(m, nn.Linear):
+                nn.init.trunc_normal_(m.weight, std=0.02)
+                nn.init.zeros_(m.bias)
+            elif isinstance(m, nn.LayerNorm):
+                nn.init.ones_(m.weight)
+                nn.init.zeros_(m.bias)
+        w = self.patch_embed.proj.weight
+        nn.init.xavier_uniform_(w.view(w.shape[0], -1))
+        nn.init.zeros_(self.patch_embed.proj.bias)
+
+    # -- stages ---------------------------------------------------------------------------------
+
+    def embed_patches(self, images: torch.Tensor, image_type: int) -> torch.Tensor:
+        """(B, 3, S, S) -> (B, N, C) patch tokens with positional and image-type embeddings added."""
+        return self.patch_embed(images) + self.pos_embed[:, 1:] + self.type_embed[image_type]
+
+    def encode(self, patch_tokens: torch.Tensor) -> torch.Tensor:
+        """(B, T, C) patch tokens -> (B, C) normalised CLS output of the encoder."""
+        cls = (self.cls_token + self.pos_embed[:, :1]).expand(patch_tokens.shape[0], -1, -1)
+        x = torch.cat([cls, patch_tokens], dim=1)  # (B, 1 + T, C)
+        for block in self.blocks:
+            x = block(x)
+        return self.norm(x[:, 0])
+
+    def forward_early(self, obs: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        """One encoder pass over [CLS, obs patches, goal patches]: (B, 1 + 2N, C) -> (B, C)."""
+        tokens = torch.cat([self.embed_patches(obs, OBS), self.embed_patches(goal, GOAL)], dim=1)
+        return self.encode(tokens)
+
+    def forward_late(self, obs: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        """Each image encoded on its own (stacked along the batch): -> (B, 3C) = [obs, goal, obs - goal]."""
+        B = obs.shape[0]
+        tokens = torch.cat([self.embed_patches(obs, OBS), self.embed_patches(goal, GOAL)], dim=0)
+        cls_obs, cls_goal = self.encode(tokens).split(B, dim=0)
+        return torch.cat([cls_obs, cls_goal, cls_obs - cls_goal], dim=-1)
+
+    def forward_heads(self, feature: torch.Tensor) -> dict[str, torch.Tensor]:
+        return {name: head(feature) for name, head in self.heads.items()}
+
+    def forward(self, obs: torch.Tensor, goal: torch.Tensor) -> dict[str, torch.Tensor]:
+        if self.config.fusion == "early":
+            feature = self.forward_early(obs, goal)
+        else:
+            feature = self.forward_late(obs, goal)
+        return self.forward_heads(feature)
+
+    # -- bookkeeping ------------------------------------------------------------------------------
+
+    def encoder_state_keys(self) -> list[str]:
+        """Names of the tensors a pretrained ViT provides (everything but type embedding and heads)."""
+        return [k for k in self.state_dict() if not k.startswith(("heads.", "type_embed"))]
+
+    def num_parameters(self) -> int:
+        return sum(p.numel() for p in self.parameters())
+
+    def flops_per_step(self) -> int:
+        """Analytic multiply-add count x 2 of one (obs, goal) forward pass, batch 1 (matmuls only)."""
+        c, N, C = self.config, self.config.num_patches, self.config.width
+        hidden = int(C * c.mlp_ratio)
+        seqs = [(1 + 2 * N)] if c.fusion == "early" else [1 + N, 1 + N]
+        flops = 2 * (2 * N) * (3 * c.patch_size**2) * C  # patch embedding
+        for T in seqs:
+            per_block = T * C * 3 * C + T * C * C + 2 * T * C * hidden + 2 * T * T * C
+            flops += 2 * c.depth * per_block
+        return int(flops)

@@ -1,0 +1,259 @@
+"""`Policy`: load a PIG-Nav checkpoint and turn (observation, goal) images into metric predictions."""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from .checkpoint import load_checkpoint, match_state_dict, save_checkpoint
+from .config import PigNavConfig
+from .errors import ConfigError, InvalidInputError
+from .modeling.pignav import PigNavModel
+from .preprocess import preprocess_images
+from .units import distance_to_metric, pose4_to_metric
+
+DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16}
+
+
+@dataclass(frozen=True)
+class StepOutput:
+    """What the policy predicts for one observation (or a batch, with a leading dimension B).
+
+    All poses are ``[x, y, yaw]``: metres and radians, in the robot frame at the time the observation
+    was taken (x forward, y left, yaw counter-clockwise; ROS REP 103).
+
+    Attributes:
+        waypoints: (10, 3) float32 (B x 10 x 3 batched); the next N poses to drive through, one
+            `metric_waypoint_spacing` of travel apart in the training data.
+        relative_pose: (3,) float32; the goal camera's pose.
+        distance: float (B-array batched); metres still to drive along the path to the goal (>= 0).
+        global_path: (10, 3) float32; N poses equally spaced in time from now to the goal.
+        metric_waypoint_spacing: metres per normalised unit of the checkpoint that made this output.
+        stamp: ``time.monotonic()`` when the prediction was made (for `control.CommandWatchdog`).
+
+    `relative_pose`, `distance` and `global_path` are ``None`` if the checkpoint has that head off.
+    """
+
+    waypoints: np.ndarray
+    relative_pose: np.ndarray | None
+    distance: float | np.ndarray | None
+    global_path: np.ndarray | None
+    metric_waypoint_spacing: float
+    stamp: float
+
+    @property
+    def batch_size(self) -> int | None:
+        """B for a batched output, ``None`` for a single step."""
+        return None if self.waypoints.ndim == 2 else self.waypoints.shape[0]
+
+    def __getitem__(self, i: int) -> StepOutput:
+        """Element `i` of a batched output, as a single-step output."""
+        if self.batch_size is None:
+            raise TypeError("this StepOutput is a single step, not a batch")
+
+        def pick(v: Any) -> Any:
+            if v is None:
+                return None
+            return float(v[i]) if v.ndim == 1 else v[i]
+
+        return StepOutput(
+            pick(self.waypoints), pick(self.relative_pose), pick(self.distance), pick(self.global_path),
+            self.metric_waypoint_spacing, self.stamp,
+        )  # fmt: skip
+
+
+def _device_and_dtype(device: str | torch.device, dtype: str | torch.dtype) -> tuple[torch.device, torch.dtype]:
+    try:
+        dev = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise ConfigError(f"device must be like 'cpu' or 'cuda:0', got {device!r}") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device='cuda' was asked for but torch sees no CUDA device; use device='cpu'")
+    if isinstance(dtype, str):
+        if dtype not in DTYPES:
+            raise ConfigError(f"dtype must be one of {list(DTYPES)}, got {dtype!r}")
+        dtype = DTYPES[dtype]
+    if dtype not in DTYPES.values():
+        raise ConfigError(f"dtype must be torch.float32 or torch.bfloat16, got {dtype}")
+    return dev, dtype
+
+
+class Policy:
+    """A PIG-Nav policy: images in, waypoints / goal pose / distance / global path out, in metres.
+
+    Build one with `Policy.from_pretrained` (a bundled name or a checkpoint directory) or
+    `Policy.from_config` (random weights, e.g. before training).
+
+    Thread safety: `step` and `step_batch` keep no state between calls and only read the model's
+    weights (eval mode, `torch.inference_mode`), so several threads may call them on one Policy at
+    once and get the same results as serial calls. Throughput is better with one thread calling
+    `step_batch` on a batch than with many threads calling `step`.
+    """
+
+    def __init__(
+        self,
+        model: PigNavModel,
+        *,
+        device: str | torch.device = "cpu",
+        dtype: str | torch.dtype = "float32",
+        provenance: dict[str, Any] | None = None,
+    ) -> None:
+        self.device, self.dtype = _device_and_dtype(device, dtype)
+        self.model = model.to(self.device).eval()
+        self.config: PigNavConfig = model.config
+        self.provenance = dict(provenance or {})
+        self.num_steps = 0
+
+    # -- construction ---------------------------------------------------------------------------
+
+    @classmethod
+    def from_config(
+        cls,
+        config: PigNavConfig,
+        *,
+        seed: int | None = 0,
+        device: str | torch.device = "cpu",
+        dtype: str | torch.dtype = "float32",
+    ) -> Policy:
+        """A randomly initialised policy (seeded: the same seed gives the same weights)."""
+        if not isinstance(config, PigNavConfig):
+            raise ConfigError(f"config must be a PigNavConfig, got {type(config).__name__}")
+        with torch.random.fork_rng(devices=[]):
+            if seed is not None:
+                torch.manual_seed(seed)
+            model = PigNavModel(config)
+        return cls(model, device=device, dtype=dtype, provenance={"init": "random", "seed": seed})
+
+    @classmethod
+    def from_pretrained(
+        cls,
+        name_or_path: str | os.PathLike,
+        *,
+        device: str | torch.device = "cpu",
+        dtype: str | torch.dtype = "float32",
+        image_size: int | None = None,
+    ) -> Policy:
+        """Load a checkpoint directory or a bundled checkpoint by name (see `list_pretrained`).
+
+        Loading is strict and verified: the weights' sha256 must match ``config.json`` and every
+        tensor must match the model. `image_size` runs the model at another resolution (the
+        positional embedding is interpolated). Pickle files are never loaded.
+        """
+        ckpt = load_checkpoint(name_or_path)
+        config = ckpt.config if image_size is None else ckpt.config.replace(image_size=image_size)
+        model = PigNavModel(config)
+        state = match_state_dict(model, ckpt.state_dict, source=str(ckpt.path))
+        model.load_state_dict(state, strict=True)
+        provenance = {**ckpt.provenance, "path": str(ckpt.path), "sha256": ckpt.sha256}
+        return cls(model, device=device, dtype=dtype, provenance=provenance)
+
+    def save_pretrained(self, directory: str | os.PathLike, *, provenance: dict[str, Any] | None = None) -> Path:
+        """Write this policy as a checkpoint directory (``config.json`` + ``model.safetensors``)."""
+        prov = {k: v for k, v in self.provenance.items() if k not in ("path", "sha256")}
+        prov.update(provenance or {})
+        return save_checkpoint(directory, self.config, self.model.state_dict(), provenance=prov)
+
+    # -- properties -----------------------------------------------------------------------------
+
+    @property
+    def metric_waypoint_spacing(self) -> float:
+        """Metres per normalised unit of the model's outputs."""
+        return self.config.metric_waypoint_spacing
+
+    @property
+    def image_size(self) -> int:
+        """Side of the square model input, pixels."""
+        return self.config.image_size
+
+    def __repr__(self) -> str:
+        c = self.config
+        return (
+            f"Policy(size={c.size!r}, image_size={c.image_size}, patch_size={c.patch_size}, fusion={c.fusion!r}, "
+            f"params={self.model.num_parameters():,}, device={self.device}, dtype={self.dtype})"
+        )
+
+    # -- inference ------------------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Start a new episode. PIG-Nav keeps no memory between steps; this zeroes `num_steps`."""
+        self.num_steps = 0
+
+    def preprocess(self, images: Any, *, name: str = "image", color_order: str = "rgb") -> tuple[torch.Tensor, bool]:
+        """Images -> ((B, 3, S, S) model input on the policy's device, whether input was a batch)."""
+        x, batched = preprocess_images(
+            images, self.config.image_size, self.config.preprocess, name=name, color_order=color_order
+        )
+        return x.to(self.device), batched
+
+    def predict_normalized(self, obs: torch.Tensor, goal: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Preprocessed (B, 3, S, S) tensors -> the model's raw outputs (normalised units, float32)."""
+        with torch.inference_mode():
+            if self.dtype == torch.bfloat16:
+                with torch.autocast(self.device.type, dtype=torch.bfloat16):
+                    out = self.model(obs, goal)
+            else:
+                out = self.model(obs, goal)
+            return {k: v.float() for k, v in out.items()}
+
+    def step(self, obs: Any, goal: Any, *, color_order: str = "rgb") -> StepOutput:
+        """Predict for one observation and one goal image.
+
+        Args:
+            obs: the robot's current camera frame (any accepted image form; RGB uint8 H x W x 3 is
+                canonical, see `pignav_sdk.preprocess`).
+            goal: an image taken at the goal.
+            color_order: ``"bgr"`` for frames straight from OpenCV.
+
+        Returns:
+            A single-step `StepOutput` (metres, radians, robot frame at observation time).
+        """
+        obs_t, obs_batched = self.preprocess(obs, name="obs", color_order=color_order)
+        goal_t, goal_batched = self.preprocess(goal, name="goal", color_order=color_order)
+        if obs_batched or goal_batched:
+            raise InvalidInputError(
+                f"step takes one obs and one goal image, got a batch of {obs_t.shape[0]} obs and "
+                f"{goal_t.shape[0]} goals; use step_batch for batches"
+            )
+        self.num_steps += 1
+        return self._to_output(self.predict_normalized(obs_t, goal_t))[0]
+
+    def step_batch(self, obs: Any, goal: Any, *, color_order: str = "rgb") -> StepOutput:
+        """Predict for a batch: B observations and B goals, or one of either against B of the other.
+
+        One observation against many goals (and vice versa) is what topological-map localisation
+        needs; the single image is broadcast without being preprocessed twice.
+
+        Returns:
+            A batched `StepOutput`: every field has a leading dimension B.
+        """
+        obs_t, _ = self.preprocess(obs, name="obs", color_order=color_order)
+        goal_t, _ = self.preprocess(goal, name="goal", color_order=color_order)
+        Bo, Bg = obs_t.shape[0], goal_t.shape[0]
+        if Bo != Bg:
+            if Bo == 1:
+                obs_t = obs_t.expand(Bg, -1, -1, -1)
+            elif Bg == 1:
+                goal_t = goal_t.expand(Bo, -1, -1, -1)
+            else:
+                raise InvalidInputError(
+                    f"step_batch got {Bo} observations and {Bg} goals; pass equal numbers, or one of either"
+                )
+        return self._to_output(self.predict_normalized(obs_t, goal_t))
+
+    def _to_output(self, out: dict[str, torch.Tensor]) -> StepOutput:
+        s = self.metric_waypoint_spacing
+        np_out = {k: v.cpu().numpy() for k, v in out.items()}
+        return StepOutput(
+            waypoints=pose4_to_metric(np_out["waypoints"], s),
+            relative_pose=pose4_to_metric(np_out["relative_pose"], s) if "relative_pose" in np_out else None,
+            distance=distance_to_metric(np_out["distance"], s) if "distance" in np_out else None,
+            global_path=pose4_to_metric(np_out["global_path"], s) if "global_path" in np_out else None,
+            metric_waypoint_spacing=s,
+            stamp=time.monotonic(),
+        )
