@@ -52,6 +52,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("list", help="list the bundled checkpoints")
     p.set_defaults(func=cmd_list)
+
+    from .train.cli import add_parser as add_train_parser
+
+    add_train_parser(sub)
     return parser
 
 

@@ -1,0 +1,94 @@
+"""`pignav train`: train or fine-tune a PIG-Nav model on GNM-layout datasets."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from ..config import HEAD_NAMES, SIZE_PRESETS, PigNavConfig
+from .trainer import TrainConfig, train
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "train",
+        help="train or fine-tune a model on GNM-layout datasets",
+        description=(
+            "Train a PIG-Nav model with the paper's objectives (waypoints, relative pose, distance, global path). "
+            "Checkpoints go to OUT/last and OUT/epoch_NNN in the save_pretrained format; a killed run continues "
+            "with --resume. Example: pignav train --data data/apt --size tiny --image-size 64 --patch-size 8 "
+            "--depth 4 --epochs 5 --out runs/tiny"
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--data", action="append", required=True, metavar="DIR[:SPACING]",
+                   help="a GNM-layout dataset folder (repeatable); SPACING (metres between frames) overrides "
+                        "the folder's dataset.json")
+    p.add_argument("--out", required=True, help="output folder for checkpoints and log.jsonl")
+    p.add_argument("--init", default=None,
+                   help="start from a bundled checkpoint name, a checkpoint directory, or a MAE/timm/DINOv2 "
+                        ".pth/.safetensors ViT file (encoder only); default: random initialisation")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in OUT (requires OUT/last/trainer_state.json)")
+    g = p.add_argument_group("model (ignored with a checkpoint --init or --resume, except --image-size)")
+    g.add_argument("--size", default="tiny", choices=[*SIZE_PRESETS, "custom"], help="size preset")
+    g.add_argument("--image-size", type=int, default=None, help="input side in pixels (default 224, or the init's)")
+    g.add_argument("--patch-size", type=int, default=16, help="patch side in pixels")
+    g.add_argument("--width", type=int, default=None, help="override the preset's width")
+    g.add_argument("--depth", type=int, default=None, help="override the preset's depth (number of blocks)")
+    g.add_argument("--num-heads", type=int, default=None, help="override the preset's attention heads")
+    g.add_argument("--fusion", default="early", choices=["early", "late"], help="early (paper) or late fusion")
+    g.add_argument("--heads", default=",".join(HEAD_NAMES),
+                   help="comma-separated output heads; 'waypoints' alone is the waypoint-only ablation")
+    g.add_argument("--spacing", type=float, default=0.25, help="metric_waypoint_spacing of the model, metres")
+    o = p.add_argument_group("optimisation")
+    o.add_argument("--epochs", type=int, default=10, help="number of epochs")
+    o.add_argument("--steps-per-epoch", type=int, default=None,
+                   help="optimizer steps per epoch (default: one pass over the training frames)")
+    o.add_argument("--max-steps", type=int, default=None, help="stop after this many steps in total (and save)")
+    o.add_argument("--batch-size", type=int, default=64, help="samples per step")
+    o.add_argument("--lr", type=float, default=3e-4, help="peak learning rate (AdamW)")
+    o.add_argument("--weight-decay", type=float, default=0.05, help="AdamW weight decay")
+    o.add_argument("--warmup-steps", type=int, default=200, help="linear warm-up steps before the cosine decay")
+    o.add_argument("--clip-grad", type=float, default=1.0, help="gradient-norm clipping")
+    o.add_argument("--bf16", default="auto", choices=["auto", "on", "off"],
+                   help="bfloat16 autocast (auto: on with CPU AMX or a bf16 GPU)")
+    o.add_argument("--loss-weights", default=None,
+                   help='JSON weights per head, e.g. \'{"distance": 0.1}\' (0 switches a term off)')
+    o.add_argument("--max-goal-frames", type=int, default=40, help="goals are at most this many frames ahead")
+    o.add_argument("--no-augment", action="store_true", help="disable crop and colour augmentation")
+    o.add_argument("--val-fraction", type=float, default=0.05, help="share of trajectories held out")
+    o.add_argument("--save-every", type=int, default=500, help="also save OUT/last every N steps")
+    o.add_argument("--seed", type=int, default=0, help="random seed (weights, batches, augmentation)")
+    o.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
+    p.set_defaults(func=cmd_train)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from ..errors import ConfigError
+
+    last = Path(args.out) / "last" / "trainer_state.json"
+    if args.resume and not last.is_file():
+        raise ConfigError(f"--resume: {last} does not exist; start without --resume")
+    if not args.resume and last.is_file():
+        raise ConfigError(f"{args.out} already holds a run; pass --resume to continue it or pick another --out")
+    model_config = None
+    if args.init is None or Path(args.init).suffix in (".pth", ".pt", ".safetensors", ".bin") or args.image_size:
+        model_config = PigNavConfig(
+            size=args.size, image_size=args.image_size or 224, patch_size=args.patch_size, width=args.width,
+            depth=args.depth, num_heads=args.num_heads, fusion=args.fusion,
+            heads=tuple(h.strip() for h in args.heads.split(",") if h.strip()), metric_waypoint_spacing=args.spacing,
+        )  # fmt: skip
+    weights = json.loads(args.loss_weights) if args.loss_weights else {}
+    cfg = TrainConfig(
+        data=args.data, out=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
+        weight_decay=args.weight_decay, warmup_steps=args.warmup_steps, clip_grad=args.clip_grad, bf16=args.bf16,
+        seed=args.seed, val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames,
+        augment=not args.no_augment, loss_weights=weights, steps_per_epoch=args.steps_per_epoch,
+        max_steps=args.max_steps, save_every=args.save_every, init=args.init, threads=args.threads,
+    )  # fmt: skip
+    out = train(cfg, model_config)
+    print(f"saved {out}  (load it with Policy.from_pretrained({str(out)!r}))")
+    return 0

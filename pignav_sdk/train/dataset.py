@@ -1,0 +1,327 @@
+"""Navigation datasets in the GNM / visualnav-transformer layout, and the paper's training samples.
+
+A dataset folder holds one folder per trajectory::
+
+    DIR/<traj>/0.jpg, 1.jpg, ...      camera frames (any size; RGB after decoding)
+    DIR/<traj>/traj_data.pkl          {"position": (T, 2) metres, "yaw": (T,) radians}, world frame
+
+plus the dataset's `metric_waypoint_spacing` (metres between frames), read from a JSON sidecar in
+DIR (`dataset.json` or any `*.json` with that key) or given explicitly. ``traj_data.pkl`` is read with
+a restricted unpickler that only rebuilds plain containers and numpy arrays.
+
+A sample (the paper's): observation at frame t, goal at frame g >= t, and targets relative to the
+robot at t, all in units of the dataset's spacing:
+
+* ``waypoints`` (N, 4): poses at t+1 .. t+N, padded with the last pose past the goal g
+  (so the policy learns to stop at the goal) and past the trajectory's end;
+* ``relative_pose`` (4,): the pose at g;
+* ``distance`` (): path length from t to g, the sum of step lengths (not of squared steps: the paper's
+  formula has a typo);
+* ``global_path`` (N, 4): poses at t + floor(k (g - t) / N), k = 1 .. N.
+
+Trajectories are split where one step is more than 5x the trajectory's mean step (the paper's cleaning).
+Frames are decoded once into a uint8 cache (`<DIR>/.pignav_cache/`) at the model's input size, so
+training reads arrays instead of decoding JPEGs on every step.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import pickle
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from ..config import PreprocessConfig
+from ..errors import InvalidInputError
+from ..preprocess import _crop_resize as crop_resize
+from ..preprocess import preprocess_images
+from ..units import metric_to_pose4, relative_poses
+
+JUMP_FACTOR = 5.0
+CACHE_VERSION = 1
+
+
+class _SafeUnpickler(pickle.Unpickler):
+    """Rebuilds dicts, lists, numbers and numpy arrays only; anything else is refused."""
+
+    ALLOWED = {
+        ("numpy", "ndarray"),
+        ("numpy", "dtype"),
+        ("numpy.core.multiarray", "_reconstruct"),
+        ("numpy._core.multiarray", "_reconstruct"),
+        ("numpy.core.multiarray", "scalar"),
+        ("numpy._core.multiarray", "scalar"),
+        ("collections", "OrderedDict"),
+    }
+
+    def find_class(self, module: str, name: str):
+        if (module, name) in self.ALLOWED:
+            return super().find_class(module, name)
+        raise pickle.UnpicklingError(f"refusing to load {module}.{name} from traj_data.pkl")
+
+
+def read_traj_data(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a GNM ``traj_data.pkl`` -> (positions (T, 2) float64 metres, yaws (T,) float64 radians)."""
+    path = Path(path)
+    try:
+        data = _SafeUnpickler(io.BytesIO(path.read_bytes())).load()
+    except (pickle.UnpicklingError, EOFError, ValueError) as exc:
+        raise InvalidInputError(f"{path}: not a plain traj_data.pkl ({exc})") from None
+    if not isinstance(data, dict) or "position" not in data or "yaw" not in data:
+        raise InvalidInputError(f"{path}: expected a dict with 'position' (T, 2) and 'yaw' (T,)")
+    pos = np.asarray(data["position"], dtype=np.float64)
+    yaw = np.asarray(data["yaw"], dtype=np.float64).reshape(-1)
+    if pos.ndim != 2 or pos.shape[1] < 2 or len(pos) != len(yaw):
+        raise InvalidInputError(f"{path}: position {pos.shape} and yaw {yaw.shape} do not match (T, 2) / (T,)")
+    return pos[:, :2], yaw
+
+
+@dataclass
+class Trajectory:
+    """One clean segment of a recorded trajectory (world frame, metres / radians)."""
+
+    name: str
+    positions: np.ndarray  # (T, 2)
+    yaws: np.ndarray  # (T,)
+    frames: list[Path]  # T image files
+    spacing: float  # metres per normalised unit
+
+    def __len__(self) -> int:
+        return len(self.positions)
+
+
+def split_at_jumps(positions: np.ndarray, factor: float = JUMP_FACTOR) -> list[tuple[int, int]]:
+    """[start, end) index ranges of a trajectory with every step > factor x mean step removed."""
+    steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
+    if len(steps) == 0 or steps.mean() == 0:
+        return [(0, len(positions))]
+    cuts = np.flatnonzero(steps > factor * steps.mean()) + 1
+    bounds = [0, *cuts.tolist(), len(positions)]
+    return [(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b - a >= 2]
+
+
+def dataset_spacing(root: Path) -> float | None:
+    """The `metric_waypoint_spacing` from a JSON sidecar in `root`, if there is one."""
+    candidates = [root / "dataset.json", *sorted(root.glob("*.json"))]
+    for path in candidates:
+        if path.is_file():
+            try:
+                meta = json.loads(path.read_text())
+            except json.JSONDecodeError:
+                continue
+            if isinstance(meta, dict) and "metric_waypoint_spacing" in meta:
+                return float(meta["metric_waypoint_spacing"])
+    return None
+
+
+def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Trajectory]:
+    """All trajectory segments of one GNM-layout dataset folder, sorted by name."""
+    root = Path(root)
+    if not root.is_dir():
+        raise InvalidInputError(f"dataset folder {root} does not exist")
+    spacing = spacing if spacing is not None else dataset_spacing(root)
+    if spacing is None or spacing <= 0:
+        raise InvalidInputError(
+            f"{root}: no metric_waypoint_spacing; add a dataset.json with it or pass it as DIR:SPACING "
+            "(e.g. RECON 0.25, SCAND 0.38, GoStanford 0.12 in visualnav-transformer's data_config.yaml)"
+        )
+    out = []
+    for pkl in sorted(root.glob("*/traj_data.pkl")):
+        folder = pkl.parent
+        pos, yaw = read_traj_data(pkl)
+        frames = [folder / f"{i}.jpg" for i in range(len(pos))]
+        missing = [f.name for f in frames if not f.is_file()]
+        if missing:
+            raise InvalidInputError(f"{folder}: traj_data.pkl has {len(pos)} poses but frames {missing[:3]} are missing")
+        for k, (a, b) in enumerate(split_at_jumps(pos)):
+            out.append(Trajectory(f"{folder.name}#{k}", pos[a:b], yaw[a:b], frames[a:b], spacing))
+    if not out:
+        raise InvalidInputError(f"{root}: no <traj>/traj_data.pkl found; is this a GNM-layout dataset?")
+    return out
+
+
+def sample_targets(traj: Trajectory, t: int, g: int, num_waypoints: int = 10) -> dict[str, np.ndarray]:
+    """The paper's targets for observation frame t and goal frame g of `traj`, normalised by its spacing."""
+    T, N = len(traj), num_waypoints
+    if not 0 <= t <= g < T:
+        raise IndexError(f"need 0 <= t <= g < {T}, got t={t}, g={g}")
+    wp_idx = np.minimum(np.arange(t + 1, t + N + 1), g)  # padded past the goal (and so the end)
+    gp_idx = t + (np.arange(1, N + 1) * (g - t)) // N
+    idx = np.concatenate([[t], wp_idx, [g], gp_idx])
+    rel = relative_poses(traj.positions[idx], traj.yaws[idx], origin=0)  # metres, frame at t
+    steps = np.linalg.norm(np.diff(traj.positions[t : g + 1], axis=0), axis=1)
+    s = traj.spacing
+    return {
+        "waypoints": metric_to_pose4(rel[1 : N + 1], s),
+        "relative_pose": metric_to_pose4(rel[N + 1], s),
+        "distance": np.float32(steps.sum() / s),
+        "global_path": metric_to_pose4(rel[N + 2 :], s),
+    }
+
+
+def _cache_key(frames: list[Path], image_size: int, crop: str) -> str:
+    h = zlib.crc32(f"v{CACHE_VERSION}:{image_size}:{crop}".encode())
+    for f in frames:
+        h = zlib.crc32(str(f).encode(), h)
+    return f"{h:08x}"
+
+
+def decode_frames(
+    frames: list[Path], image_size: int, crop: str, cache_dir: Path | None, progress: bool = True
+) -> np.ndarray:
+    """Decode, crop and resize every frame once: -> (M, S, S, 3) uint8 RGB (memory-mapped when cached)."""
+    if cache_dir is not None:
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        path = cache_dir / f"frames_{image_size}_{crop}_{_cache_key(frames, image_size, crop)}.npy"
+        if path.is_file():
+            arr = np.load(path, mmap_mode="r")
+            if arr.shape == (len(frames), image_size, image_size, 3):
+                return arr
+    out = np.empty((len(frames), image_size, image_size, 3), dtype=np.uint8)
+    from tqdm.auto import tqdm
+
+    for i, f in enumerate(tqdm(frames, desc=f"decoding frames to {image_size}px", disable=not progress)):
+        img = cv2.imread(str(f), cv2.IMREAD_COLOR)
+        if img is None:
+            raise InvalidInputError(f"{f}: cannot be decoded as an image")
+        out[i] = crop_resize(img[:, :, ::-1], image_size, crop)
+    if cache_dir is not None:
+        tmp = path.with_suffix(".tmp.npy")
+        np.save(tmp, out)
+        tmp.replace(path)
+    return out
+
+
+@dataclass
+class Batch:
+    """A training batch: preprocessed images (B, 3, S, S) and normalised targets."""
+
+    obs: torch.Tensor
+    goal: torch.Tensor
+    targets: dict[str, torch.Tensor]
+
+    def to(self, device: torch.device) -> Batch:
+        return Batch(self.obs.to(device), self.goal.to(device), {k: v.to(device) for k, v in self.targets.items()})
+
+
+class NavDataset:
+    """Samples (obs at t, goal at g) from one or more GNM-layout datasets.
+
+    Args:
+        roots: dataset folders; each may be ``"DIR"`` or ``"DIR:SPACING"``.
+        image_size: model input size; frames are cached at this size.
+        preprocess: the checkpoint's preprocessing (shared with inference).
+        max_goal_frames: goals are drawn uniformly from t .. t + max_goal_frames (clipped at the end).
+        split: ``"train"``, ``"val"`` or ``"all"``; trajectories are assigned by a hash of their name.
+        val_fraction: share of trajectories held out for validation.
+    """
+
+    def __init__(
+        self,
+        roots: list[str | Path],
+        *,
+        image_size: int,
+        preprocess: PreprocessConfig | None = None,
+        num_waypoints: int = 10,
+        max_goal_frames: int = 40,
+        split: str = "train",
+        val_fraction: float = 0.05,
+        cache: bool = True,
+        progress: bool = True,
+    ) -> None:
+        if split not in ("train", "val", "all"):
+            raise InvalidInputError(f"split must be 'train', 'val' or 'all', got {split!r}")
+        self.image_size = image_size
+        self.preprocess = preprocess or PreprocessConfig()
+        self.num_waypoints = num_waypoints
+        self.max_goal_frames = max_goal_frames
+        self.trajectories: list[Trajectory] = []
+        frames_per_root = []
+        for root in roots:
+            path, spacing = _parse_root(root)
+            trajs = [t for t in load_trajectories(path, spacing) if _in_split(t.name, split, val_fraction)]
+            self.trajectories.extend(trajs)
+            frames_per_root.append((path, [f for t in trajs for f in t.frames]))
+        if not self.trajectories:
+            raise InvalidInputError(f"no trajectories in the {split!r} split of {list(map(str, roots))}")
+        arrays = [
+            decode_frames(frames, image_size, self.preprocess.crop, path / ".pignav_cache" if cache else None, progress)
+            for path, frames in frames_per_root
+        ]
+        self.frames = arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
+        lengths = np.array([len(t) for t in self.trajectories])
+        self.offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+        # one sample per observation frame: (trajectory index, t)
+        self.index = np.concatenate([np.stack([np.full(n, i), np.arange(n)], 1) for i, n in enumerate(lengths)])
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def pick_goal(self, i: int, rng: np.random.Generator) -> tuple[int, int, int]:
+        traj_id, t = (int(v) for v in self.index[i])
+        T = len(self.trajectories[traj_id])
+        g = int(rng.integers(t, min(t + self.max_goal_frames, T - 1) + 1))
+        return traj_id, t, g
+
+    def batch(self, indices: np.ndarray, rng: np.random.Generator, augment: bool = False) -> Batch:
+        """Assemble a batch for sample `indices`; goals (and augmentation) drawn from `rng`."""
+        obs, goal, targets = [], [], []
+        for i in indices:
+            traj_id, t, g = self.pick_goal(int(i), rng)
+            off = self.offsets[traj_id]
+            obs.append(self.frames[off + t])
+            goal.append(self.frames[off + g])
+            targets.append(sample_targets(self.trajectories[traj_id], t, g, self.num_waypoints))
+        obs_arr, goal_arr = np.stack(obs), np.stack(goal)
+        if augment:
+            obs_arr, goal_arr = augment_images(obs_arr, rng), augment_images(goal_arr, rng)
+        obs_t, _ = preprocess_images(obs_arr, self.image_size, self.preprocess)
+        goal_t, _ = preprocess_images(goal_arr, self.image_size, self.preprocess)
+        stacked = {k: torch.from_numpy(np.stack([t[k] for t in targets])) for k in targets[0]}
+        return Batch(obs_t, goal_t, stacked)
+
+
+def augment_images(images: np.ndarray, rng: np.random.Generator, max_crop: float = 0.1) -> np.ndarray:
+    """Navigation-safe augmentation of (B, S, S, 3) uint8: small random crops and colour jitter.
+
+    No flips: a mirrored image would need mirrored labels.
+    """
+    B, S = images.shape[:2]
+    out = np.empty_like(images)
+    for b in range(B):
+        side = int(round(S * (1 - rng.uniform(0, max_crop))))
+        y0, x0 = rng.integers(0, S - side + 1, size=2)
+        out[b] = crop_resize(images[b, y0 : y0 + side, x0 : x0 + side], S, "none")
+    x = out.astype(np.float32)
+    brightness = rng.uniform(-25, 25, size=(B, 1, 1, 1))
+    contrast = rng.uniform(0.8, 1.2, size=(B, 1, 1, 1))
+    gains = rng.uniform(0.9, 1.1, size=(B, 1, 1, 3))  # white balance
+    mean = x.mean(axis=(1, 2, 3), keepdims=True)
+    x = (x - mean) * contrast + mean + brightness
+    x = x * gains
+    return np.clip(x, 0, 255).astype(np.uint8)
+
+
+def _parse_root(root: str | Path) -> tuple[Path, float | None]:
+    text = str(root)
+    if ":" in text:
+        head, tail = text.rsplit(":", 1)
+        try:
+            return Path(head), float(tail)
+        except ValueError:
+            pass
+    return Path(text), None
+
+
+def _in_split(name: str, split: str, val_fraction: float) -> bool:
+    if split == "all":
+        return True
+    base = name.split("#")[0]
+    is_val = (zlib.crc32(base.encode()) % 10_000) < val_fraction * 10_000
+    return is_val if split == "val" else not is_val

@@ -1,0 +1,286 @@
+"""Training and fine-tuning: AdamW, warm-up + cosine, bfloat16 autocast, checkpoints, resume.
+
+Every checkpoint the trainer writes is a normal `save_pretrained` directory (so `Policy.from_pretrained`
+loads it) with the trainer's own state beside it::
+
+    OUT/last/              config.json, model.safetensors, optimizer.pt, trainer_state.json
+    OUT/epoch_003/         config.json, model.safetensors (one per finished epoch)
+    OUT/log.jsonl          one JSON line per logged step and per validation
+
+``optimizer.pt`` holds only tensors and plain containers and is read back with
+``torch.load(weights_only=True)``. Batches are a pure function of (seed, epoch, batch number), so a run
+killed and resumed with `resume=True` continues exactly where the last save left it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ..checkpoint import load_checkpoint, match_state_dict, save_checkpoint
+from ..config import PigNavConfig
+from ..errors import ConfigError
+from ..modeling.pignav import PigNavModel
+from ..vit_import import load_vit_weights
+from .dataset import NavDataset
+from .losses import pignav_loss
+
+
+@dataclass
+class TrainConfig:
+    """Options of a training run (serialised into the checkpoints' provenance)."""
+
+    data: list[str]
+    out: str
+    epochs: int = 10
+    batch_size: int = 64
+    lr: float = 3e-4
+    weight_decay: float = 0.05
+    warmup_steps: int = 200
+    clip_grad: float = 1.0
+    bf16: str = "auto"  # "auto" | "on" | "off"
+    seed: int = 0
+    val_fraction: float = 0.05
+    val_samples: int = 1024
+    max_goal_frames: int = 40
+    augment: bool = True
+    loss_weights: dict[str, float] = field(default_factory=dict)
+    steps_per_epoch: int | None = None  # None: one pass over the training frames
+    max_steps: int | None = None  # stop (and save) after this many optimizer steps in total
+    save_every: int = 500  # also save OUT/last every this many steps
+    log_every: int = 20
+    init: str | None = None  # bundled name, checkpoint dir, or a MAE/timm/DINOv2 .pth/.safetensors
+    threads: int | None = None
+
+    def __post_init__(self) -> None:
+        if not self.data:
+            raise ConfigError("data: give at least one dataset folder")
+        for name in ("epochs", "batch_size", "save_every", "log_every"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
+        if self.bf16 not in ("auto", "on", "off"):
+            raise ConfigError(f"bf16 must be 'auto', 'on' or 'off', got {self.bf16!r}")
+        if not 0 <= self.val_fraction < 1:
+            raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
+
+
+def _use_bf16(mode: str, device: torch.device) -> bool:
+    if mode != "auto":
+        return mode == "on"
+    if device.type == "cuda":
+        return torch.cuda.is_bf16_supported()
+    amx = getattr(torch.cpu, "_is_amx_tile_supported", lambda: False)()
+    return bool(amx)
+
+
+def _lr_factor(step: int, warmup: int, total: int) -> float:
+    if step < warmup:
+        return (step + 1) / warmup
+    progress = min(1.0, (step - warmup) / max(1, total - warmup))
+    return 0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * progress))
+
+
+def build_model(model_config: PigNavConfig | None, init: str | None) -> tuple[PigNavModel, dict[str, Any]]:
+    """The model to train: from a checkpoint (`init` name/dir), a foreign ViT (`init` .pth), or random."""
+    if init and Path(init).suffix in (".pth", ".pt", ".safetensors", ".bin") and Path(init).is_file():
+        if model_config is None:
+            raise ConfigError("initialising from a ViT weights file needs a model config (--size etc.)")
+        model = PigNavModel(model_config)
+        report = load_vit_weights(model, init)
+        return model, {"init": f"vit:{report.format}", "init_file": str(init)}
+    if init:
+        ckpt = load_checkpoint(init)
+        config = ckpt.config
+        if model_config is not None and model_config.image_size != config.image_size:
+            config = config.replace(image_size=model_config.image_size)
+        model = PigNavModel(config)
+        model.load_state_dict(match_state_dict(model, ckpt.state_dict, source=str(ckpt.path)))
+        return model, {"init": str(init), "init_sha256": ckpt.sha256}
+    if model_config is None:
+        raise ConfigError("give a model config or an init checkpoint")
+    return PigNavModel(model_config), {"init": "random"}
+
+
+class Trainer:
+    """Trains a `PigNavModel` on GNM-layout datasets. `run()` returns the final checkpoint directory."""
+
+    def __init__(self, config: TrainConfig, model_config: PigNavConfig | None = None, *, progress: bool = True):
+        self.cfg = config
+        self.out = Path(config.out)
+        self.progress = progress
+        if config.threads:
+            torch.set_num_threads(config.threads)
+        self.device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
+        resume_dir = self.out / "last"
+        self.resuming = (resume_dir / "trainer_state.json").is_file()
+        torch.manual_seed(config.seed)
+        if self.resuming:
+            self.model, self.provenance = build_model(None, str(resume_dir))
+            self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
+        else:
+            self.model, self.provenance = build_model(model_config, config.init)
+        self.model.to(self.device)
+        mc = self.model.config
+        self.train_set = NavDataset(
+            config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
+            max_goal_frames=config.max_goal_frames, split="train", val_fraction=config.val_fraction, progress=progress,
+        )  # fmt: skip
+        self.val_set = None
+        if config.val_fraction > 0:
+            try:
+                self.val_set = NavDataset(
+                    config.data, image_size=mc.image_size, preprocess=mc.preprocess,
+                    num_waypoints=mc.num_waypoints, max_goal_frames=config.max_goal_frames, split="val",
+                    val_fraction=config.val_fraction, progress=progress,
+                )  # fmt: skip
+            except Exception as exc:  # too few trajectories to hold any out
+                if "no trajectories" not in str(exc):
+                    raise
+        decay = [p for n, p in self.model.named_parameters() if p.ndim >= 2 and "embed" not in n]
+        no_decay = [p for n, p in self.model.named_parameters() if not (p.ndim >= 2 and "embed" not in n)]
+        self.optimizer = torch.optim.AdamW(
+            [{"params": decay, "weight_decay": config.weight_decay}, {"params": no_decay, "weight_decay": 0.0}],
+            lr=config.lr, betas=(0.9, 0.95),
+        )  # fmt: skip
+        self.bf16 = _use_bf16(config.bf16, self.device)
+        self.steps_per_epoch = config.steps_per_epoch or max(1, len(self.train_set) // config.batch_size)
+        self.total_steps = self.steps_per_epoch * config.epochs
+        self.global_step = 0
+        self.history: list[dict[str, Any]] = []
+        if self.resuming:
+            self._load_state(resume_dir)
+
+    # -- state ----------------------------------------------------------------------------------
+
+    def _load_state(self, directory: Path) -> None:
+        state = json.loads((directory / "trainer_state.json").read_text())
+        opt = torch.load(directory / "optimizer.pt", map_location=self.device, weights_only=True)
+        self.optimizer.load_state_dict(opt)
+        self.global_step = int(state["global_step"])
+        self.history = state.get("history", [])
+
+    def save(self, directory: Path) -> Path:
+        """Write model + optimizer + trainer state to `directory` (via a temp dir, then a rename)."""
+        tmp = directory.with_name(directory.name + ".tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        prov = {**self.provenance, "train_config": asdict(self.cfg), "global_step": self.global_step}
+        save_checkpoint(tmp, self.model.config, self.model.state_dict(), provenance=prov)
+        torch.save(self.optimizer.state_dict(), tmp / "optimizer.pt")
+        state = {"global_step": self.global_step, "provenance": self.provenance, "history": self.history}
+        (tmp / "trainer_state.json").write_text(json.dumps(state, indent=1))
+        old = directory.with_name(directory.name + ".old")
+        shutil.rmtree(old, ignore_errors=True)
+        if directory.exists():
+            os.replace(directory, old)
+        os.replace(tmp, directory)
+        shutil.rmtree(old, ignore_errors=True)
+        return directory
+
+    # -- loop -----------------------------------------------------------------------------------
+
+    def _autocast(self):
+        return torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bf16)
+
+    def train_step(self, batch) -> dict[str, float]:
+        self.model.train()
+        batch = batch.to(self.device)
+        for group in self.optimizer.param_groups:
+            group["lr"] = self.cfg.lr * _lr_factor(self.global_step, self.cfg.warmup_steps, self.total_steps)
+        with self._autocast():
+            pred = self.model(batch.obs, batch.goal)
+        pred = {k: v.float() for k, v in pred.items()}
+        loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        grad_norm = torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.cfg.clip_grad)
+        self.optimizer.step()
+        self.global_step += 1
+        return {"loss": float(loss.detach()), **terms, "grad_norm": float(grad_norm)}
+
+    @torch.no_grad()
+    def validate(self) -> dict[str, float]:
+        """Mean loss terms on a fixed set of held-out (obs, goal) pairs, plus metric errors."""
+        if self.val_set is None:
+            return {}
+        self.model.eval()
+        rng = np.random.default_rng([self.cfg.seed, 999])
+        n = min(self.cfg.val_samples, len(self.val_set))
+        order = rng.permutation(len(self.val_set))[:n]
+        sums: dict[str, float] = {}
+        for start in range(0, n, self.cfg.batch_size):
+            idx = order[start : start + self.cfg.batch_size]
+            batch = self.val_set.batch(idx, rng).to(self.device)
+            with self._autocast():
+                pred = self.model(batch.obs, batch.goal)
+            pred = {k: v.float() for k, v in pred.items()}
+            loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights)
+            spacing = self.model.config.metric_waypoint_spacing
+            extra = {
+                "wp1_err_m": float((pred["waypoints"][:, 0, :2] - batch.targets["waypoints"][:, 0, :2]).norm(dim=-1).mean())
+                * spacing,
+            }
+            if "distance" in pred:
+                extra["dist_err_m"] = float((pred["distance"] - batch.targets["distance"]).abs().mean()) * spacing
+            for k, v in {"loss": float(loss), **terms, **extra}.items():
+                sums[k] = sums.get(k, 0.0) + v * len(idx)
+        return {f"val_{k}": v / n for k, v in sums.items()}
+
+    def run(self) -> Path:
+        cfg = self.cfg
+        self.out.mkdir(parents=True, exist_ok=True)
+        log = (self.out / "log.jsonl").open("a")
+        from tqdm.auto import tqdm
+
+        start_step = self.global_step
+        last_steps = min(self.total_steps, cfg.max_steps) if cfg.max_steps else self.total_steps
+        bar = tqdm(total=last_steps, initial=start_step, desc="training", disable=not self.progress, unit="step")
+        t0, seen = time.perf_counter(), 0
+        try:
+            while self.global_step < last_steps:
+                epoch, b = divmod(self.global_step, self.steps_per_epoch)
+                order = np.random.default_rng([cfg.seed, epoch]).permutation(len(self.train_set))
+                per_pass = len(order) // cfg.batch_size or 1
+                k = b % per_pass
+                idx = order[k * cfg.batch_size : (k + 1) * cfg.batch_size]
+                batch = self.train_set.batch(idx, np.random.default_rng([cfg.seed, epoch, b]), augment=cfg.augment)
+                stats = self.train_step(batch)
+                seen += len(idx)
+                rate = seen / (time.perf_counter() - t0)
+                bar.update(1)
+                bar.set_postfix(loss=f"{stats['loss']:.3f}", samples_s=f"{rate:.0f}", epoch=epoch)
+                if self.global_step % cfg.log_every == 0:
+                    row = {"step": self.global_step, "epoch": epoch, "samples_per_s": rate, **stats}
+                    log.write(json.dumps(row) + "\n")
+                    log.flush()
+                if self.global_step % self.steps_per_epoch == 0:
+                    val = self.validate()
+                    row = {"step": self.global_step, "epoch": epoch + 1, **val}
+                    self.history.append(row)
+                    log.write(json.dumps(row) + "\n")
+                    log.flush()
+                    if val:
+                        bar.write(" ".join(f"{k}={v:.4f}" for k, v in row.items()))
+                    self.save(self.out / f"epoch_{epoch + 1:03d}")
+                    self.save(self.out / "last")
+                elif self.global_step % cfg.save_every == 0:
+                    self.save(self.out / "last")
+        finally:
+            bar.close()
+            log.close()
+        if self.global_step > start_step and self.global_step % self.steps_per_epoch != 0:
+            self.save(self.out / "last")
+        return self.out / "last"
+
+
+def train(config: TrainConfig, model_config: PigNavConfig | None = None, *, progress: bool = True) -> Path:
+    """Train (or resume, if ``OUT/last`` holds a trainer state) and return the final checkpoint dir."""
+    return Trainer(config, model_config, progress=progress).run()
