@@ -138,7 +138,9 @@ def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Tr
         frames = [folder / f"{i}.jpg" for i in range(len(pos))]
         missing = [f.name for f in frames if not f.is_file()]
         if missing:
-            raise InvalidInputError(f"{folder}: traj_data.pkl has {len(pos)} poses but frames {missing[:3]} are missing")
+            raise InvalidInputError(
+                f"{folder}: traj_data.pkl has {len(pos)} poses but frames {missing[:3]} are missing"
+            )
         for k, (a, b) in enumerate(split_at_jumps(pos)):
             out.append(Trajectory(f"{folder.name}#{k}", pos[a:b], yaw[a:b], frames[a:b], spacing))
     if not out:

@@ -224,10 +224,8 @@ class Trainer:
             pred = {k: v.float() for k, v in pred.items()}
             loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights)
             spacing = self.model.config.metric_waypoint_spacing
-            extra = {
-                "wp1_err_m": float((pred["waypoints"][:, 0, :2] - batch.targets["waypoints"][:, 0, :2]).norm(dim=-1).mean())
-                * spacing,
-            }
+            wp1_err = (pred["waypoints"][:, 0, :2] - batch.targets["waypoints"][:, 0, :2]).norm(dim=-1)
+            extra = {"wp1_err_m": float(wp1_err.mean()) * spacing}
             if "distance" in pred:
                 extra["dist_err_m"] = float((pred["distance"] - batch.targets["distance"]).abs().mean()) * spacing
             for k, v in {"loss": float(loss), **terms, **extra}.items():
