@@ -57,7 +57,7 @@ class Checkpoint:
 
 
 def bundled_dir() -> Path:
-    """Folder holding the bundled checkpoints (``models/`` in the repo, ``pignav_sdk/bundled`` installed)."""
+    """Folder of the bundled checkpoints (``models/`` in the repo, ``pignav_sdk/bundled`` installed)."""
     return Path(str(resources.files("pignav_sdk.bundled")))
 
 
@@ -77,8 +77,8 @@ def resolve(name_or_path: str | os.PathLike) -> Path:
         if path.suffix.lower() in PICKLE_SUFFIXES:
             raise CheckpointFormatError(
                 f"{text} is a pickle-based file; from_pretrained never unpickles. "
-                "Convert foreign ViT weights with pignav_sdk.load_vit_weights (torch.load(weights_only=True)), "
-                "or pass a checkpoint directory written by save_pretrained."
+                "Convert foreign ViT weights with pignav_sdk.load_vit_weights "
+                "(torch.load(weights_only=True)), or pass a checkpoint directory written by save_pretrained."
             )
         if path.name in (CONFIG_FILE, WEIGHTS_FILE):
             return path.parent
@@ -87,7 +87,9 @@ def resolve(name_or_path: str | os.PathLike) -> Path:
         )
     if path.is_dir():
         if not (path / CONFIG_FILE).is_file():
-            raise CheckpointNotFoundError(f"{text} has no {CONFIG_FILE}; is it a pignav checkpoint directory?")
+            raise CheckpointNotFoundError(
+                f"{text} has no {CONFIG_FILE}; is it a checkpoint directory written by save_pretrained?"
+            )
         return path
     bundled = bundled_dir() / text
     if "/" not in text and (bundled / CONFIG_FILE).is_file():
@@ -125,7 +127,8 @@ def save_checkpoint(
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     tensors = {k: v.detach().to("cpu", torch.float32).contiguous() for k, v in state_dict.items()}
-    data = save_safetensors_bytes(tensors, metadata={"format": "pt", "pignav_format_version": str(FORMAT_VERSION)})
+    metadata = {"format": "pt", "pignav_format_version": str(FORMAT_VERSION)}
+    data = save_safetensors_bytes(tensors, metadata=metadata)
     meta = {
         "format_version": FORMAT_VERSION,
         "config": config.to_dict(),
@@ -145,13 +148,15 @@ def read_config(directory: Path) -> dict[str, Any]:
     """Parse and check ``config.json`` (format version, required keys)."""
     path = directory / CONFIG_FILE
     try:
-        meta = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
+        meta = json.loads(path.read_bytes().decode("utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise CheckpointFormatError(f"{path} is not valid JSON ({exc})") from None
+    except OSError as exc:
+        raise CheckpointFormatError(f"{path} cannot be read ({exc})") from None
     if not isinstance(meta, dict):
         raise CheckpointFormatError(f"{path} must hold a JSON object")
     version = meta.get("format_version")
-    if version != FORMAT_VERSION:
+    if type(version) is not int or version != FORMAT_VERSION:
         raise CheckpointFormatError(
             f"{path}: format_version {version!r} is not supported by this pignav_sdk "
             f"(it reads version {FORMAT_VERSION}); upgrade pignav-sdk or re-export the checkpoint"
@@ -159,8 +164,14 @@ def read_config(directory: Path) -> dict[str, Any]:
     for key in ("config", "weights"):
         if key not in meta:
             raise CheckpointFormatError(f"{path}: missing the {key!r} section")
-    if not isinstance(meta["weights"], dict) or "sha256" not in meta["weights"]:
-        raise CheckpointFormatError(f"{path}: 'weights' must give the file's 'sha256'")
+    weights = meta["weights"]
+    if not isinstance(weights, dict) or not isinstance(weights.get("sha256"), str):
+        raise CheckpointFormatError(f"{path}: 'weights' must give the file's 'sha256' as a hex string")
+    file = weights.get("file", WEIGHTS_FILE)
+    if not isinstance(file, str) or Path(file).name != file or file in ("", ".", ".."):
+        raise CheckpointFormatError(
+            f"{path}: weights 'file' must be a file name inside the checkpoint directory, got {file!r}"
+        )
     return meta
 
 
@@ -170,11 +181,14 @@ def load_checkpoint(name_or_path: str | os.PathLike) -> Checkpoint:
     meta = read_config(directory)
     try:
         config = PigNavConfig.from_dict(meta["config"])
-    except (ConfigError, TypeError) as exc:
+    except (ConfigError, TypeError, ValueError) as exc:
         raise CheckpointFormatError(f"{directory / CONFIG_FILE}: invalid model config: {exc}") from None
     weights = directory / meta["weights"].get("file", WEIGHTS_FILE)
     if weights.suffix != ".safetensors":
-        raise CheckpointFormatError(f"{weights.name}: only .safetensors weights are loaded, never pickles")
+        raise CheckpointFormatError(
+            f"{directory / CONFIG_FILE}: weights file {weights.name!r} is not .safetensors; "
+            "only safetensors weights are loaded, never pickles"
+        )
     if not weights.is_file():
         raise CheckpointNotFoundError(f"{directory} has {CONFIG_FILE} but no weights file {weights.name}")
     data = weights.read_bytes()
@@ -187,23 +201,37 @@ def load_checkpoint(name_or_path: str | os.PathLike) -> Checkpoint:
     try:
         state = load_safetensors_bytes(data)
     except (SafetensorError, ValueError, RuntimeError) as exc:
-        raise CheckpointIntegrityError(f"{weights} is not a readable safetensors file ({exc})") from None
-    return Checkpoint(config, state, directory, digest, meta.get("provenance", {}))
+        raise CheckpointIntegrityError(
+            f"{weights} is not a readable safetensors file ({exc}); it may be truncated or corrupted"
+        ) from None
+    provenance = meta.get("provenance") or {}
+    if not isinstance(provenance, dict):
+        raise CheckpointFormatError(f"{directory / CONFIG_FILE}: 'provenance' must be a JSON object")
+    return Checkpoint(config, state, directory, digest, provenance)
 
 
 def match_state_dict(
-    model: torch.nn.Module, state: dict[str, torch.Tensor], *, source: str = "checkpoint"
+    model: torch.nn.Module,
+    state: dict[str, torch.Tensor],
+    *,
+    source: str = "checkpoint",
+    resize_pos_embed_to_model: bool = False,
 ) -> dict[str, torch.Tensor]:
-    """Check `state` against `model` strictly; resample ``pos_embed`` to the model's grid if needed.
+    """Check `state` against `model` strictly.
+
+    With `resize_pos_embed_to_model` (loading at another ``image_size`` than the checkpoint's),
+    ``pos_embed`` is resampled to the model's grid first; otherwise a differently shaped
+    ``pos_embed`` is a mismatch like any other tensor.
 
     Raises `StateDictMismatchError` naming every missing, unexpected or mis-shaped tensor.
     """
     expected = model.state_dict()
     state = dict(state)
-    if "pos_embed" in state and "pos_embed" in expected and state["pos_embed"].shape != expected["pos_embed"].shape:
-        pe = state["pos_embed"]
-        if pe.ndim == 3 and pe.shape[-1] == expected["pos_embed"].shape[-1]:
-            grid = int(round((expected["pos_embed"].shape[1] - 1) ** 0.5))
+    pe, pe_model = state.get("pos_embed"), expected.get("pos_embed")
+    pe_differs = pe is not None and pe_model is not None and pe.shape != pe_model.shape
+    if resize_pos_embed_to_model and pe_differs:
+        if pe.ndim == 3 and pe.shape[-1] == pe_model.shape[-1]:
+            grid = int(round((pe_model.shape[1] - 1) ** 0.5))
             try:
                 state["pos_embed"] = resize_pos_embed(pe, grid)
             except ValueError:

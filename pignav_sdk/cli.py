@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from .checkpoint import list_bundled, load_checkpoint
+from .checkpoint import list_bundled, load_checkpoint, match_state_dict
 from .errors import PigNavError
 from .modeling.pignav import PigNavModel
 
@@ -14,21 +14,30 @@ from .modeling.pignav import PigNavModel
 def cmd_info(args: argparse.Namespace) -> int:
     ckpt = load_checkpoint(args.checkpoint)  # verifies the sha256 and the safetensors header
     model = PigNavModel(ckpt.config)
-    from .checkpoint import match_state_dict
-
     match_state_dict(model, ckpt.state_dict, source=str(ckpt.path))
     c = ckpt.config
     if args.json:
-        print(json.dumps({"path": str(ckpt.path), "sha256": ckpt.sha256, "num_parameters": model.num_parameters(),
-                          "config": c.to_dict(), "provenance": ckpt.provenance}, indent=2))
+        info = {
+            "path": str(ckpt.path),
+            "sha256": ckpt.sha256,
+            "sha256_verified": True,
+            "num_parameters": model.num_parameters(),
+            "config": c.to_dict(),
+            "provenance": ckpt.provenance,
+        }
+        print(json.dumps(info, indent=2))
         return 0
     print(f"checkpoint   {ckpt.path}")
     print(f"sha256       {ckpt.sha256}  (verified)")
     print(f"parameters   {model.num_parameters():,}  (all tensors match the config)")
     print(f"model        size={c.size} width={c.width} depth={c.depth} heads={c.num_heads} fusion={c.fusion}")
-    print(f"input        {c.image_size}x{c.image_size} px, patch {c.patch_size}, "
-          f"mean={list(c.preprocess.mean)} std={list(c.preprocess.std)} crop={c.preprocess.crop}")
-    print(f"outputs      {', '.join(c.heads)}; N={c.num_waypoints}; spacing {c.metric_waypoint_spacing} m/unit")
+    print(
+        f"input        {c.image_size}x{c.image_size} px, patch {c.patch_size}, "
+        f"mean={list(c.preprocess.mean)} std={list(c.preprocess.std)} crop={c.preprocess.crop}"
+    )
+    print(
+        f"outputs      {', '.join(c.heads)}; N={c.num_waypoints}; spacing {c.metric_waypoint_spacing} m/unit"
+    )
     print(f"GFLOP/step   {model.flops_per_step() / 1e9:.3f}")
     if ckpt.provenance:
         print("provenance   " + json.dumps(ckpt.provenance, sort_keys=True))
@@ -46,7 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("info", help="print a checkpoint's config, parameter count and hash check")
-    p.add_argument("checkpoint", help="a bundled checkpoint name (see `pignav list`) or a checkpoint directory")
+    p.add_argument(
+        "checkpoint", help="a bundled checkpoint name (see `pignav list`) or a checkpoint directory"
+    )
     p.add_argument("--json", action="store_true", help="print machine-readable JSON instead of a summary")
     p.set_defaults(func=cmd_info)
 
@@ -63,8 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except PigNavError as exc:
-        print(f"pignav {args.command}: error: {exc}", file=sys.stderr)
+    except (PigNavError, OSError) as exc:
+        message = " ".join(str(exc).split())  # one line
+        print(f"pignav {args.command}: error: {message}", file=sys.stderr)
         return 2
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,6 +30,20 @@ FUSIONS = ("early", "late")
 def _require(ok: bool, message: str) -> None:
     if not ok:
         raise ConfigError(message)
+
+
+def _is_number(value: Any) -> bool:
+    """A real, finite number (bool excluded)."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _floats(value: Any, name: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a sequence of 3 numbers (R, G, B), got {value!r}") from None
+    _require(all(math.isfinite(v) for v in out), f"{name} values must be finite, got {out}")
+    return out
 
 
 def _from_dict(cls: type, data: dict[str, Any], where: str) -> Any:
@@ -54,12 +69,14 @@ class PreprocessConfig:
     crop: str = "center"  # "center" (crop to aspect ratio, then resize) or "none" (stretch)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mean", tuple(float(v) for v in self.mean))
-        object.__setattr__(self, "std", tuple(float(v) for v in self.std))
+        object.__setattr__(self, "mean", _floats(self.mean, "preprocess.mean"))
+        object.__setattr__(self, "std", _floats(self.std, "preprocess.std"))
         _require(len(self.mean) == 3, f"preprocess.mean needs 3 values (R, G, B), got {len(self.mean)}")
         _require(len(self.std) == 3, f"preprocess.std needs 3 values (R, G, B), got {len(self.std)}")
         _require(all(s > 0 for s in self.std), f"preprocess.std must be > 0, got {self.std}")
-        _require(self.crop in ("center", "none"), f"preprocess.crop must be 'center' or 'none', got {self.crop!r}")
+        _require(
+            self.crop in ("center", "none"), f"preprocess.crop must be 'center' or 'none', got {self.crop!r}"
+        )
 
     def to_dict(self) -> dict[str, Any]:
         return {"mean": list(self.mean), "std": list(self.std), "crop": self.crop}
@@ -119,7 +136,8 @@ class PigNavConfig:
                 getattr(self, name) is not None,
                 f"{name} must be set when size='custom' (or pick a preset: {list(SIZE_PRESETS)})",
             )
-        for name in ("image_size", "patch_size", "width", "depth", "num_heads", "num_waypoints", "head_hidden"):
+        ints = ("image_size", "patch_size", "width", "depth", "num_heads", "num_waypoints", "head_hidden")
+        for name in ints:
             value = getattr(self, name)
             _require(
                 isinstance(value, int) and not isinstance(value, bool) and value > 0,
@@ -133,8 +151,14 @@ class PigNavConfig:
             self.width % self.num_heads == 0,
             f"width ({self.width}) must be divisible by num_heads ({self.num_heads})",
         )
-        _require(self.mlp_ratio > 0, f"mlp_ratio must be > 0, got {self.mlp_ratio}")
+        _require(
+            _is_number(self.mlp_ratio) and self.mlp_ratio > 0, f"mlp_ratio must be a number > 0, got {self.mlp_ratio!r}"
+        )
         _require(self.fusion in FUSIONS, f"fusion must be one of {FUSIONS}, got {self.fusion!r}")
+        _require(
+            isinstance(self.heads, list | tuple),
+            f"heads must be a list or tuple of head names (e.g. ('waypoints',)), got {self.heads!r}",
+        )
         heads = tuple(self.heads)
         object.__setattr__(self, "heads", heads)
         unknown = [h for h in heads if h not in HEAD_NAMES]
@@ -143,12 +167,12 @@ class PigNavConfig:
         _require(len(set(heads)) == len(heads), f"heads must not repeat, got {heads}")
         object.__setattr__(self, "heads", tuple(h for h in HEAD_NAMES if h in heads))
         _require(
-            self.layer_scale is None or self.layer_scale > 0,
-            f"layer_scale must be None or > 0, got {self.layer_scale}",
+            self.layer_scale is None or (_is_number(self.layer_scale) and self.layer_scale > 0),
+            f"layer_scale must be None or a number > 0, got {self.layer_scale!r}",
         )
         _require(
-            self.metric_waypoint_spacing > 0,
-            f"metric_waypoint_spacing must be > 0 metres, got {self.metric_waypoint_spacing}",
+            _is_number(self.metric_waypoint_spacing) and self.metric_waypoint_spacing > 0,
+            f"metric_waypoint_spacing must be a finite number > 0 (metres), got {self.metric_waypoint_spacing!r}",
         )
         if isinstance(self.preprocess, dict):
             object.__setattr__(self, "preprocess", PreprocessConfig.from_dict(self.preprocess))
@@ -179,8 +203,10 @@ class PigNavConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PigNavConfig:
+        if not isinstance(data, dict):
+            raise ConfigError(f"config: expected a JSON object, got {type(data).__name__}")
         data = dict(data)
-        if "heads" in data:
+        if isinstance(data.get("heads"), list):
             data["heads"] = tuple(data["heads"])
         if "preprocess" in data:
             data["preprocess"] = PreprocessConfig.from_dict(data["preprocess"])

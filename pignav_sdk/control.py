@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConfigError
+from .errors import ConfigError, InvalidInputError
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,8 @@ class WaypointController:
         max_angular: turn-rate limit, rad/s.
         mode: ``"pure_pursuit"`` (curvature 2y / L^2 toward the waypoint) or ``"pd"``
             (w = kp * heading_error + kd * d/dt heading_error).
-        rotate_threshold: if the waypoint's bearing exceeds this (rad), turn in place first.
+        rotate_threshold: if the waypoint's bearing exceeds this (rad), turn in place first. A waypoint
+            behind the robot (x <= 0) is always turned towards in place unless `max_reverse` > 0.
         stop_distance: command zero when the predicted distance to the goal is below this (m),
             or ``None`` to ignore the distance head.
         lookahead_time: seconds in which the controller aims to cover the distance to the waypoint.
@@ -68,9 +69,17 @@ class WaypointController:
     def __post_init__(self) -> None:
         if self.mode not in ("pure_pursuit", "pd"):
             raise ConfigError(f"mode must be 'pure_pursuit' or 'pd', got {self.mode!r}")
-        for name in ("max_linear", "max_angular", "max_reverse", "lookahead_time"):
-            if getattr(self, name) < 0 or (name == "lookahead_time" and self.lookahead_time == 0):
-                raise ConfigError(f"{name} must be > 0 (max_reverse >= 0), got {getattr(self, name)}")
+        for name in ("max_linear", "max_angular", "lookahead_time"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not self.max_reverse >= 0:
+            raise ConfigError(f"max_reverse must be >= 0 (0 = never reverse), got {self.max_reverse}")
+        if not (isinstance(self.waypoint_index, int) and self.waypoint_index >= 0):
+            raise ConfigError(f"waypoint_index must be an integer >= 0, got {self.waypoint_index!r}")
+        if not 0 < self.rotate_threshold <= math.pi:
+            raise ConfigError(f"rotate_threshold must be in (0, pi] radians, got {self.rotate_threshold}")
+        if self.stop_distance is not None and not self.stop_distance >= 0:
+            raise ConfigError(f"stop_distance must be None or >= 0 metres, got {self.stop_distance}")
         self._last_error: float | None = None
         self._last_stamp: float | None = None
 
@@ -82,8 +91,12 @@ class WaypointController:
         """A `StepOutput` (single step) -> `VelocityCommand` within the limits."""
         waypoints = np.asarray(out.waypoints)
         if waypoints.ndim != 2:
-            raise ConfigError("WaypointController.command takes a single-step StepOutput, not a batch")
-        if self.stop_distance is not None and out.distance is not None and float(out.distance) < self.stop_distance:
+            raise InvalidInputError(
+                "WaypointController.command takes a single-step StepOutput (waypoints N x 3), "
+                f"got waypoints of shape {waypoints.shape}; index a batched output first: out[i]"
+            )
+        distance = out.distance
+        if self.stop_distance is not None and distance is not None and float(distance) < self.stop_distance:
             return VelocityCommand(0.0, 0.0, out.stamp)
         i = min(self.waypoint_index, len(waypoints) - 1)
         x, y = float(waypoints[i, 0]), float(waypoints[i, 1])
@@ -91,7 +104,8 @@ class WaypointController:
         L2 = x * x + y * y
         if L2 < 1e-8:
             return VelocityCommand(0.0, 0.0, out.stamp)
-        if abs(bearing) > self.rotate_threshold and not (self.max_reverse > 0 and x < 0):
+        reversing = self.max_reverse > 0 and x < 0
+        if not reversing and (abs(bearing) > self.rotate_threshold or x <= 0):
             w = math.copysign(self.max_angular, bearing)
             return VelocityCommand(0.0, w, out.stamp)
         v = math.copysign(math.sqrt(L2), x) / self.lookahead_time
@@ -138,7 +152,9 @@ class CommandWatchdog:
 
     def current(self, now: float | None = None) -> tuple[float, float]:
         """(linear m/s, angular rad/s) to send now: the newest command, or (0, 0) if stale or none."""
-        if self.is_stale(now):
-            return ZERO
+        now = self._clock() if now is None else now
         with self._lock:
-            return (self._command.linear, self._command.angular)
+            command = self._command
+        if command is None or now - command.stamp > self.timeout:
+            return ZERO
+        return (command.linear, command.angular)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -68,7 +69,9 @@ class StepOutput:
         )  # fmt: skip
 
 
-def _device_and_dtype(device: str | torch.device, dtype: str | torch.dtype) -> tuple[torch.device, torch.dtype]:
+def _device_and_dtype(
+    device: str | torch.device, dtype: str | torch.dtype
+) -> tuple[torch.device, torch.dtype]:
     try:
         dev = torch.device(device)
     except (RuntimeError, TypeError):
@@ -90,9 +93,11 @@ class Policy:
     Build one with `Policy.from_pretrained` (a bundled name or a checkpoint directory) or
     `Policy.from_config` (random weights, e.g. before training).
 
-    Thread safety: `step` and `step_batch` keep no state between calls and only read the model's
-    weights (eval mode, `torch.inference_mode`), so several threads may call them on one Policy at
-    once and get the same results as serial calls. Throughput is better with one thread calling
+    Thread safety: `step` and `step_batch` keep no state between calls (apart from the `num_steps`
+    counter, which is updated under a lock) and only read the model's weights (eval mode,
+    `torch.inference_mode`, thread-local autocast), so several threads may call them on one Policy
+    at once and get the same results as serial calls. Do not change the weights (training,
+    `load_state_dict`) while other threads step. Throughput is better with one thread calling
     `step_batch` on a batch than with many threads calling `step`.
     """
 
@@ -109,6 +114,7 @@ class Policy:
         self.config: PigNavConfig = model.config
         self.provenance = dict(provenance or {})
         self.num_steps = 0
+        self._lock = threading.Lock()
 
     # -- construction ---------------------------------------------------------------------------
 
@@ -148,12 +154,17 @@ class Policy:
         ckpt = load_checkpoint(name_or_path)
         config = ckpt.config if image_size is None else ckpt.config.replace(image_size=image_size)
         model = PigNavModel(config)
-        state = match_state_dict(model, ckpt.state_dict, source=str(ckpt.path))
+        resize = config.image_size != ckpt.config.image_size
+        state = match_state_dict(
+            model, ckpt.state_dict, source=str(ckpt.path), resize_pos_embed_to_model=resize
+        )
         model.load_state_dict(state, strict=True)
         provenance = {**ckpt.provenance, "path": str(ckpt.path), "sha256": ckpt.sha256}
         return cls(model, device=device, dtype=dtype, provenance=provenance)
 
-    def save_pretrained(self, directory: str | os.PathLike, *, provenance: dict[str, Any] | None = None) -> Path:
+    def save_pretrained(
+        self, directory: str | os.PathLike, *, provenance: dict[str, Any] | None = None
+    ) -> Path:
         """Write this policy as a checkpoint directory (``config.json`` + ``model.safetensors``)."""
         prov = {k: v for k, v in self.provenance.items() if k not in ("path", "sha256")}
         prov.update(provenance or {})
@@ -174,17 +185,21 @@ class Policy:
     def __repr__(self) -> str:
         c = self.config
         return (
-            f"Policy(size={c.size!r}, image_size={c.image_size}, patch_size={c.patch_size}, fusion={c.fusion!r}, "
-            f"params={self.model.num_parameters():,}, device={self.device}, dtype={self.dtype})"
+            f"Policy(size={c.size!r}, image_size={c.image_size}, patch_size={c.patch_size}, "
+            f"fusion={c.fusion!r}, params={self.model.num_parameters():,}, device={self.device}, "
+            f"dtype={self.dtype})"
         )
 
     # -- inference ------------------------------------------------------------------------------
 
     def reset(self) -> None:
         """Start a new episode. PIG-Nav keeps no memory between steps; this zeroes `num_steps`."""
-        self.num_steps = 0
+        with self._lock:
+            self.num_steps = 0
 
-    def preprocess(self, images: Any, *, name: str = "image", color_order: str = "rgb") -> tuple[torch.Tensor, bool]:
+    def preprocess(
+        self, images: Any, *, name: str = "image", color_order: str = "rgb"
+    ) -> tuple[torch.Tensor, bool]:
         """Images -> ((B, 3, S, S) model input on the policy's device, whether input was a batch)."""
         x, batched = preprocess_images(
             images, self.config.image_size, self.config.preprocess, name=name, color_order=color_order
@@ -220,8 +235,10 @@ class Policy:
                 f"step takes one obs and one goal image, got a batch of {obs_t.shape[0]} obs and "
                 f"{goal_t.shape[0]} goals; use step_batch for batches"
             )
-        self.num_steps += 1
-        return self._to_output(self.predict_normalized(obs_t, goal_t))[0]
+        out = self._to_output(self.predict_normalized(obs_t, goal_t))[0]
+        with self._lock:
+            self.num_steps += 1
+        return out
 
     def step_batch(self, obs: Any, goal: Any, *, color_order: str = "rgb") -> StepOutput:
         """Predict for a batch: B observations and B goals, or one of either against B of the other.

@@ -47,6 +47,15 @@ def _describe(x: Any) -> str:
     return type(x).__name__
 
 
+def _check_side(name: str, H: int, W: int) -> None:
+    if max(H, W) > MAX_IMAGE_SIDE:
+        raise _fail(
+            name,
+            f"image of {W} x {H} pixels exceeds the {MAX_IMAGE_SIDE} px limit per side",
+            "Downscale it first (cv2.resize).",
+        )
+
+
 def _is_pil(x: Any) -> bool:
     return type(x).__module__.startswith("PIL.") and hasattr(x, "convert")
 
@@ -59,6 +68,7 @@ def _tensor_to_numpy(t: torch.Tensor, name: str) -> np.ndarray:
             "torch tensors must be channel-first, 3 x H x W or B x 3 x H x W; "
             "for H x W x 3 data pass a numpy array instead.",
         )
+    _check_side(name, t.shape[-2], t.shape[-1])
     t = t.detach().cpu()
     if t.is_floating_point() and t.dtype != torch.float32 and t.dtype != torch.float64:
         t = t.float()
@@ -79,6 +89,8 @@ def _split(images: Any, name: str) -> tuple[list[np.ndarray], bool]:
             out.extend(arrays)
         return out, True
     if _is_pil(images):
+        W, H = images.size
+        _check_side(name, H, W)
         return [np.asarray(images.convert("RGB"))], False
     if isinstance(images, torch.Tensor):
         images = _tensor_to_numpy(images, name)
@@ -113,12 +125,7 @@ def _check_image(img: np.ndarray, name: str) -> np.ndarray:
         raise _fail(name, f"expected 3 colour channels, got a {_describe(img)}", hint)
     if H == 0 or W == 0:
         raise _fail(name, f"got an empty image ({_describe(img)})")
-    if max(H, W) > MAX_IMAGE_SIDE:
-        raise _fail(
-            name,
-            f"image of {W} x {H} pixels exceeds the {MAX_IMAGE_SIDE} px limit per side",
-            "Downscale it first (cv2.resize).",
-        )
+    _check_side(name, H, W)
     if img.dtype == np.uint8:
         return img
     if img.dtype in (np.float16, np.float32, np.float64):
@@ -152,13 +159,17 @@ def _crop_resize(img: np.ndarray, size: int, crop: str) -> np.ndarray:
     return cv2.resize(np.ascontiguousarray(img), (size, size), interpolation=interp)
 
 
-def load_images(images: Any, *, name: str = "image", color_order: str = "rgb") -> tuple[list[np.ndarray], bool]:
+def load_images(
+    images: Any, *, name: str = "image", color_order: str = "rgb"
+) -> tuple[list[np.ndarray], bool]:
     """Validate and coerce any accepted input to a list of RGB H x W x 3 arrays (uint8 or float32 [0, 1]).
 
     Returns the list and whether the input was a batch.
     """
     if color_order not in ("rgb", "bgr"):
-        raise InvalidInputError(f"color_order must be 'rgb' or 'bgr', got {color_order!r}")
+        raise InvalidInputError(
+            f"{name}: color_order must be 'rgb' or 'bgr' (OpenCV frames), got {color_order!r}"
+        )
     arrays, batched = _split(images, name)
     out = []
     for i, img in enumerate(arrays):

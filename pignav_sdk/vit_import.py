@@ -6,7 +6,7 @@ Supported layouts (the real key names of those projects):
   timm-style encoder keys plus ``decoder_*`` and ``mask_token``, which are dropped.
 * **timm** (``vit_base_patch16_224``): ``cls_token``, ``pos_embed``, ``patch_embed.proj.*``,
   ``blocks.{i}.{norm1,attn.qkv,attn.proj,norm2,mlp.fc1,mlp.fc2}.*``, ``norm.*``; the classifier
-  (``head.*``, ``fc_norm.*``, ``pre_logits.*``) is dropped.
+  (``head.*``, ``fc_norm.*``, ``pre_logits.*``) and ``reg_token`` are dropped.
 * **DINOv2** (``dinov2_vitb14``): as timm plus ``blocks.{i}.ls1.gamma`` / ``ls2.gamma`` (LayerScale:
   set ``PigNavConfig(layer_scale=...)``), ``mask_token`` and ``register_tokens`` (dropped), chunked
   ``blocks.{chunk}.{i}`` keys (flattened), patch 14 (set ``patch_size=14``).
@@ -24,12 +24,16 @@ from pathlib import Path
 
 import torch
 
-from .errors import CheckpointFormatError, StateDictMismatchError
+from .errors import CheckpointFormatError, CheckpointNotFoundError, StateDictMismatchError
 from .modeling.pignav import PigNavModel
 from .modeling.vit import resize_pos_embed
 
 FORMATS = ("auto", "mae", "timm", "dinov2")
-_DROP_PREFIXES = ("decoder", "mask_token", "register_tokens", "head.", "head_", "fc_norm.", "pre_logits.", "dist_token")
+#: Tensors of MAE's decoder, DINOv2's mask / register tokens and timm's classifier: not part of the encoder.
+_DROP_PREFIXES = (
+    "decoder", "mask_token", "register_tokens", "reg_token", "dist_token",
+    "head.", "head_", "fc_norm.", "pre_logits.",
+)  # fmt: skip
 _CHUNKED = re.compile(r"^blocks\.(\d+)\.(\d+)\.(.*)$")
 
 
@@ -49,11 +53,14 @@ def _read(source: str | os.PathLike | dict) -> dict[str, torch.Tensor]:
         return source
     path = Path(source)
     if not path.is_file():
-        raise FileNotFoundError(f"no ViT weights file at {path}")
+        raise CheckpointNotFoundError(f"no ViT weights file at {path}")
     if path.suffix == ".safetensors":
         from safetensors.torch import load_file
 
-        return load_file(str(path))
+        try:
+            return load_file(str(path))
+        except Exception as exc:  # SafetensorError, OSError
+            raise CheckpointFormatError(f"{path} is not a readable safetensors file ({exc})") from None
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises UnpicklingError / RuntimeError subclasses here
@@ -107,9 +114,13 @@ def map_vit_state_dict(
         mapped[key] = tensor.float()
 
     expected = model.state_dict()
-    if "pos_embed" in mapped and mapped["pos_embed"].shape != expected["pos_embed"].shape:
-        mapped["pos_embed"] = resize_pos_embed(mapped["pos_embed"], model.config.grid_size)
-        report.resized.append("pos_embed")
+    pe = mapped.get("pos_embed")
+    if pe is not None and pe.shape != expected["pos_embed"].shape and pe.ndim == 3:
+        try:
+            mapped["pos_embed"] = resize_pos_embed(pe, model.config.grid_size)
+            report.resized.append("pos_embed")
+        except ValueError:
+            pass  # not [CLS] + a square grid: reported as mis-shaped below
 
     wanted = model.encoder_state_keys()
     missing = [k for k in wanted if k not in mapped]
@@ -120,16 +131,10 @@ def map_vit_state_dict(
         if k in mapped and mapped[k].shape != expected[k].shape
     ]
     if missing or unexpected or mismatched:
-        hints = []
-        if any("ls1" in k for k in missing + unexpected):
-            hints.append("LayerScale tensors differ: set PigNavConfig(layer_scale=1e-5) for DINOv2, None otherwise")
-        if any(k.startswith("patch_embed") for k in mismatched):
-            hints.append("patch size differs: DINOv2 uses patch_size=14, MAE/timm ViT-B/16 patch_size=16")
-        if mismatched and not hints:
-            hints.append("width/depth/heads differ: pick the matching size (tiny/small/base)")
+        hints = _hints(mapped, expected, missing, unexpected)
         raise StateDictMismatchError(
             f"{fmt} ViT weights do not fit the model: missing {missing[:6]}, unexpected {unexpected[:6]}, "
-            f"mis-shaped {mismatched[:6]}. " + "; ".join(hints),
+            f"mis-shaped {mismatched[:6]}. Hint: " + "; ".join(hints),
             missing=missing,
             unexpected=unexpected,
             mismatched=mismatched,
@@ -137,6 +142,40 @@ def map_vit_state_dict(
     report.loaded = sorted(mapped)
     report.not_from_vit = [k for k in expected if k not in wanted]
     return {k: mapped[k] for k in wanted}, report
+
+
+def _hints(
+    mapped: dict[str, torch.Tensor],
+    expected: dict[str, torch.Tensor],
+    missing: list[str],
+    unexpected: list[str],
+) -> list[str]:
+    """What most likely differs between the weights and the model, and how to fix it."""
+    hints = []
+    if any(".ls1." in k or ".ls2." in k for k in missing + unexpected):
+        hints.append(
+            "LayerScale tensors (ls1/ls2.gamma) differ: set PigNavConfig(layer_scale=1e-5) for DINOv2 "
+            "weights, layer_scale=None for MAE / timm weights"
+        )
+    w, w_model = mapped.get("patch_embed.proj.weight"), expected["patch_embed.proj.weight"]
+    if w is not None and w.ndim == 4:
+        if w.shape[0] != w_model.shape[0]:
+            hints.append(
+                f"width differs: the weights are {w.shape[0]} wide, the model {w_model.shape[0]}; "
+                "pick the matching size (tiny=192, small=384, base=768)"
+            )
+        if w.shape[-1] != w_model.shape[-1]:
+            hints.append(
+                f"patch size differs: the weights use patch {w.shape[-1]}, the model {w_model.shape[-1]}; "
+                "DINOv2 uses patch_size=14, MAE / timm ViT-B/16 patch_size=16"
+            )
+    depth = {int(k.split(".")[1]) for k in mapped if k.startswith("blocks.") and k.split(".")[1].isdigit()}
+    depth_model = {int(k.split(".")[1]) for k in expected if k.startswith("blocks.")}
+    if depth and len(depth) != len(depth_model):
+        hints.append(f"depth differs: the weights have {len(depth)} blocks, the model {len(depth_model)}")
+    if not hints:
+        hints.append("check that size / width / depth / num_heads / patch_size match the weights")
+    return hints
 
 
 def load_vit_weights(
