@@ -1,0 +1,129 @@
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+from pignav_sdk import InvalidInputError
+from pignav_sdk.train.dataset import (
+    NavDataset,
+    Trajectory,
+    augment_images,
+    load_trajectories,
+    read_traj_data,
+    sample_targets,
+    split_at_jumps,
+)
+
+
+def straight_then_left(spacing=0.5):
+    """Drive +x for 4 steps, turn 90 deg left in place, drive +y for 3 steps (world frame)."""
+    pos = [(i * spacing, 0.0) for i in range(5)] + [(4 * spacing, 0.0)]
+    pos += [(4 * spacing, k * spacing) for k in (1, 2, 3)]
+    yaw = [0.0] * 5 + [math.pi / 2] * 4
+    return Trajectory("t", np.array(pos), np.array(yaw), [None] * 9, spacing)
+
+
+def test_targets_hand_computed_straight_segment():
+    traj = straight_then_left(spacing=0.5)
+    tg = sample_targets(traj, t=0, g=3, num_waypoints=4)
+    # waypoints: poses 1, 2, 3, then padded with the goal pose (index 3) -> x = 1, 2, 3, 3 spacings
+    np.testing.assert_allclose(tg["waypoints"][:, 0], [1, 2, 3, 3], atol=1e-6)
+    np.testing.assert_allclose(tg["waypoints"][:, 1], 0, atol=1e-6)
+    np.testing.assert_allclose(tg["waypoints"][:, 2:], [[1, 0]] * 4, atol=1e-6)  # cos, sin of yaw 0
+    np.testing.assert_allclose(tg["relative_pose"], [3, 0, 1, 0], atol=1e-6)
+    assert tg["distance"] == pytest.approx(3.0)  # 3 steps of 0.5 m = 1.5 m = 3 spacings
+    # global path: indices floor(k * 3 / 4) for k = 1..4 -> 0, 1, 2, 3
+    np.testing.assert_allclose(tg["global_path"][:, 0], [0, 1, 2, 3], atol=1e-6)
+
+
+def test_targets_in_robot_frame_after_turn():
+    traj = straight_then_left(spacing=0.5)
+    # observation at index 5: at (2, 0) m facing +y (yaw pi/2). Index 8 is at (2, 1.5) m: 1.5 m straight ahead.
+    tg = sample_targets(traj, t=5, g=8, num_waypoints=10)
+    np.testing.assert_allclose(tg["relative_pose"], [3, 0, 1, 0], atol=1e-6)
+    # waypoints past the goal (and the end of the trajectory) repeat the goal pose
+    np.testing.assert_allclose(tg["waypoints"][:3, 0], [1, 2, 3], atol=1e-6)
+    np.testing.assert_allclose(tg["waypoints"][3:], np.tile([3, 0, 1, 0], (7, 1)), atol=1e-6)
+    # global path with g - t = 3 < N: floor(k*3/10) = 0,0,0,1,1,1,2,2,2,3
+    np.testing.assert_allclose(tg["global_path"][:, 0], [0, 0, 0, 1, 1, 1, 2, 2, 2, 3], atol=1e-6)
+    assert tg["distance"] == pytest.approx(3.0)
+
+
+def test_targets_across_the_turn_and_goal_equals_obs():
+    traj = straight_then_left(spacing=0.5)
+    tg = sample_targets(traj, t=3, g=6, num_waypoints=3)
+    # from (1.5, 0) facing +x: index 4 at 1 spacing ahead; index 5 same place turned left; index 6 one left
+    np.testing.assert_allclose(tg["waypoints"], [[1, 0, 1, 0], [1, 0, 0, 1], [1, 1, 0, 1]], atol=1e-6)
+    assert tg["distance"] == pytest.approx(2.0)  # the in-place turn adds no path length
+    same = sample_targets(traj, t=2, g=2, num_waypoints=3)
+    np.testing.assert_allclose(same["waypoints"], np.tile([0, 0, 1, 0], (3, 1)), atol=1e-6)
+    assert same["distance"] == 0
+    with pytest.raises(IndexError):
+        sample_targets(traj, t=4, g=2)
+
+
+def test_split_at_jumps():
+    pos = np.array([[0, 0], [1, 0], [2, 0], [3, 0], [40, 0], [41, 0], [42, 0]], float)
+    assert split_at_jumps(pos) == [(0, 4), (4, 7)]
+    assert split_at_jumps(pos[:4]) == [(0, 4)]
+
+
+def test_read_traj_data_refuses_code(tmp_path):
+    marker = tmp_path / "pwned"
+
+    class Evil:
+        def __reduce__(self):
+            return (open, (str(marker), "w"))
+
+    bad = tmp_path / "traj_data.pkl"
+    bad.write_bytes(pickle.dumps({"position": Evil(), "yaw": np.zeros(3)}))
+    with pytest.raises(InvalidInputError, match="refusing"):
+        read_traj_data(bad)
+    assert not marker.exists()
+    good = tmp_path / "good.pkl"
+    good.write_bytes(pickle.dumps({"position": np.ones((3, 2)), "yaw": np.zeros(3)}))
+    pos, yaw = read_traj_data(good)
+    assert pos.shape == (3, 2) and yaw.shape == (3,)
+
+
+def test_load_and_batch(gnm_dataset):
+    trajs = load_trajectories(gnm_dataset)
+    assert len(trajs) == 6 and all(t.spacing == 0.25 for t in trajs)
+    ds = NavDataset([gnm_dataset], image_size=32, split="all", progress=False)
+    assert len(ds) == 6 * 30
+    assert ds.frames.shape == (180, 32, 32, 3) and ds.frames.dtype == np.uint8
+    b = ds.batch(np.arange(8), np.random.default_rng(0), augment=True)
+    assert b.obs.shape == (8, 3, 32, 32) and b.goal.shape == (8, 3, 32, 32)
+    assert b.targets["waypoints"].shape == (8, 10, 4) and b.targets["distance"].shape == (8,)
+    # same rng -> same batch (goal choice and augmentation are a function of the rng)
+    b2 = ds.batch(np.arange(8), np.random.default_rng(0), augment=True)
+    assert (b.obs == b2.obs).all() and (b.targets["distance"] == b2.targets["distance"]).all()
+    # the cache is reused: a second dataset reads the same memory-mapped frames
+    ds2 = NavDataset([gnm_dataset], image_size=32, split="all", progress=False)
+    assert isinstance(ds2.frames, np.memmap) and np.array_equal(ds.frames, ds2.frames)
+
+
+def test_splits_are_disjoint(gnm_dataset):
+    train = NavDataset([gnm_dataset], image_size=32, split="train", val_fraction=0.5, progress=False)
+    val = NavDataset([gnm_dataset], image_size=32, split="val", val_fraction=0.5, progress=False)
+    names_t = {t.name for t in train.trajectories}
+    names_v = {t.name for t in val.trajectories}
+    assert names_t and names_v and not names_t & names_v
+    assert len(names_t | names_v) == 6
+
+
+def test_spacing_required(tmp_path, gnm_dataset):
+    (gnm_dataset / "dataset.json").unlink()
+    with pytest.raises(InvalidInputError, match="metric_waypoint_spacing"):
+        load_trajectories(gnm_dataset)
+    assert load_trajectories(gnm_dataset, spacing=0.3)[0].spacing == 0.3
+    ds = NavDataset([f"{gnm_dataset}:0.3"], image_size=32, split="all", progress=False)
+    assert ds.trajectories[0].spacing == 0.3
+
+
+def test_augment_keeps_shape_and_changes_pixels():
+    imgs = np.random.default_rng(0).integers(0, 255, (4, 32, 32, 3), dtype=np.uint8)
+    out = augment_images(imgs, np.random.default_rng(1))
+    assert out.shape == imgs.shape and out.dtype == np.uint8
+    assert not np.array_equal(out, imgs)

@@ -1,0 +1,43 @@
+import pytest
+import torch
+
+from pignav_sdk import ConfigError
+from pignav_sdk.train.losses import loss_terms, pignav_loss, pose_distance
+
+
+def test_pose_distance():
+    p = torch.tensor([1.0, 2.0, 1.0, 0.0])
+    q = torch.tensor([0.0, 0.0, 0.0, 1.0])
+    assert float(pose_distance(p, q)) == pytest.approx(1 + 4 + 1 + 1)
+
+
+def test_terms_on_known_inputs():
+    pred = {
+        "waypoints": torch.zeros(2, 3, 4),
+        "relative_pose": torch.zeros(2, 4),
+        "distance": torch.tensor([1.0, 3.0]),
+        "global_path": torch.zeros(2, 3, 4),
+    }
+    target = {
+        "waypoints": torch.ones(2, 3, 4),  # D = 4 per pose, 3 poses -> 12 per sample
+        "relative_pose": torch.full((2, 4), 2.0),  # D = 16
+        "distance": torch.tensor([0.0, 1.0]),  # squared errors 1, 4 -> mean 2.5
+        "global_path": torch.zeros(2, 3, 4),  # 0
+    }
+    terms = loss_terms(pred, target)
+    assert float(terms["waypoints"]) == pytest.approx(12)
+    assert float(terms["relative_pose"]) == pytest.approx(16)
+    assert float(terms["distance"]) == pytest.approx(2.5)
+    assert float(terms["global_path"]) == 0
+    total, logged = pignav_loss(pred, target, {"relative_pose": 0.5, "distance": 0})
+    assert float(total) == pytest.approx(12 + 8 + 0 + 0)
+    assert logged["distance"] == pytest.approx(2.5)  # a switched-off term is still logged
+
+
+def test_only_present_heads_and_unknown_weight():
+    pred = {"waypoints": torch.zeros(1, 2, 4)}
+    target = {"waypoints": torch.zeros(1, 2, 4), "distance": torch.zeros(1)}
+    total, logged = pignav_loss(pred, target)
+    assert set(logged) == {"waypoints"} and float(total) == 0
+    with pytest.raises(ConfigError, match="unknown heads"):
+        pignav_loss(pred, target, {"speed": 1.0})

@@ -1,0 +1,75 @@
+import json
+
+import numpy as np
+import pytest
+from safetensors.torch import load_file
+
+from pignav_sdk import PigNavConfig, Policy
+from pignav_sdk.cli import main as cli_main
+from pignav_sdk.train import TrainConfig, Trainer, train
+
+TINY = PigNavConfig(size="custom", width=32, depth=2, num_heads=2, image_size=32, patch_size=8, head_hidden=32)
+
+
+def cfg(data, out, **kw):
+    base = dict(data=[str(data)], out=str(out), epochs=1, batch_size=8, lr=1e-3, warmup_steps=1,
+                val_fraction=0.0, bf16="off", save_every=1000)
+    base.update(kw)
+    return TrainConfig(**base)
+
+
+def test_two_steps_lower_the_loss(gnm_dataset, tmp_path):
+    tr = Trainer(cfg(gnm_dataset, tmp_path / "run", augment=False), TINY, progress=False)
+    batch = tr.train_set.batch(np.arange(8), np.random.default_rng(0))
+    before = tr.train_step(batch)["loss"]
+    tr.train_step(batch)
+    after = tr.train_step(batch)["loss"]
+    assert after < before
+
+
+def test_resume_gives_identical_state(gnm_dataset, tmp_path):
+    straight = train(cfg(gnm_dataset, tmp_path / "a", max_steps=4), TINY, progress=False)
+    train(cfg(gnm_dataset, tmp_path / "b", max_steps=2), TINY, progress=False)  # "killed" after 2 steps
+    state = json.loads((tmp_path / "b" / "last" / "trainer_state.json").read_text())
+    assert state["global_step"] == 2
+    resumed = train(cfg(gnm_dataset, tmp_path / "b", max_steps=4), TINY, progress=False)
+    a, b = load_file(straight / "model.safetensors"), load_file(resumed / "model.safetensors")
+    assert a.keys() == b.keys()
+    for k in a:
+        assert (a[k] == b[k]).all(), k
+    # the trainer's checkpoints are ordinary save_pretrained directories
+    policy = Policy.from_pretrained(resumed)
+    out = policy.step(np.zeros((40, 40, 3), np.uint8), np.zeros((40, 40, 3), np.uint8))
+    assert out.waypoints.shape == (10, 3)
+
+
+def test_epoch_checkpoints_log_and_validation(gnm_dataset, tmp_path):
+    out = tmp_path / "run"
+    train(cfg(gnm_dataset, out, epochs=2, steps_per_epoch=3, val_fraction=0.5), TINY, progress=False)
+    assert (out / "epoch_001" / "model.safetensors").is_file() and (out / "epoch_002" / "config.json").is_file()
+    rows = [json.loads(line) for line in (out / "log.jsonl").read_text().splitlines()]
+    val_rows = [r for r in rows if "val_loss" in r]
+    assert len(val_rows) == 2 and all(r["val_wp1_err_m"] >= 0 for r in val_rows)
+    assert {"val_waypoints", "val_distance", "val_global_path", "val_relative_pose"} <= set(val_rows[0])
+
+
+def test_finetune_from_checkpoint_and_waypoint_only(gnm_dataset, tmp_path):
+    base = Policy.from_config(TINY.replace(heads=("waypoints",)), seed=3)
+    base.save_pretrained(tmp_path / "base")
+    out = train(cfg(gnm_dataset, tmp_path / "ft", max_steps=2, init=str(tmp_path / "base")), None, progress=False)
+    ft = Policy.from_pretrained(out)
+    assert ft.config.heads == ("waypoints",)
+    assert json.loads((out / "config.json").read_text())["provenance"]["init"] == str(tmp_path / "base")
+
+
+def test_cli_train_and_resume_errors(gnm_dataset, tmp_path, capsys):
+    args = ["train", "--data", str(gnm_dataset), "--out", str(tmp_path / "c"), "--size", "custom", "--width", "32",
+            "--depth", "1", "--num-heads", "2", "--image-size", "32", "--patch-size", "8", "--epochs", "1",
+            "--max-steps", "1", "--batch-size", "4", "--bf16", "off"]
+    assert cli_main(args) == 0
+    assert cli_main(args) == 2  # the folder holds a run: refuses to overwrite it
+    assert "--resume" in capsys.readouterr().err
+    assert cli_main([*args, "--resume", "--max-steps", "2"]) == 0
+    assert cli_main(["train", "--data", str(tmp_path / "nope"), "--out", str(tmp_path / "d")]) == 2
+    with pytest.raises(SystemExit):
+        cli_main(["train", "--help"])
