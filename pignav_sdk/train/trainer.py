@@ -14,6 +14,7 @@ killed and resumed with `resume=True` continues exactly where the last save left
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -25,6 +26,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from torch.nn.attention import SDPBackend, sdpa_kernel
 
 from ..checkpoint import load_checkpoint, match_state_dict, save_checkpoint
 from ..config import PigNavConfig
@@ -190,17 +192,24 @@ class Trainer:
     def _autocast(self):
         return torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bf16)
 
+    def _attention_backend(self):
+        # On CPU the math SDPA kernel trains ~25% faster than the default fused one (its backward is slow).
+        if self.device.type == "cpu":
+            return sdpa_kernel(SDPBackend.MATH)
+        return contextlib.nullcontext()
+
     def train_step(self, batch) -> dict[str, float]:
         self.model.train()
         batch = batch.to(self.device)
         for group in self.optimizer.param_groups:
             group["lr"] = self.cfg.lr * _lr_factor(self.global_step, self.cfg.warmup_steps, self.total_steps)
-        with self._autocast():
-            pred = self.model(batch.obs, batch.goal)
-        pred = {k: v.float() for k, v in pred.items()}
-        loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
+        with self._attention_backend():
+            with self._autocast():
+                pred = self.model(batch.obs, batch.goal)
+            pred = {k: v.float() for k, v in pred.items()}
+            loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights)
+            self.optimizer.zero_grad(set_to_none=True)
+            loss.backward()
         grad_norm = torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.cfg.clip_grad)
         self.optimizer.step()
         self.global_step += 1
