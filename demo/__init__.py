@@ -1,0 +1,1 @@
+"""PyBullet world and web demo for pignav-sdk (installed as ``pignav_demo``)."""

@@ -1,0 +1,285 @@
+"""Shortest paths on the occupancy grid and an expert that drives them.
+
+World frame (x east, y north, metres; yaw CCW radians) unless a docstring says *robot frame* (x forward,
+y left, at the given pose).
+
+:class:`Planner` inflates the occupancy grid by the robot's radius plus a safety margin, runs Dijkstra
+(8-connected) from the goal, follows the distance field downhill from any start and shortens the result by
+line-of-sight "string pulling". The length of that smoothed path is the *geodesic distance* used by SPL and
+by the difficulty bins of the benchmark.
+
+:class:`Expert` turns the path into the next N waypoints ``(x, y, yaw)`` in the robot frame, spaced by
+``spacing`` metres along the path, from ANY free pose (also off the path, e.g. for DAgger-style relabelling).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections import OrderedDict
+
+import cv2
+import numpy as np
+
+from .scene import PLAN_MARGIN, ROBOT_RADIUS, OccupancyGrid
+
+
+class PlanningError(ValueError):
+    """No path exists, or a start/goal is not in free space."""
+
+
+_NEIGHBOURS = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0),
+               (-1, -1, math.sqrt(2)), (-1, 1, math.sqrt(2)), (1, -1, math.sqrt(2)), (1, 1, math.sqrt(2))]
+
+
+def _dijkstra(free: np.ndarray, src: tuple[int, int]) -> np.ndarray:
+    """Octile path length in cells from ``src`` to every cell of the ``free`` mask (inf elsewhere)."""
+    h, w = free.shape
+    fl = free.ravel().tolist()
+    dist = [math.inf] * (h * w)
+    s = src[0] * w + src[1]
+    dist[s] = 0.0
+    pq = [(0.0, s)]
+    pop, push = heapq.heappop, heapq.heappush
+    while pq:
+        dv, v = pop(pq)
+        if dv > dist[v]:
+            continue
+        r, c = divmod(v, w)
+        for dr, dc, wt in _NEIGHBOURS:
+            rr, cc = r + dr, c + dc
+            if 0 <= rr < h and 0 <= cc < w:
+                u = rr * w + cc
+                if fl[u]:
+                    nd = dv + wt
+                    if nd < dist[u]:
+                        dist[u] = nd
+                        push(pq, (nd, u))
+    return np.asarray(dist, np.float64).reshape(h, w)
+
+
+def path_length(points: np.ndarray) -> float:
+    """Length in metres of a polyline (N, 2+)."""
+    pts = np.asarray(points, float)[:, :2]
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()) if len(pts) > 1 else 0.0
+
+
+def resample(points: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Points (len(s), 2) at arc lengths ``s`` (metres, clamped to the path) along a polyline (N, 2)."""
+    pts = np.asarray(points, float)[:, :2]
+    if len(pts) == 1:
+        return np.repeat(pts, len(s), 0)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    s = np.clip(np.asarray(s, float), 0.0, cum[-1])
+    return np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], 1)
+
+
+class Planner:
+    """Shortest paths for the robot on an occupancy grid.
+
+    Args:
+        grid: the scene's occupancy grid.
+        robot_radius: metres; poses whose clearance is larger are collision-free for the robot.
+        margin: extra metres of clearance the planned paths keep.
+        cache_size: distance fields (one per goal cell) kept in memory.
+    """
+
+    def __init__(self, grid: OccupancyGrid, *, robot_radius: float = ROBOT_RADIUS, margin: float = PLAN_MARGIN,
+                 cache_size: int = 8) -> None:
+        self.grid = grid
+        self.robot_radius = robot_radius
+        self.margin = margin
+        self.robot_free = grid.clearance > robot_radius
+        plan_free = grid.clearance > robot_radius + margin
+        n, labels = cv2.connectedComponents(plan_free.astype(np.uint8), connectivity=8)
+        if n < 2:
+            raise PlanningError("the scene has no free space large enough for the robot")
+        sizes = np.bincount(labels.ravel())[1:]
+        #: (H, W) bool: cells of the largest connected free region with the safety margin (where
+        #: episodes and trajectories start and end).
+        self.free = labels == (1 + int(np.argmax(sizes)))
+        self._cache: OrderedDict[tuple[int, int], np.ndarray] = OrderedDict()
+        self._cache_size = cache_size
+        rows, cols = np.nonzero(self.free)
+        self._free_cells = np.stack([rows, cols], 1)
+
+    # ------------------------------------------------------------------------------------------ cells
+    def _cell(self, x: float, y: float) -> tuple[int, int]:
+        r, c = self.grid.world_to_cell(x, y)
+        return int(r), int(c)
+
+    def snap(self, x: float, y: float, *, max_dist: float = 1.5) -> tuple[int, int]:
+        """The planning cell (row, col) nearest to (x, y) metres that lies in :attr:`free`.
+
+        Raises:
+            PlanningError: if none is within ``max_dist`` metres.
+        """
+        r, c = self._cell(x, y)
+        h, w = self.free.shape
+        if 0 <= r < h and 0 <= c < w and self.free[r, c]:
+            return r, c
+        d2 = (self._free_cells[:, 0] - r) ** 2 + (self._free_cells[:, 1] - c) ** 2
+        k = int(np.argmin(d2))
+        if math.sqrt(d2[k]) * self.grid.resolution > max_dist:
+            raise PlanningError(f"({x:.2f}, {y:.2f}) m is not near the free space of the map")
+        return int(self._free_cells[k, 0]), int(self._free_cells[k, 1])
+
+    def is_plannable(self, x: float, y: float) -> bool:
+        """Is (x, y) metres inside the connected free space with the safety margin?"""
+        r, c = self._cell(x, y)
+        h, w = self.free.shape
+        return bool(0 <= r < h and 0 <= c < w and self.free[r, c])
+
+    def sample_free(self, rng: np.random.Generator) -> np.ndarray:
+        """A uniformly random point (2,) metres in :attr:`free` (cell centre plus sub-cell jitter)."""
+        r, c = self._free_cells[int(rng.integers(len(self._free_cells)))]
+        x, y = self.grid.cell_to_world(r, c)
+        j = self.grid.resolution * 0.45
+        return np.array([float(x) + rng.uniform(-j, j), float(y) + rng.uniform(-j, j)])
+
+    def distance_field(self, goal_xy) -> np.ndarray:
+        """(H, W) grid of octile path lengths in metres to the goal (inf where unreachable); cached."""
+        key = self.snap(*goal_xy)
+        if key in self._cache:
+            self._cache.move_to_end(key)
+            return self._cache[key]
+        field = _dijkstra(self.free, key) * self.grid.resolution
+        self._cache[key] = field
+        if len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+        return field
+
+    # ------------------------------------------------------------------------------------------ paths
+    def _los(self, a, b, mask: np.ndarray) -> bool:
+        d = math.hypot(b[0] - a[0], b[1] - a[1])
+        n = max(2, int(d / (self.grid.resolution * 0.5)) + 1)
+        t = np.linspace(0.0, 1.0, n)
+        r, c = self.grid.world_to_cell(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
+        h, w = mask.shape
+        if (r < 0).any() or (c < 0).any() or (r >= h).any() or (c >= w).any():
+            return False
+        return bool(mask[r, c].all())
+
+    def shortest_path(self, start_xy, goal_xy) -> np.ndarray:
+        """Smoothed shortest path (N, 2) metres from ``start_xy`` to ``goal_xy`` (both included).
+
+        The start may be anywhere the robot fits (also closer to obstacles than the margin); the path first
+        goes to the nearest cell of the planning space.
+
+        Raises:
+            PlanningError: if the start or the goal is not near the free space, or they are disconnected.
+        """
+        start = np.asarray(start_xy, float)[:2]
+        goal = np.asarray(goal_xy, float)[:2]
+        field = self.distance_field(goal)
+        r, c = self.snap(*start)
+        if not np.isfinite(field[r, c]):
+            raise PlanningError(f"no path from {start.round(2).tolist()} to {goal.round(2).tolist()}")
+        cells = [(r, c)]
+        h, w = field.shape
+        gr, gc = self.snap(*goal)
+        while (r, c) != (gr, gc):
+            best, nxt = field[r, c], None
+            for dr, dc, _ in _NEIGHBOURS:
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < h and 0 <= cc < w and field[rr, cc] < best:
+                    best, nxt = field[rr, cc], (rr, cc)
+            if nxt is None:  # cannot happen on a Dijkstra field, but never loop forever
+                break
+            r, c = nxt
+            cells.append(nxt)
+        rc = np.asarray(cells)
+        xs, ys = self.grid.cell_to_world(rc[:, 0], rc[:, 1])
+        pts = np.concatenate([start[None], np.stack([xs, ys], 1), goal[None]], 0)
+        return self._string_pull(pts)
+
+    def _string_pull(self, pts: np.ndarray) -> np.ndarray:
+        out = [pts[0]]
+        i, n = 0, len(pts)
+        while i < n - 1:
+            # the first and the last segments may leave the margin zone (start/goal off the grid centres)
+            j = i + 1
+            while j + 1 < n:
+                mask = self.robot_free if (i == 0 or j + 1 == n - 1) else self.free
+                if not self._los(pts[i], pts[j + 1], mask):
+                    break
+                j += 1
+            out.append(pts[j])
+            i = j
+        res = [out[0]]
+        for q in out[1:]:
+            if np.hypot(*(q - res[-1])) > 1e-6:
+                res.append(q)
+        return np.asarray(res)
+
+    def geodesic_distance(self, start_xy, goal_xy) -> float:
+        """Length in metres of :meth:`shortest_path` (inf if there is none)."""
+        try:
+            return path_length(self.shortest_path(start_xy, goal_xy))
+        except PlanningError:
+            return math.inf
+
+
+class Expert:
+    """Privileged expert: waypoints along the shortest path, from any pose.
+
+    Args:
+        planner: the scene's planner.
+        spacing: metres between consecutive waypoints (``metric_waypoint_spacing``, 0.25 nominal).
+        n_waypoints: how many waypoints :meth:`waypoints` returns.
+    """
+
+    def __init__(self, planner: Planner, *, spacing: float = 0.25, n_waypoints: int = 10) -> None:
+        self.planner = planner
+        self.spacing = spacing
+        self.n_waypoints = n_waypoints
+
+    def waypoints_world(self, pose, goal_xy, n: int | None = None) -> np.ndarray:
+        """(n, 3) world-frame poses ``(x, y, yaw)`` every ``spacing`` metres along the path from ``pose``
+        to ``goal_xy``; they stop at the goal (repeated). Yaw follows the path's direction."""
+        n = self.n_waypoints if n is None else n
+        pose = np.asarray(pose, float)
+        path = self.planner.shortest_path(pose[:2], goal_xy)
+        total = path_length(path)
+        s = np.arange(0, n + 2) * self.spacing  # one extra on each side for central differences
+        pts = resample(path, s)
+        yaws = np.empty(n + 2)
+        for k in range(n + 2):
+            a, b = pts[max(k - 1, 0)], pts[min(k + 1, n + 1)]
+            d = b - a
+            if np.hypot(*d) < 1e-6:  # at the goal: keep the last heading
+                yaws[k] = yaws[k - 1] if k > 0 else pose[2]
+            else:
+                yaws[k] = math.atan2(d[1], d[0])
+        if total < 1e-6:
+            yaws[:] = pose[2]
+        return np.concatenate([pts[1:n + 1], yaws[1:n + 1, None]], 1)
+
+    def waypoints(self, pose, goal_xy, n: int | None = None) -> np.ndarray:
+        """(n, 3) float32 ``(x, y, yaw)`` in the ROBOT frame at ``pose`` (x forward, y left, metres, radians):
+        the same format as ``StepOutput.waypoints``."""
+        return world_to_robot(pose, self.waypoints_world(pose, goal_xy, n)).astype(np.float32)
+
+
+def world_to_robot(pose, points: np.ndarray) -> np.ndarray:
+    """World-frame poses (N, 3) or points (N, 2) -> the robot frame at ``pose = (x, y, yaw)``."""
+    x, y, yaw = (float(v) for v in pose)
+    pts = np.asarray(points, float)
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = pts[:, 0] - x, pts[:, 1] - y
+    out = np.stack([c * dx + s * dy, -s * dx + c * dy], 1)
+    if pts.shape[1] >= 3:
+        out = np.concatenate([out, ((pts[:, 2] - yaw + np.pi) % (2 * np.pi) - np.pi)[:, None]], 1)
+    return out
+
+
+def robot_to_world(pose, points: np.ndarray) -> np.ndarray:
+    """Robot-frame poses (N, 3) or points (N, 2) at ``pose`` -> the world frame (inverse of world_to_robot)."""
+    x, y, yaw = (float(v) for v in pose)
+    pts = np.asarray(points, float)
+    c, s = math.cos(yaw), math.sin(yaw)
+    out = np.stack([x + c * pts[:, 0] - s * pts[:, 1], y + s * pts[:, 0] + c * pts[:, 1]], 1)
+    if pts.shape[1] >= 3:
+        out = np.concatenate([out, ((pts[:, 2] + yaw + np.pi) % (2 * np.pi) - np.pi)[:, None]], 1)
+    return out
