@@ -152,7 +152,8 @@ class PigNavConfig:
             f"width ({self.width}) must be divisible by num_heads ({self.num_heads})",
         )
         _require(
-            _is_number(self.mlp_ratio) and self.mlp_ratio > 0, f"mlp_ratio must be a number > 0, got {self.mlp_ratio!r}"
+            _is_number(self.mlp_ratio) and self.mlp_ratio > 0,
+            f"mlp_ratio must be a number > 0, got {self.mlp_ratio!r}",
         )
         _require(self.fusion in FUSIONS, f"fusion must be one of {FUSIONS}, got {self.fusion!r}")
         _require(
@@ -172,7 +173,8 @@ class PigNavConfig:
         )
         _require(
             _is_number(self.metric_waypoint_spacing) and self.metric_waypoint_spacing > 0,
-            f"metric_waypoint_spacing must be a finite number > 0 (metres), got {self.metric_waypoint_spacing!r}",
+            "metric_waypoint_spacing must be a finite number > 0 (metres), "
+            f"got {self.metric_waypoint_spacing!r}",
         )
         if isinstance(self.preprocess, dict):
             object.__setattr__(self, "preprocess", PreprocessConfig.from_dict(self.preprocess))

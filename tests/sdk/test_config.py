@@ -85,7 +85,8 @@ def test_json_round_trip():
     c = PigNavConfig(
         size="custom", width=48, depth=3, num_heads=4, image_size=64, patch_size=8, fusion="late",
         heads=("waypoints", "distance"), num_waypoints=5, head_hidden=16, layer_scale=1e-5,
-        metric_waypoint_spacing=0.3, preprocess=PreprocessConfig(mean=(0.5, 0.5, 0.5), std=(0.5, 0.5, 0.5), crop="none"),
+        metric_waypoint_spacing=0.3,
+        preprocess=PreprocessConfig(mean=(0.5, 0.5, 0.5), std=(0.5, 0.5, 0.5), crop="none"),
     )  # fmt: skip
     text = c.to_json()
     data = json.loads(text)  # plain JSON: lists, numbers, strings

@@ -47,7 +47,8 @@ def test_num_waypoints_and_waypoint_only_ablation(tiny_config):
     model = PigNavModel(config)
     out = model(*_inputs(config, batch=2))
     assert set(out) == {"waypoints"} and out["waypoints"].shape == (2, 5, 4)
-    assert not any(k.startswith(("heads.distance", "heads.relative_pose", "heads.global_path")) for k in model.state_dict())
+    off = ("heads.distance", "heads.relative_pose", "heads.global_path")
+    assert not any(k.startswith(off) for k in model.state_dict())
 
 
 def _attention_lengths(model, obs, goal):

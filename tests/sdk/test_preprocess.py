@@ -50,7 +50,8 @@ def test_pil_images(random_image):
     torch.testing.assert_close(prep(Image.fromarray(rgba, "RGBA"))[0], ref, rtol=0, atol=0)
     # L (grayscale): replicated to three equal channels.
     gray = img[..., 0]
-    torch.testing.assert_close(prep(Image.fromarray(gray, "L"))[0], prep(np.dstack([gray] * 3))[0], rtol=0, atol=0)
+    as_l = prep(Image.fromarray(gray, "L"))[0]
+    torch.testing.assert_close(as_l, prep(np.dstack([gray] * 3))[0], rtol=0, atol=0)
 
 
 def test_torch_tensors(random_image):
