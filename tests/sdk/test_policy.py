@@ -119,7 +119,8 @@ def test_step_refuses_batches(policy, obs, goal):
 def test_bgr_and_rgb_give_identical_outputs(policy, obs, goal):
     bgr, bgr_goal = np.ascontiguousarray(obs[..., ::-1]), np.ascontiguousarray(goal[..., ::-1])
     assert_outputs_equal(policy.step(bgr, bgr_goal, color_order="bgr"), policy.step(obs, goal))
-    assert_outputs_equal(policy.step(obs[..., ::-1], goal[..., ::-1], color_order="bgr"), policy.step(obs, goal))
+    views = policy.step(obs[..., ::-1], goal[..., ::-1], color_order="bgr")  # non-contiguous views
+    assert_outputs_equal(views, policy.step(obs, goal))
     swapped = policy.step(bgr, bgr_goal)  # forgetting color_order changes the prediction
     assert np.abs(swapped.waypoints - policy.step(obs, goal).waypoints).max() > 1e-2
 
@@ -233,9 +234,12 @@ def test_eval_mode_and_repr(policy):
 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
-    [(dict(dtype="float16"), "dtype must be one of"), (dict(dtype=torch.float64), "dtype must be torch.float32"),
-     (dict(device="gpu7"), "device must be like")],
-)  # fmt: skip
+    [
+        (dict(dtype="float16"), "dtype must be one of"),
+        (dict(dtype=torch.float64), "dtype must be torch.float32"),
+        (dict(device="gpu7"), "device must be like"),
+    ],
+)
 def test_bad_device_or_dtype(tiny_config, kwargs, message):
     with pytest.raises(ConfigError, match=message):
         Policy.from_config(tiny_config(), **kwargs)
