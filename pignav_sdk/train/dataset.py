@@ -20,8 +20,8 @@ robot at t, all in units of the dataset's spacing:
 * ``global_path`` (N, 4): poses at t + floor(k (g - t) / N), k = 1 .. N.
 
 Trajectories are split where one step is more than 5x the trajectory's mean step (the paper's cleaning).
-Frames are decoded once into a uint8 cache (`<DIR>/.pignav_cache/`) at the model's input size, so
-training reads arrays instead of decoding JPEGs on every step.
+Frames (from ``<traj>/frames.npy`` when present, else the JPEGs) are decoded once into a uint8 cache
+(``<DIR>/.pignav_cache/``) at the model's input size, so training reads arrays instead of decoding JPEGs.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ from ..preprocess import preprocess_images
 from ..units import metric_to_pose4, relative_poses
 
 JUMP_FACTOR = 5.0
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 
 class _SafeUnpickler(pickle.Unpickler):
@@ -91,6 +91,8 @@ class Trajectory:
     yaws: np.ndarray  # (T,)
     frames: list[Path]  # T image files
     spacing: float  # metres per normalised unit
+    array: Path | None = None  # <traj>/frames.npy: the same frames as uint8 (T_full, H, W, 3), if present
+    start: int = 0  # index of this segment's first frame in the full trajectory
 
     def __len__(self) -> int:
         return len(self.positions)
@@ -141,8 +143,10 @@ def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Tr
             raise InvalidInputError(
                 f"{folder}: traj_data.pkl has {len(pos)} poses but frames {missing[:3]} are missing"
             )
+        array = folder / "frames.npy"
+        array = array if array.is_file() else None
         for k, (a, b) in enumerate(split_at_jumps(pos)):
-            out.append(Trajectory(f"{folder.name}#{k}", pos[a:b], yaw[a:b], frames[a:b], spacing))
+            out.append(Trajectory(f"{folder.name}#{k}", pos[a:b], yaw[a:b], frames[a:b], spacing, array, a))
     if not out:
         raise InvalidInputError(f"{root}: no <traj>/traj_data.pkl found; is this a GNM-layout dataset?")
     return out
@@ -168,16 +172,21 @@ def sample_targets(traj: Trajectory, t: int, g: int, num_waypoints: int = 10) ->
 
 
 def _cache_key(frames: list[Path], image_size: int, crop: str) -> str:
-    h = zlib.crc32(f"v{CACHE_VERSION}:{image_size}:{crop}".encode())
+    h = zlib.crc32(f"v{CACHE_VERSION}:{image_size}:{crop}".encode())  # frames.npy or JPEGs: same pixels
     for f in frames:
         h = zlib.crc32(str(f).encode(), h)
     return f"{h:08x}"
 
 
 def decode_frames(
-    frames: list[Path], image_size: int, crop: str, cache_dir: Path | None, progress: bool = True
+    trajectories: list[Trajectory], image_size: int, crop: str, cache_dir: Path | None, progress: bool = True
 ) -> np.ndarray:
-    """Decode, crop and resize every frame once: -> (M, S, S, 3) uint8 RGB (memory-mapped when cached)."""
+    """Decode, crop and resize every frame once: -> (M, S, S, 3) uint8 RGB (memory-mapped when cached).
+
+    A trajectory's ``frames.npy`` (raw uint8 frames, as datagen writes them) is used instead of its JPEGs
+    when present: it is what a live camera gives, without JPEG artefacts.
+    """
+    frames = [f for t in trajectories for f in t.frames]
     if cache_dir is not None:
         cache_dir.mkdir(parents=True, exist_ok=True)
         path = cache_dir / f"frames_{image_size}_{crop}_{_cache_key(frames, image_size, crop)}.npy"
@@ -188,11 +197,21 @@ def decode_frames(
     out = np.empty((len(frames), image_size, image_size, 3), dtype=np.uint8)
     from tqdm.auto import tqdm
 
-    for i, f in enumerate(tqdm(frames, desc=f"decoding frames to {image_size}px", disable=not progress)):
-        img = cv2.imread(str(f), cv2.IMREAD_COLOR)
-        if img is None:
-            raise InvalidInputError(f"{f}: cannot be decoded as an image")
-        out[i] = crop_resize(img[:, :, ::-1], image_size, crop)
+    i = 0
+    for traj in tqdm(trajectories, desc=f"decoding frames to {image_size}px", disable=not progress, unit="traj"):
+        raw = np.load(traj.array, mmap_mode="r") if traj.array is not None else None
+        if raw is not None and (raw.ndim != 4 or raw.shape[-1] != 3 or len(raw) < traj.start + len(traj)):
+            raw = None  # not the frames we expect: fall back to the JPEGs
+        for k, f in enumerate(traj.frames):
+            if raw is not None:
+                img = np.asarray(raw[traj.start + k])
+            else:
+                bgr = cv2.imread(str(f), cv2.IMREAD_COLOR)
+                if bgr is None:
+                    raise InvalidInputError(f"{f}: cannot be decoded as an image")
+                img = bgr[:, :, ::-1]
+            out[i] = crop_resize(img, image_size, crop)
+            i += 1
     if cache_dir is not None:
         tmp = path.with_suffix(".tmp.npy")
         np.save(tmp, out)
@@ -244,17 +263,18 @@ class NavDataset:
         self.num_waypoints = num_waypoints
         self.max_goal_frames = max_goal_frames
         self.trajectories: list[Trajectory] = []
-        frames_per_root = []
+        per_root = []
         for root in roots:
             path, spacing = _parse_root(root)
             trajs = [t for t in load_trajectories(path, spacing) if _in_split(t.name, split, val_fraction)]
             self.trajectories.extend(trajs)
-            frames_per_root.append((path, [f for t in trajs for f in t.frames]))
+            per_root.append((path, trajs))
         if not self.trajectories:
             raise InvalidInputError(f"no trajectories in the {split!r} split of {list(map(str, roots))}")
         arrays = [
-            decode_frames(frames, image_size, self.preprocess.crop, path / ".pignav_cache" if cache else None, progress)
-            for path, frames in frames_per_root
+            decode_frames(trajs, image_size, self.preprocess.crop, path / ".pignav_cache" if cache else None, progress)
+            for path, trajs in per_root
+            if trajs
         ]
         self.frames = arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
         lengths = np.array([len(t) for t in self.trajectories])
