@@ -195,16 +195,23 @@ class Planner:
         return self._string_pull(pts)
 
     def _string_pull(self, pts: np.ndarray) -> np.ndarray:
+        # Segments are checked on the margin space; a start (goal) outside it connects straight to the
+        # nearest planning cell, checked only against the robot's own radius.
+        start_out = not self.is_plannable(*pts[0])
+        goal_out = not self.is_plannable(*pts[-1])
         out = [pts[0]]
         i, n = 0, len(pts)
         while i < n - 1:
-            # the first and the last segments may leave the margin zone (start/goal off the grid centres)
             j = i + 1
-            while j + 1 < n:
-                mask = self.robot_free if (i == 0 or j + 1 == n - 1) else self.free
-                if not self._los(pts[i], pts[j + 1], mask):
-                    break
-                j += 1
+            if not (i == 0 and start_out):
+                while j + 1 < n:
+                    if j + 1 == n - 1 and goal_out:
+                        ok = self._los(pts[i], pts[j], self.free) and self._los(pts[j], pts[j + 1], self.robot_free)
+                        if not ok or not self._los(pts[i], pts[j + 1], self.robot_free):
+                            break
+                    elif not self._los(pts[i], pts[j + 1], self.free):
+                        break
+                    j += 1
             out.append(pts[j])
             i = j
         res = [out[0]]

@@ -1,0 +1,101 @@
+"""``pignav-demo``: the simulated world's command line.
+
+Each subcommand is one ``_add_<name>(subparsers)`` function that declares its options and one
+``_cmd_<name>(args) -> int`` function that runs it; register new ones in ``SUBCOMMANDS``.
+User mistakes end with a one-line ``error: ...`` message and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _add_datagen(sub) -> None:
+    p = sub.add_parser("datagen", help="generate expert trajectories (GNM layout) in simulated apartments",
+                       description="Generate expert trajectories in simulated apartments, written in the GNM "
+                                   "layout: OUT/<traj>/<i>.jpg + traj_data.pkl (+ frames.npy) + OUT/dataset.json.")
+    p.add_argument("--scene", type=int, action="append", required=True, metavar="SEED",
+                   help="apartment seed (repeatable: --scene 0 --scene 1); 0 is the demo apartment")
+    p.add_argument("--trajectories", type=int, required=True, metavar="N", help="trajectories per scene")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (must not exist or be empty)")
+    p.add_argument("--workers", type=int, default=1, metavar="W",
+                   help="parallel processes (default 1; PyBullet holds the GIL, so use processes)")
+    p.add_argument("--image-size", type=int, default=96, metavar="PX", help="square camera resolution (default 96)")
+    p.add_argument("--seed", type=int, default=0, help="base random seed (default 0); same seed, same dataset")
+    p.add_argument("--spacing", type=float, default=0.25, metavar="M",
+                   help="metres between frames, the metric_waypoint_spacing (default 0.25)")
+    p.add_argument("--max-length", type=float, default=20.0, metavar="M",
+                   help="longest geodesic start-goal distance in metres (default 20)")
+    p.add_argument("--no-npy", action="store_true",
+                   help="do not write the pre-decoded <traj>/frames.npy arrays (JPEGs only)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _cmd_datagen(args) -> int:
+    from .datagen import DatagenConfig, generate_dataset
+
+    cfg = DatagenConfig(scenes=args.scene, trajectories=args.trajectories, out=args.out, workers=args.workers,
+                        image_size=args.image_size, seed=args.seed, spacing=args.spacing,
+                        max_length_m=args.max_length, write_npy=not args.no_npy)
+    meta = generate_dataset(cfg, progress=not args.quiet)
+    print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
+    return 0
+
+
+def _add_eval(sub) -> None:
+    p = sub.add_parser("eval", help="SR/SPL image-goal navigation benchmark in a simulated apartment",
+                       description="Run the image-goal navigation benchmark (success rate and SPL by difficulty "
+                                   "level) for a model, or a built-in reference policy, in one apartment.")
+    p.add_argument("--model", default=None, metavar="NAME_OR_DIR",
+                   help="bundled checkpoint name, checkpoint directory, or a built-in policy: 'oracle' (the "
+                        "shortest-path expert, proves the harness) or 'random' (default: pignav-sim-apt0)")
+    p.add_argument("--scene", type=int, default=0, metavar="SEED", help="apartment seed (default 0)")
+    p.add_argument("--level", default="all", choices=["easy", "medium", "hard", "all"],
+                   help="difficulty by geodesic start-goal distance: easy [2,4) m, medium [4,8) m, hard [8,16) m")
+    p.add_argument("--episodes", type=int, default=50, metavar="N", help="episodes per level (default 50)")
+    p.add_argument("--seed", type=int, default=0, help="episode-sampling seed (default 0)")
+    p.add_argument("--max-steps", type=int, default=100, metavar="N", help="policy steps per episode (default 100)")
+    p.add_argument("--image-size", type=int, default=None, metavar="PX",
+                   help="camera resolution (default: the model's input size, 96 for built-in policies)")
+    p.add_argument("--json", default=None, metavar="OUT", help="write results (levels + episodes) to this JSON file")
+    p.add_argument("--plots", default=None, metavar="DIR", help="write a top-down map per episode to this folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _cmd_eval(args) -> int:
+    from .benchmark import run_eval_cli
+
+    return run_eval_cli(args)
+
+
+SUBCOMMANDS = {"datagen": (_add_datagen, _cmd_datagen), "eval": (_add_eval, _cmd_eval)}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``pignav-demo`` argument parser with every registered subcommand."""
+    parser = argparse.ArgumentParser(prog="pignav-demo", description="PIG-Nav simulated world: data and benchmark")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for add, _ in SUBCOMMANDS.values():
+        add(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``pignav-demo`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    _, run = SUBCOMMANDS[args.command]
+    try:
+        return run(args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except (ValueError, FileNotFoundError, FileExistsError, LookupError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"pignav-demo {args.command}: error: {msg}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,303 @@
+"""Expert trajectories in the simulated apartments, written in the GNM / visualnav-transformer layout.
+
+Output layout (``OUT`` is the ``--out`` folder)::
+
+    OUT/dataset.json                     sidecar: generator version, scene seeds, camera, spacing, image size,
+                                         seed, the list of trajectories (name, scene, frames, length_m)
+    OUT/<traj>/0.jpg, 1.jpg, ...         RGB camera frames (JPEG, quality 95), one every `spacing` metres
+    OUT/<traj>/traj_data.pkl             {"position": (T, 2) float64 metres, "yaw": (T,) float64 radians},
+                                         world frame (x east, y north, yaw CCW from +x), pickle protocol 4
+    OUT/<traj>/frames.npy                (T, S, S, 3) uint8 RGB, the *raw* renders (not JPEG-decoded), so a
+                                         trainer can np.load(..., mmap_mode="r") instead of decoding JPEGs;
+                                         frame i of the array is the image i.jpg was encoded from
+                                         (omitted with ``--no-npy``)
+
+``<traj>`` is ``s<scene:04d>_t<index:05d>``. Trajectory k of scene s is generated from
+``np.random.SeedSequence([seed, s, k])`` only, so the output does not depend on ``--workers`` and the same
+arguments give the same files (JPEG bytes included, for the same OpenCV build).
+
+Each trajectory drives the expert from a random free start to a random free goal 2-20 m away (geodesic).
+Frames are ``spacing`` metres apart (the last may be closer). Not only perfect driving: the heading carries
+small noise (``heading_noise_deg``), turns are rate-limited so a start that faces away recovers over a few
+frames, about ``recovery_prob`` of the trajectories start perturbed (off the path, rotated, maybe near a
+wall) and some drift off the path for a few frames at a random time and then recover.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pickle
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from .expert import Expert, Planner, PlanningError, path_length
+from .robot import World, wrap_angle
+
+GENERATOR_VERSION = "pignav_demo.datagen/1"
+
+
+class DatagenError(ValueError):
+    """Bad data-generation arguments (output folder not empty, bad counts...)."""
+
+
+@dataclass
+class DatagenConfig:
+    """Options of :func:`generate_dataset` (see the module docstring for the output layout).
+
+    Attributes:
+        scenes: scene seeds.
+        trajectories: trajectories *per scene*.
+        out: output folder (created; must be empty or absent).
+        image_size: camera resolution, pixels (square).
+        seed: base seed of the random choices.
+        spacing: metres between frames (``metric_waypoint_spacing``).
+        min_length_m, max_length_m: geodesic start-goal distance range, metres.
+        max_frames: cap on frames per trajectory.
+        heading_noise_deg: std of the heading noise, degrees.
+        max_turn_deg: largest heading change between frames, degrees.
+        recovery_prob: probability of a perturbed start, and (independently) of a drift-and-recover segment.
+        write_npy: also write ``frames.npy`` per trajectory.
+        workers: processes (PyBullet holds the GIL; one World per process).
+    """
+
+    scenes: list[int] = field(default_factory=lambda: [0])
+    trajectories: int = 10
+    out: str = "data/sim"
+    image_size: int = 96
+    seed: int = 0
+    spacing: float = 0.25
+    min_length_m: float = 2.0
+    max_length_m: float = 20.0
+    max_frames: int = 160
+    heading_noise_deg: float = 3.0
+    max_turn_deg: float = 40.0
+    recovery_prob: float = 0.3
+    write_npy: bool = True
+    workers: int = 1
+    jpeg_quality: int = 95
+
+    def validate(self) -> None:
+        for s in self.scenes:
+            if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+                raise DatagenError(f"scene seeds must be non-negative integers, got {s!r}")
+        if not self.scenes:
+            raise DatagenError("give at least one scene seed")
+        if self.trajectories < 1:
+            raise DatagenError(f"trajectories must be >= 1, got {self.trajectories}")
+        if self.workers < 1:
+            raise DatagenError(f"workers must be >= 1, got {self.workers}")
+        if not 0 < self.spacing <= 1.0:
+            raise DatagenError(f"spacing must be in (0, 1] metres, got {self.spacing}")
+        if not 0 < self.min_length_m < self.max_length_m:
+            raise DatagenError("need 0 < min_length_m < max_length_m")
+
+
+@dataclass
+class Trajectory:
+    """One generated trajectory: world-frame poses and the frames rendered at them."""
+
+    name: str
+    scene: int
+    positions: np.ndarray  # (T, 2) metres
+    yaws: np.ndarray  # (T,) radians
+    frames: np.ndarray  # (T, S, S, 3) uint8 RGB
+    goal: np.ndarray  # (2,) metres
+    perturbed_start: bool
+    drift: bool
+
+
+def traj_name(scene: int, index: int) -> str:
+    """Folder name of trajectory ``index`` of ``scene``."""
+    return f"s{scene:04d}_t{index:05d}"
+
+
+def _sample_task(planner: Planner, rng: np.random.Generator, lo: float, hi: float):
+    for _ in range(200):
+        goal = planner.sample_free(rng)
+        field_ = planner.distance_field(goal)
+        ok = np.isfinite(field_) & (field_ >= lo) & (field_ < hi) & planner.free
+        cells = np.argwhere(ok)
+        if len(cells) == 0:
+            continue
+        r, c = cells[int(rng.integers(len(cells)))]
+        x, y = planner.grid.cell_to_world(r, c)
+        return np.array([float(x), float(y)]), goal
+    raise PlanningError("could not sample a start/goal pair in the requested distance range")
+
+
+def generate_trajectory(world: World, planner: Planner, cfg: DatagenConfig, scene: int, index: int) -> Trajectory:
+    """Drive one expert trajectory in ``world`` (deterministic for (cfg.seed, scene, index))."""
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, scene, index]))
+    expert = Expert(planner, spacing=cfg.spacing, n_waypoints=1)
+    start, goal = _sample_task(planner, rng, cfg.min_length_m, cfg.max_length_m)
+    path = planner.shortest_path(start, goal)
+    heading = math.atan2(path[1, 1] - path[0, 1], path[1, 0] - path[0, 0]) if len(path) > 1 else 0.0
+    perturbed = bool(rng.uniform() < cfg.recovery_prob)
+    yaw = heading + rng.normal(0.0, 0.3)
+    if perturbed:  # off the path and rotated; keep it only where the robot fits
+        yaw = heading + rng.choice([-1, 1]) * rng.uniform(0.6, 1.6)
+        for _ in range(10):
+            cand = start + rng.uniform(-0.6, 0.6, size=2)
+            if world.is_free(*cand):
+                start = cand
+                break
+    world.set_pose((start[0], start[1], yaw), check=False)
+    drift_at = int(rng.integers(3, 30)) if rng.uniform() < cfg.recovery_prob else -1
+    drift_left, drift_angle, drifted, stuck = 0, 0.0, False, 0
+    max_turn = math.radians(cfg.max_turn_deg)
+    noise = math.radians(cfg.heading_noise_deg)
+    poses, frames = [], []
+    for t in range(cfg.max_frames):
+        pose = world.pose
+        poses.append(pose)
+        frames.append(world.render())
+        if np.hypot(*(goal - pose[:2])) < 0.5 * cfg.spacing:
+            break
+        if t == drift_at:
+            drift_left, drift_angle, drifted = int(rng.integers(3, 7)), rng.choice([-1, 1]) * rng.uniform(0.4, 0.9), True
+        try:
+            wp = expert.waypoints_world(pose, goal, n=1)[0]
+        except PlanningError:
+            break
+        step = wp[:2] - pose[:2]
+        dist = float(np.hypot(*step))
+        direction = math.atan2(step[1], step[0]) if dist > 1e-6 else pose[2]
+        if drift_left > 0:
+            direction += drift_angle
+            dist = cfg.spacing
+            drift_left -= 1
+        target_xy = pose[:2] + dist * np.array([math.cos(direction), math.sin(direction)])
+        new_yaw = pose[2] + float(np.clip(wrap_angle(direction - pose[2]), -max_turn, max_turn))
+        new_yaw += rng.normal(0.0, noise)
+        res = world.move_to((target_xy[0], target_xy[1], new_yaw))
+        if res.collided:
+            drift_left = 0
+            stuck = stuck + 1 if res.distance < 0.05 else 0
+            if stuck >= 3:
+                break
+        else:
+            stuck = 0
+    positions = np.asarray(poses)[:, :2].astype(np.float64)
+    yaws = np.asarray([float(wrap_angle(p[2])) for p in poses], np.float64)
+    return Trajectory(traj_name(scene, index), scene, positions, yaws, np.stack(frames), goal, perturbed, drifted)
+
+
+def write_trajectory(traj: Trajectory, out: Path, *, write_npy: bool = True, jpeg_quality: int = 95) -> None:
+    """Write ``traj`` to ``out/<traj.name>/`` in the GNM layout (see the module docstring)."""
+    d = out / traj.name
+    d.mkdir(parents=True, exist_ok=True)
+    for i, img in enumerate(traj.frames):
+        ok, buf = cv2.imencode(".jpg", cv2.cvtColor(img, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, jpeg_quality])
+        if not ok:
+            raise DatagenError(f"could not encode frame {i} of {traj.name}")
+        (d / f"{i}.jpg").write_bytes(buf.tobytes())
+    with open(d / "traj_data.pkl", "wb") as f:
+        pickle.dump({"position": traj.positions, "yaw": traj.yaws}, f, protocol=4)
+    if write_npy:
+        np.save(d / "frames.npy", np.ascontiguousarray(traj.frames, np.uint8))
+
+
+# per-process cache: one World + Planner per scene
+_WORLDS: dict[tuple[int, int], tuple[World, Planner]] = {}
+
+
+def _world_for(scene: int, image_size: int) -> tuple[World, Planner]:
+    key = (scene, image_size)
+    if key not in _WORLDS:
+        for k in list(_WORLDS):  # keep one world per process
+            _WORLDS.pop(k)[0].close()
+        world = World(scene, image_size=image_size)
+        _WORLDS[key] = (world, Planner(world.grid))
+    return _WORLDS[key]
+
+
+def _job(args: tuple[dict, int, int]) -> dict:
+    cfg_d, scene, index = args
+    cfg = DatagenConfig(**cfg_d)
+    world, planner = _world_for(scene, cfg.image_size)
+    traj = generate_trajectory(world, planner, cfg, scene, index)
+    write_trajectory(traj, Path(cfg.out), write_npy=cfg.write_npy, jpeg_quality=cfg.jpeg_quality)
+    return {"name": traj.name, "scene": scene, "index": index, "frames": len(traj.positions),
+            "length_m": round(path_length(traj.positions), 4), "perturbed_start": traj.perturbed_start,
+            "drift": traj.drift}
+
+
+def generate_dataset(cfg: DatagenConfig, *, progress: bool = True) -> dict:
+    """Generate and write the whole dataset described by ``cfg``; returns the sidecar dict.
+
+    Raises:
+        DatagenError: bad options, or ``cfg.out`` exists and is not empty.
+    """
+    cfg.validate()
+    out = Path(cfg.out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise DatagenError(f"output folder {out} exists and is not empty; choose a new --out")
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(asdict(cfg), s, k) for s in cfg.scenes for k in range(cfg.trajectories)]
+    bar = tqdm(total=len(jobs), desc="datagen", unit="traj", disable=not progress)
+    results = []
+    if cfg.workers == 1:
+        for j in jobs:
+            results.append(_job(j))
+            bar.update(1)
+    else:
+        with ProcessPoolExecutor(max_workers=cfg.workers) as pool:
+            # chunks keep a worker on one scene (one World per process)
+            for r in pool.map(_job, jobs, chunksize=max(1, len(jobs) // (4 * cfg.workers))):
+                results.append(r)
+                bar.update(1)
+    bar.close()
+    results.sort(key=lambda r: r["name"])
+    from .robot import CameraConfig
+
+    meta = {
+        "generator": GENERATOR_VERSION,
+        "metric_waypoint_spacing": cfg.spacing,
+        "image_size": cfg.image_size,
+        "camera": CameraConfig(image_size=cfg.image_size).to_dict(),
+        "scenes": list(cfg.scenes),
+        "trajectories_per_scene": cfg.trajectories,
+        "seed": cfg.seed,
+        "frame": "world: x east, y north, yaw CCW from +x (radians); positions in metres",
+        "layout": "GNM: <traj>/<i>.jpg + <traj>/traj_data.pkl (+ <traj>/frames.npy uint8 (T,S,S,3) RGB)",
+        "options": {k: v for k, v in asdict(cfg).items() if k not in ("out", "workers", "scenes")},
+        "num_frames": int(sum(r["frames"] for r in results)),
+        "trajectories": results,
+    }
+    (out / "dataset.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    return meta
+
+
+def read_gnm_trajectory(folder: str | os.PathLike) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Small GNM reader (for tests and tools): ``(position (T, 2), yaw (T,), [RGB uint8 frames])``.
+
+    ``traj_data.pkl`` is read with a restricted unpickler that only rebuilds numpy arrays and dicts.
+    """
+    folder = Path(folder)
+    data = _SafeUnpickler(open(folder / "traj_data.pkl", "rb")).load()
+    pos, yaw = np.asarray(data["position"]), np.asarray(data["yaw"])
+    frames = []
+    for i in range(len(pos)):
+        img = cv2.imread(str(folder / f"{i}.jpg"), cv2.IMREAD_COLOR)
+        if img is None:
+            raise DatagenError(f"{folder}: frame {i}.jpg is missing or unreadable")
+        frames.append(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
+    return pos, yaw, frames
+
+
+class _SafeUnpickler(pickle.Unpickler):
+    _ALLOWED = {("numpy", "ndarray"), ("numpy", "dtype"), ("numpy.core.multiarray", "_reconstruct"),
+                ("numpy._core.multiarray", "_reconstruct"), ("numpy.core.multiarray", "scalar"),
+                ("numpy._core.multiarray", "scalar")}
+
+    def find_class(self, module, name):
+        if (module, name) in self._ALLOWED:
+            return super().find_class(module, name)
+        raise pickle.UnpicklingError(f"refusing to load {module}.{name}")
