@@ -127,8 +127,9 @@ def save_checkpoint(
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     tensors = {k: v.detach().to("cpu", torch.float32).contiguous() for k, v in state_dict.items()}
-    metadata = {"format": "pt", "pignav_format_version": str(FORMAT_VERSION)}
-    data = save_safetensors_bytes(tensors, metadata=metadata)
+    # One metadata entry only: safetensors writes the metadata map in a random order, so a second
+    # entry would make the bytes (and the sha256) of identical weights differ from save to save.
+    data = save_safetensors_bytes(tensors, metadata={"format": "pt"})
     meta = {
         "format_version": FORMAT_VERSION,
         "config": config.to_dict(),
@@ -215,13 +216,14 @@ def match_state_dict(
     state: dict[str, torch.Tensor],
     *,
     source: str = "checkpoint",
-    resize_pos_embed_to_model: bool = False,
+    resize_pos_embed_to_model: bool = True,
 ) -> dict[str, torch.Tensor]:
     """Check `state` against `model` strictly.
 
-    With `resize_pos_embed_to_model` (loading at another ``image_size`` than the checkpoint's),
-    ``pos_embed`` is resampled to the model's grid first; otherwise a differently shaped
-    ``pos_embed`` is a mismatch like any other tensor.
+    With `resize_pos_embed_to_model` (for loading at another ``image_size`` than the checkpoint's),
+    a ``pos_embed`` of another grid is resampled to the model's grid first; pass ``False`` when the
+    model was built from the checkpoint's own config, so that a differently shaped ``pos_embed`` is
+    a mismatch like any other tensor (`Policy.from_pretrained` and ``pignav info`` do).
 
     Raises `StateDictMismatchError` naming every missing, unexpected or mis-shaped tensor.
     """

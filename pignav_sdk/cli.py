@@ -14,7 +14,7 @@ from .modeling.pignav import PigNavModel
 def cmd_info(args: argparse.Namespace) -> int:
     ckpt = load_checkpoint(args.checkpoint)  # verifies the sha256 and the safetensors header
     model = PigNavModel(ckpt.config)
-    match_state_dict(model, ckpt.state_dict, source=str(ckpt.path))
+    match_state_dict(model, ckpt.state_dict, source=str(ckpt.path), resize_pos_embed_to_model=False)
     c = ckpt.config
     if args.json:
         info = {

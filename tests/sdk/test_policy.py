@@ -1,3 +1,4 @@
+import json
 import math
 import threading
 
@@ -155,8 +156,9 @@ def test_save_pretrained_writes_provenance(tmp_path, tiny_config):
     loaded = Policy.from_pretrained(tmp_path / "a")
     assert loaded.provenance["init"] == "random" and loaded.provenance["seed"] == 3
     assert loaded.provenance["trained_on"] == "nothing"
-    loaded.save_pretrained(tmp_path / "b")  # path / sha256 of the source are not copied
-    assert "path" not in Policy.from_pretrained(tmp_path / "b").provenance.get("trained_on", "")
+    loaded.save_pretrained(tmp_path / "b")  # the source's path / sha256 are not copied into the new file
+    written = json.loads((tmp_path / "b" / "config.json").read_text())["provenance"]
+    assert written == {"init": "random", "seed": 3, "trained_on": "nothing"}
 
 
 def test_from_pretrained_at_another_image_size(tmp_path, policy, random_image):
