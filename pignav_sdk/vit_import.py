@@ -24,7 +24,7 @@ from pathlib import Path
 
 import torch
 
-from .errors import CheckpointFormatError, CheckpointNotFoundError, StateDictMismatchError
+from .errors import CheckpointFormatError, CheckpointNotFoundError, ConfigError, StateDictMismatchError
 from .modeling.pignav import PigNavModel
 from .modeling.vit import resize_pos_embed
 
@@ -96,7 +96,7 @@ def map_vit_state_dict(
     wrong shape (after positional-embedding resampling), naming each one and the likely fix.
     """
     if format not in FORMATS:
-        raise ValueError(f"format must be one of {FORMATS}, got {format!r}")
+        raise ConfigError(f"format must be one of {FORMATS}, got {format!r}")
     state = _unwrap(state)
     fmt = detect_format(state) if format == "auto" else format
     report = ImportReport(fmt)
@@ -131,7 +131,7 @@ def map_vit_state_dict(
         if k in mapped and mapped[k].shape != expected[k].shape
     ]
     if missing or unexpected or mismatched:
-        hints = _hints(mapped, expected, missing, unexpected)
+        hints = _hints(mapped, expected, missing, unexpected, report.dropped)
         raise StateDictMismatchError(
             f"{fmt} ViT weights do not fit the model: missing {missing[:6]}, unexpected {unexpected[:6]}, "
             f"mis-shaped {mismatched[:6]}. Hint: " + "; ".join(hints),
@@ -149,9 +149,15 @@ def _hints(
     expected: dict[str, torch.Tensor],
     missing: list[str],
     unexpected: list[str],
+    dropped: list[str],
 ) -> list[str]:
     """What most likely differs between the weights and the model, and how to fix it."""
     hints = []
+    if "norm.weight" in missing and any(k.startswith("fc_norm.") for k in dropped):
+        hints.append(
+            "these weights come from a global-average-pooling ViT (fc_norm, no final norm); PIG-Nav reads "
+            "the CLS token: use a CLS-token checkpoint (MAE pretrain, timm vit_*_patch16_224, DINOv2)"
+        )
     if any(".ls1." in k or ".ls2." in k for k in missing + unexpected):
         hints.append(
             "LayerScale tensors (ls1/ls2.gamma) differ: set PigNavConfig(layer_scale=1e-5) for DINOv2 "
