@@ -1,0 +1,72 @@
+"""Dataset generation: GNM layout, round trip through a reader, determinism, errors."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pignav_demo.datagen import DatagenConfig, DatagenError, generate_dataset, read_gnm_trajectory
+
+
+def _files(root):
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ds") / "a"
+    meta = generate_dataset(DatagenConfig(scenes=[0], trajectories=3, out=str(out), image_size=48, seed=5, max_length_m=6.0),
+                            progress=False)
+    return out, meta
+
+
+def test_gnm_layout_round_trip(dataset):
+    out, meta = dataset
+    side = json.loads((out / "dataset.json").read_text())
+    assert side["metric_waypoint_spacing"] == 0.25 and side["scenes"] == [0] and side["image_size"] == 48
+    assert side["camera"]["hfov_deg"] == 90.0
+    assert len(side["trajectories"]) == 3
+    for t in side["trajectories"]:
+        pos, yaw, frames = read_gnm_trajectory(out / t["name"])
+        assert pos.shape == (t["frames"], 2) and yaw.shape == (t["frames"],)
+        assert len(frames) == t["frames"] and frames[0].shape == (48, 48, 3)
+        steps = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+        assert np.all(steps <= 0.25 + 1e-6) and np.median(steps) == pytest.approx(0.25, abs=1e-6)
+        raw = np.load(out / t["name"] / "frames.npy")
+        assert raw.shape == (t["frames"], 48, 48, 3) and raw.dtype == np.uint8
+        # the JPEG is the raw frame up to compression
+        assert np.abs(raw[0].astype(int) - frames[0].astype(int)).mean() < 8
+
+
+def test_sdk_reader_accepts_it(dataset):
+    out, _ = dataset
+    pytest.importorskip("pignav_sdk.train")
+    from pignav_sdk.train import load_trajectories
+
+    trajs = load_trajectories(out)
+    assert len(trajs) >= 3
+
+
+def test_deterministic_and_worker_independent(dataset, tmp_path):
+    out, _ = dataset
+    again = tmp_path / "b"
+    generate_dataset(DatagenConfig(scenes=[0], trajectories=3, out=str(again), image_size=48, seed=5, workers=2,
+                                   max_length_m=6.0),
+                     progress=False)
+    assert _files(out) == _files(again)
+
+
+def test_refuses_non_empty_out(dataset):
+    out, _ = dataset
+    with pytest.raises(DatagenError, match="not empty"):
+        generate_dataset(DatagenConfig(scenes=[0], trajectories=1, out=str(out)), progress=False)
+
+
+def test_cli_error_is_one_line(dataset):
+    out, _ = dataset
+    r = subprocess.run([sys.executable, "-m", "pignav_demo.cli", "datagen", "--scene", "0", "--trajectories", "1",
+                        "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 2
+    err = [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")]
+    assert len(err) == 1 and "not empty" in err[0]
