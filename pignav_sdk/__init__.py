@@ -17,9 +17,11 @@ from .errors import (
     InvalidInputError,
     PigNavError,
     StateDictMismatchError,
+    TopoMapError,
 )
 from .modeling import PigNavModel
 from .policy import Policy, StepOutput
+from .topomap import Edge, Node, TopoMap, TopoMapBuildConfig
 from .vit_import import ImportReport, load_vit_weights
 
 __version__ = "0.1.0"
@@ -44,4 +46,9 @@ __all__ = [
     "CheckpointFormatError",
     "CheckpointIntegrityError",
     "StateDictMismatchError",
+    "TopoMap",
+    "TopoMapBuildConfig",
+    "Node",
+    "Edge",
+    "TopoMapError",
 ]

@@ -46,3 +46,7 @@ class StateDictMismatchError(CheckpointError):
         self.missing = missing or []
         self.unexpected = unexpected or []
         self.mismatched = mismatched or []
+
+
+class TopoMapError(PigNavError):
+    """A topological map cannot be built, read, saved or planned on (e.g. no path joins two nodes)."""
