@@ -81,6 +81,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _user_errors() -> tuple[type[BaseException], ...]:
+    errs: tuple[type[BaseException], ...] = (ValueError, FileNotFoundError, FileExistsError, LookupError)
+    try:
+        from pignav_sdk.errors import PigNavError
+
+        errs += (PigNavError,)
+    except ImportError:
+        pass
+    return errs
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``pignav-demo`` console script."""
     parser = build_parser()
@@ -91,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
-    except (ValueError, FileNotFoundError, FileExistsError, LookupError) as exc:
+    except _user_errors() as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"pignav-demo {args.command}: error: {msg}", file=sys.stderr)
         return 2

@@ -161,7 +161,8 @@ def generate_trajectory(world: World, planner: Planner, cfg: DatagenConfig, scen
         if np.hypot(*(goal - pose[:2])) < 0.5 * cfg.spacing:
             break
         if t == drift_at:
-            drift_left, drift_angle, drifted = int(rng.integers(3, 7)), rng.choice([-1, 1]) * rng.uniform(0.4, 0.9), True
+            drift_left, drifted = int(rng.integers(3, 7)), True
+            drift_angle = rng.choice([-1, 1]) * rng.uniform(0.4, 0.9)
         try:
             wp = expert.waypoints_world(pose, goal, n=1)[0]
         except PlanningError:

@@ -16,8 +16,8 @@ def _files(root):
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory):
     out = tmp_path_factory.mktemp("ds") / "a"
-    meta = generate_dataset(DatagenConfig(scenes=[0], trajectories=3, out=str(out), image_size=48, seed=5, max_length_m=6.0),
-                            progress=False)
+    cfg = DatagenConfig(scenes=[0], trajectories=3, out=str(out), image_size=48, seed=5, max_length_m=6.0)
+    meta = generate_dataset(cfg, progress=False)
     return out, meta
 
 
