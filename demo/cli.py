@@ -69,7 +69,51 @@ def _cmd_eval(args) -> int:
     return run_eval_cli(args)
 
 
-SUBCOMMANDS = {"datagen": (_add_datagen, _cmd_datagen), "eval": (_add_eval, _cmd_eval)}
+def _add_serve(sub) -> None:
+    p = sub.add_parser("serve", help="the web demo: click on the floor, watch the robot drive there",
+                       description="Serve the interactive web demo (viser): the apartment in 3D, click on the floor "
+                                   "to set an image goal, the policy drives the robot there.")
+    p.add_argument("--model", default=None, metavar="NAME_OR_DIR",
+                   help="bundled checkpoint name, checkpoint directory, 'oracle' (A* expert) or 'random' "
+                        "(default: pignav-sim-apt0, else the first bundled checkpoint, else oracle)")
+    p.add_argument("--scene", type=int, default=0, metavar="SEED", help="apartment seed (default 0)")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to bind (default 127.0.0.1, this machine only; 0.0.0.0 exposes the demo)")
+    p.add_argument("--port", type=int, default=8080, help="port (default 8080; the next free one if busy)")
+    p.add_argument("--image-size", type=int, default=None, metavar="PX",
+                   help="camera resolution (default: the model's input size, 96 for oracle/random)")
+    p.add_argument("--stats", action="store_true", help="print the policy and pose-update rates every 5 s")
+
+
+def _cmd_serve(args) -> int:
+    from .serve import run
+
+    return run(args)
+
+
+def _add_record(sub) -> None:
+    p = sub.add_parser("record", help="run one episode headless and write a self-contained HTML replay (meshcat)",
+                       description="Run one episode headless and write a self-contained HTML replay (meshcat's "
+                                   "static export) that opens in a browser without a server.")
+    p.add_argument("--model", default=None, metavar="NAME_OR_DIR",
+                   help="as for serve (default: pignav-sim-apt0, else the first bundled checkpoint, else oracle)")
+    p.add_argument("--scene", type=int, default=0, metavar="SEED", help="apartment seed (default 0)")
+    p.add_argument("--level", default="medium", choices=["easy", "medium", "hard"],
+                   help="difficulty of the benchmark episode to replay (default medium)")
+    p.add_argument("--episode", type=int, default=0, metavar="I", help="which episode of that level (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="episode-sampling seed, as for eval (default 0)")
+    p.add_argument("--max-steps", type=int, default=100, metavar="N", help="policy steps (default 100)")
+    p.add_argument("--out", required=True, metavar="FILE.html", help="where to write the replay")
+
+
+def _cmd_record(args) -> int:
+    from .record import run
+
+    return run(args)
+
+
+SUBCOMMANDS = {"datagen": (_add_datagen, _cmd_datagen), "eval": (_add_eval, _cmd_eval),
+               "serve": (_add_serve, _cmd_serve), "record": (_add_record, _cmd_record)}
 
 
 def build_parser() -> argparse.ArgumentParser:
