@@ -32,7 +32,7 @@ FORMATS = ("auto", "mae", "timm", "dinov2")
 #: Tensors of MAE's decoder, DINOv2's mask / register tokens and timm's classifier: not part of the encoder.
 _DROP_PREFIXES = (
     "decoder", "mask_token", "register_tokens", "reg_token", "dist_token",
-    "head.", "head_", "fc_norm.", "pre_logits.",
+    "head.", "head_", "fc_norm.", "pre_logits.", "dino_head.", "ibot_head.",
 )  # fmt: skip
 _CHUNKED = re.compile(r"^blocks\.(\d+)\.(\d+)\.(.*)$")
 

@@ -14,6 +14,7 @@ import torch
 from torch import nn
 
 from ..config import PigNavConfig
+from ..errors import InvalidInputError
 from .heads import DistanceHead, PoseHead, PoseSequenceHead
 from .vit import Block, PatchEmbed
 
@@ -95,6 +96,15 @@ class PigNavModel(nn.Module):
         return {name: head(feature) for name, head in self.heads.items()}
 
     def forward(self, obs: torch.Tensor, goal: torch.Tensor) -> dict[str, torch.Tensor]:
+        S = self.config.image_size
+        for name, x in (("obs", obs), ("goal", goal)):
+            if x.ndim != 4 or tuple(x.shape[1:]) != (3, S, S):
+                raise InvalidInputError(
+                    f"{name}: PigNavModel takes preprocessed (B, 3, {S}, {S}) tensors, got {tuple(x.shape)}; "
+                    "use pignav_sdk.preprocess.preprocess_images or Policy.step for raw images"
+                )
+        if obs.shape[0] != goal.shape[0]:
+            raise InvalidInputError(f"obs and goal batch sizes differ: {obs.shape[0]} vs {goal.shape[0]}")
         if self.config.fusion == "early":
             feature = self.forward_early(obs, goal)
         else:

@@ -169,3 +169,17 @@ def test_encoder_state_keys_exclude_heads_and_type_embedding(tiny_config):
     keys = PigNavModel(tiny_config()).encoder_state_keys()
     assert "pos_embed" in keys and "blocks.1.mlp.fc2.weight" in keys and "norm.weight" in keys
     assert not any(k.startswith(("heads.", "type_embed")) for k in keys)
+
+
+def test_model_refuses_unpreprocessed_tensors(tiny_config):
+    from pignav_sdk import InvalidInputError
+
+    model = PigNavModel(tiny_config())
+    good = torch.zeros(2, 3, 32, 32)
+    expected = r"goal: PigNavModel takes preprocessed \(B, 3, 32, 32\).*\(2, 3, 64, 64\)"
+    with pytest.raises(InvalidInputError, match=expected):
+        model(good, torch.zeros(2, 3, 64, 64))
+    with pytest.raises(InvalidInputError, match=r"obs:.*\(32, 32, 3\)"):
+        model(torch.zeros(32, 32, 3), good)
+    with pytest.raises(InvalidInputError, match="batch sizes differ: 2 vs 1"):
+        model(good, good[:1])

@@ -227,3 +227,16 @@ def test_map_vit_state_dict_returns_only_encoder_tensors(tiny_config):
 def test_missing_file(tmp_path, tiny_config):
     with pytest.raises(FileNotFoundError, match="no ViT weights file"):
         load_vit_weights(_model(tiny_config), tmp_path / "nope.pth")
+
+
+def test_dinov2_training_checkpoint_teacher_backbone(tiny_config):
+    # DINOv2's own training checkpoints: {"teacher": {"backbone.<key>": ..., "dino_head.*", "ibot_head.*"}}
+    sd = dinov2_state_dict()
+    teacher = {f"backbone.{k}": v for k, v in sd.items()}
+    teacher["dino_head.mlp.0.weight"] = torch.zeros(64, 32)
+    teacher["ibot_head.last_layer.weight_g"] = torch.zeros(1, 64)
+    model = _model(tiny_config, patch_size=14, image_size=56, layer_scale=1e-5)
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    report = load_vit_weights(model, {"teacher": teacher, "iteration": 0})
+    assert {"dino_head.mlp.0.weight", "ibot_head.last_layer.weight_g"} <= set(report.dropped)
+    assert_encoder_imported(model, before, sd, resized=True)
