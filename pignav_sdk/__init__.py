@@ -19,7 +19,9 @@ from .errors import (
     StateDictMismatchError,
     TopoMapError,
 )
+from .guard import Guard, GuardConfig, GuardState, RangeScan
 from .modeling import PigNavModel
+from .navigator import NavigatorConfig, NavStepOutput, PlanState, TopoNavigator
 from .policy import Policy, StepOutput
 from .topomap import Edge, Node, TopoMap, TopoMapBuildConfig
 from .vit_import import ImportReport, load_vit_weights
@@ -51,4 +53,12 @@ __all__ = [
     "Node",
     "Edge",
     "TopoMapError",
+    "TopoNavigator",
+    "NavigatorConfig",
+    "NavStepOutput",
+    "PlanState",
+    "Guard",
+    "GuardConfig",
+    "GuardState",
+    "RangeScan",
 ]

@@ -1,0 +1,413 @@
+"""`TopoNavigator`: long-range image-goal navigation over a `TopoMap`, one policy step at a time.
+
+Each step the navigator localises the robot in the graph (scores the observation against the map images
+near its last node, with hysteresis; against all of them when lost), keeps a shortest path (Dijkstra) to
+the node nearest the goal image, and asks the policy to drive toward a subgoal image a few nodes along
+that path -- the goal image itself on the last stretch::
+
+    nav = TopoNavigator(policy, topomap)
+    nav.set_goal(goal_rgb)
+    while True:
+        out = nav.step(camera_rgb)              # a StepOutput (metres, robot frame) + out.state
+        if out.state.reached:
+            break
+        base.send(*controller.command(out))
+
+`step(obs, goal)` also takes the goal image directly (a new goal image triggers `set_goal`), so a
+navigator can stand wherever a loop expects a `Policy`: ``policy.step(obs, goal_image)``.
+
+Everything it decides is in `PlanState` (``out.state`` / ``nav.state``): the node it believes it is at,
+the localisation scores, the path, the subgoal, why it replanned.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError, InvalidInputError, TopoMapError
+from .policy import StepOutput
+from .preprocess import load_images
+from .topomap import TopoMap
+
+
+@dataclass(frozen=True)
+class NavigatorConfig:
+    """How `TopoNavigator` localises and picks subgoals. Distances are metres (the policy's predictions).
+
+    Attributes:
+        window_hops: localisation scores the nodes at most this many edges from the last node.
+        hysteresis: switch to another node only when its predicted distance is this much smaller than
+            the current node's (a standing robot does not flicker between two nodes).
+        lost_distance: when no node in the window is predicted closer than this, the robot is lost:
+            search the whole map and relocalise without hysteresis.
+        lookahead: the subgoal is this many nodes ahead along the path...
+        max_subgoal_distance: ... but at most this far along the path (at least one node ahead).
+        advance_distance: when the robot is predicted this close to the subgoal, take the next node.
+        arrival_distance: arrival needs the predicted distance to the goal image below this...
+        arrival_graph_distance: ... and the current node at most this far from the goal node along the map
+            (so that a look-alike of the goal elsewhere in the building does not count).
+        goal_max_distance: `set_goal` raises `TopoMapError` when no node is predicted closer than this to
+            the goal image (``None``: accept the best node whatever its score).
+        batch_size: images per `step_batch` call.
+    """
+
+    window_hops: int = 3
+    hysteresis: float = 0.3
+    lost_distance: float = 2.5
+    lookahead: int = 2
+    max_subgoal_distance: float = 3.0
+    advance_distance: float = 0.4
+    arrival_distance: float = 0.4
+    arrival_graph_distance: float = 2.0
+    goal_max_distance: float | None = None
+    batch_size: int = 64
+
+    def __post_init__(self) -> None:
+        for name in ("window_hops", "lookahead", "batch_size"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
+        for name in ("lost_distance", "max_subgoal_distance", "arrival_distance"):
+            if not _positive(getattr(self, name)):
+                raise ConfigError(f"{name} must be a number > 0 metres, got {getattr(self, name)!r}")
+        for name in ("hysteresis", "advance_distance", "arrival_graph_distance"):
+            value = getattr(self, name)
+            if not (_positive(value) or value == 0):
+                raise ConfigError(f"{name} must be a number >= 0 metres, got {value!r}")
+        if self.goal_max_distance is not None and not _positive(self.goal_max_distance):
+            raise ConfigError(f"goal_max_distance must be None or a number > 0 metres, got {self.goal_max_distance!r}")
+
+
+def _positive(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+
+
+@dataclass(frozen=True)
+class PlanState:
+    """What the navigator decided at one step (all distances metres, predicted by the policy unless noted).
+
+    Attributes:
+        step: steps since `set_goal` / `reset` (1 for the first).
+        current_node: the map node the robot is localised at.
+        subgoal_node: the node whose image the policy drove toward, or ``None`` when it drove toward the
+            goal image itself (`target` is then ``"goal"``).
+        goal_node: the node nearest the goal image.
+        target: ``"node"`` or ``"goal"``.
+        path: node ids from `current_node` to `goal_node` (the plan still to drive).
+        nodes_left: ``len(path) - 1``.
+        path_length: map distance along `path` (sum of edge weights).
+        reached: the robot is at the goal (predicted distance to the goal image < ``arrival_distance``
+            and the current node within ``arrival_graph_distance`` of the goal node).
+        localisation: ``"window"`` (nodes near the last one) or ``"global"`` (the whole map).
+        scores: predicted distance from the observation to each node scored this step.
+        current_distance: predicted distance to `current_node`.
+        best_node, best_distance: the best-scoring node this step (may differ from `current_node`
+            because of the hysteresis).
+        switched: `current_node` changed this step.
+        goal_distance: predicted distance from the observation to the goal image.
+        replanned: a new path was computed this step; `replan_reason` says why.
+    """
+
+    step: int
+    current_node: int
+    subgoal_node: int | None
+    goal_node: int
+    target: str
+    path: tuple[int, ...]
+    nodes_left: int
+    path_length: float
+    reached: bool
+    localisation: str
+    scores: dict[int, float]
+    current_distance: float
+    best_node: int
+    best_distance: float
+    switched: bool
+    goal_distance: float
+    replanned: bool
+    replan_reason: str | None
+
+
+@dataclass(frozen=True)
+class NavStepOutput(StepOutput):
+    """A `StepOutput` toward the navigator's current target, plus the plan state.
+
+    `waypoints`, `relative_pose` and `global_path` are the policy's predictions toward the target image
+    (the subgoal node's image, or the goal image on the last stretch), robot frame, metres / radians.
+    `distance` is the estimated distance still to drive to the *goal*: the predicted distance to the
+    target plus the map distance from the target node to the goal node plus the goal image's predicted
+    distance from that node (the policy's own prediction when the target is the goal image). So a loop
+    or a `WaypointController(stop_distance=...)` that stops on `distance` stops at the goal, not at a
+    subgoal.
+
+    Attributes:
+        target_distance: the policy's predicted distance to the target image, metres.
+        state: the `PlanState` of this step.
+    """
+
+    target_distance: float = math.nan
+    state: PlanState | None = None
+
+
+def _fingerprint(image: Any) -> bytes:
+    if hasattr(image, "detach"):
+        arr = image.detach().cpu().numpy()
+    else:
+        arr = np.asarray(image)
+    h = hashlib.blake2b(digest_size=16)
+    h.update(f"{arr.shape}{arr.dtype}".encode())
+    h.update(np.ascontiguousarray(arr).tobytes())
+    return h.digest()
+
+
+def _single(image: Any, name: str, color_order: str) -> np.ndarray:
+    arrays, batched = load_images(image, name=name, color_order=color_order)
+    if batched:
+        raise InvalidInputError(f"{name}: expected one image, got a batch of {len(arrays)}")
+    return np.ascontiguousarray(arrays[0])
+
+
+class TopoNavigator:
+    """Navigate to a goal image through a `TopoMap`, with a PIG-Nav policy driving between nodes.
+
+    Args:
+        policy: a `Policy` (or any object with ``step_batch(obs, goals)`` returning a batched `StepOutput`
+            with the distance head).
+        topomap: the map, e.g. `TopoMap.build` of an exploration tour or `TopoMap.load`.
+        config: `NavigatorConfig`.
+
+    Not thread-safe: one navigator per robot, stepped from one thread.
+    """
+
+    def __init__(self, policy: Any, topomap: TopoMap, config: NavigatorConfig | None = None) -> None:
+        if not hasattr(policy, "step_batch"):
+            raise InvalidInputError(f"policy must be a Policy (or have step_batch), got {type(policy).__name__}")
+        if not isinstance(topomap, TopoMap):
+            raise InvalidInputError(f"topomap must be a TopoMap, got {type(topomap).__name__}")
+        self.config = config if config is not None else NavigatorConfig()
+        if not isinstance(self.config, NavigatorConfig):
+            raise ConfigError(f"config must be a NavigatorConfig, got {type(self.config).__name__}")
+        self.policy = policy
+        self.topomap = topomap
+        self.blocked: set[tuple[int, int]] = set()
+        self.reset()
+
+    # -- goal and plan --------------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Start a new episode: forget the goal, the plan and where the robot is (the map stays)."""
+        self.goal_image: np.ndarray | None = None
+        self.goal_node: int | None = None
+        self.goal_scores: np.ndarray | None = None  # (N,) predicted distance from each node to the goal image
+        self.current_node: int | None = None
+        self.plan: list[int] | None = None
+        self.state: PlanState | None = None
+        self._goal_key: bytes | None = None
+        self._to_goal: np.ndarray | None = None  # (N,) map distance to the goal node
+        self._next_hop: np.ndarray | None = None  # (N,) next node toward the goal node
+        self._pending_reason: str | None = None
+        self._steps = 0
+
+    def set_goal(self, goal_image: Any, *, color_order: str = "rgb") -> int:
+        """Localise the goal image in the map and plan to it; returns the goal node.
+
+        Every node is scored against the goal in batches (node image as observation, goal as goal). The
+        robot is localised, and the path computed, at the next `step`.
+        """
+        goal = _single(goal_image, "goal_image", color_order)
+        images = self.topomap.images
+        scores = np.empty(len(images))
+        bs = self.config.batch_size
+        for s in range(0, len(images), bs):
+            chunk = list(images[s : s + bs])
+            scores[s : s + len(chunk)] = self._distances(self.policy.step_batch(chunk, goal), len(chunk))
+        best = int(np.argmin(scores))
+        limit = self.config.goal_max_distance
+        if limit is not None and scores[best] > limit:
+            raise TopoMapError(
+                f"the goal image is not near any map node: the best, node {best}, is predicted {scores[best]:.2f} m "
+                f"away (goal_max_distance={limit} m); extend the map with a tour past the goal, or raise the limit"
+            )
+        self.goal_image, self.goal_scores, self.goal_node = goal, scores, best
+        self._goal_key = _fingerprint(goal_image)
+        self._route()
+        self.plan = None
+        self._pending_reason = "new goal"
+        self._steps = 0
+        return best
+
+    def block_edge(self, a: int, b: int) -> None:
+        """Never plan through the edge a-b again (e.g. a door found closed); replans at the next step."""
+        if self.topomap.edge(a, b) is None:
+            raise InvalidInputError(f"nodes {a} and {b} are not joined by an edge of the map")
+        self.blocked.add((min(a, b), max(a, b)))
+        if self.goal_node is not None:
+            self._route()
+            self._pending_reason = f"edge {min(a, b)}-{max(a, b)} blocked"
+
+    def _route(self) -> None:
+        # The graph is undirected: Dijkstra from the goal gives every node's distance and next hop to it.
+        self._to_goal, self._next_hop = self.topomap.dijkstra(self.goal_node, blocked=self.blocked)
+
+    def path_from(self, node: int) -> list[int]:
+        """Shortest path from `node` to the goal node (just ``[node]`` if the goal cannot be reached)."""
+        if self._next_hop is None:
+            raise TopoMapError("no goal: call set_goal(goal_image) first")
+        path = [node]
+        if not math.isfinite(self._to_goal[node]):
+            return path
+        while path[-1] != self.goal_node:
+            path.append(int(self._next_hop[path[-1]]))
+        return path
+
+    # -- stepping -------------------------------------------------------------------------------
+
+    def step(self, obs: Any, goal: Any = None, *, color_order: str = "rgb") -> NavStepOutput:
+        """Localise, (re)plan, pick the target and predict toward it.
+
+        Args:
+            obs: the current camera frame (any form `Policy.step` accepts).
+            goal: optional goal image; when it differs from the current goal, `set_goal` is called (so a
+                loop written for ``policy.step(obs, goal_image)`` works unchanged).
+            color_order: ``"bgr"`` for OpenCV frames (applies to `obs` and `goal`).
+
+        Returns:
+            `NavStepOutput`: the policy's prediction toward the target, ``distance`` = estimated distance
+            to the goal, ``state`` = the `PlanState`.
+        """
+        if goal is not None and (self._goal_key is None or _fingerprint(goal) != self._goal_key):
+            self.set_goal(goal, color_order=color_order)
+        if self.goal_image is None:
+            raise TopoMapError("no goal: call set_goal(goal_image) first, or pass step(obs, goal_image)")
+        obs = _single(obs, "obs", color_order)
+        cfg, images = self.config, self.topomap.images
+        self._steps += 1
+
+        # Localise: the window around the last node (+ the plan just ahead), then the whole map if lost.
+        previous = self.current_node
+        if previous is None:
+            candidates, mode = list(range(len(images))), "global"
+        else:
+            candidates, mode = self.topomap.within_hops(previous, cfg.window_hops), "window"
+            if self.plan is not None and previous in self.plan:
+                i = self.plan.index(previous)
+                candidates += [n for n in self.plan[i : i + cfg.lookahead + 2] if n not in candidates]
+        scored = self._score(obs, [images[n] for n in candidates] + [self.goal_image])
+        goal_distance = float(scored.distances[-1])
+        scores = {n: float(d) for n, d in zip(candidates, scored.distances[:-1], strict=True)}
+        best = min(scores, key=scores.get)
+        lost_reason = None
+        if mode == "window" and scores[best] > cfg.lost_distance:
+            lost_reason = (f"lost: no node within {cfg.window_hops} hops of node {previous} is predicted closer "
+                           f"than lost_distance={cfg.lost_distance} m (best {scores[best]:.2f} m)")
+            rest = [n for n in range(len(images)) if n not in scores]
+            if rest:
+                more = self._score(obs, [images[n] for n in rest])
+                scores.update({n: float(d) for n, d in zip(rest, more.distances, strict=True)})
+                scored.extend(rest, more)
+            best, mode = min(scores, key=scores.get), "global"
+        if mode == "global" or scores[best] < scores[previous] - cfg.hysteresis:
+            current = best
+        else:
+            current = previous
+        self.current_node = current
+
+        # Plan: keep the path while the robot is on it; replan when off it, lost, or told to.
+        reason = self._pending_reason
+        if reason is None and self.plan is None:
+            reason = "first localisation"
+        if reason is None and current not in self.plan:
+            reason = (f"{lost_reason}; relocalised at node {current}, off the plan" if lost_reason
+                      else f"off the plan: localised at node {current}, which is not on the planned path")
+        if reason is not None:
+            self.plan = self.path_from(current)
+            if len(self.plan) == 1 and current != self.goal_node:
+                reason += f"; the goal node {self.goal_node} cannot be reached in the map: driving to the goal image"
+        self._pending_reason = None
+        path = self.plan[self.plan.index(current) :]
+
+        # Target: a few nodes ahead (not too far), the next one when close, the goal image at the end.
+        j = min(cfg.lookahead, len(path) - 1)
+        while j > 1 and self.topomap.path_length(path[: j + 1]) > cfg.max_subgoal_distance:
+            j -= 1
+        while j < len(path) - 1 and scores.get(path[j], math.inf) < cfg.advance_distance:
+            j += 1
+        if j == len(path) - 1:
+            subgoal, target_key = None, "goal"
+            out = scored.output(len(candidates))
+        else:
+            subgoal, target_key = path[j], "node"
+            out = scored.output_for(candidates, path[j]) or self.policy.step_batch(obs, [images[path[j]]])[0]
+        target_distance = float(out.distance)
+        path_length = float(self._to_goal[current]) if math.isfinite(self._to_goal[current]) else math.inf
+        if subgoal is None:
+            remaining = target_distance
+        else:
+            remaining = target_distance + float(self._to_goal[subgoal]) + float(self.goal_scores[self.goal_node])
+        reached = goal_distance < cfg.arrival_distance and path_length <= cfg.arrival_graph_distance
+
+        self.state = PlanState(
+            step=self._steps, current_node=current, subgoal_node=subgoal, goal_node=self.goal_node,
+            target=target_key, path=tuple(path), nodes_left=len(path) - 1, path_length=path_length,
+            reached=reached, localisation=mode, scores=scores, current_distance=scores[current],
+            best_node=best, best_distance=scores[best], switched=previous is not None and current != previous,
+            goal_distance=goal_distance, replanned=reason is not None, replan_reason=reason,
+        )  # fmt: skip
+        return NavStepOutput(
+            waypoints=out.waypoints, relative_pose=out.relative_pose, distance=remaining,
+            global_path=out.global_path, metric_waypoint_spacing=out.metric_waypoint_spacing, stamp=out.stamp,
+            target_distance=target_distance, state=self.state,
+        )  # fmt: skip
+
+    # -- scoring --------------------------------------------------------------------------------
+
+    def _distances(self, out: StepOutput, n: int) -> np.ndarray:
+        if out.distance is None:
+            raise TopoMapError("the policy has no distance head; TopoNavigator localises with it: use a checkpoint "
+                               "with the distance head on")
+        d = np.asarray(out.distance, dtype=np.float64).reshape(-1)
+        if d.shape != (n,):
+            raise TopoMapError(f"policy.step_batch returned {d.shape[0]} distances for {n} goals")
+        return d
+
+    def _score(self, obs: np.ndarray, goals: list[np.ndarray]) -> _Scored:
+        scored = _Scored(self.config.batch_size)
+        for s in range(0, len(goals), self.config.batch_size):
+            chunk = goals[s : s + self.config.batch_size]
+            out = self.policy.step_batch(obs, chunk)
+            scored.add(out, self._distances(out, len(chunk)))
+        return scored
+
+
+class _Scored:
+    """Batched outputs of one observation against a list of goals, kept so the target's output is reused."""
+
+    def __init__(self, batch_size: int) -> None:
+        self.batch_size = batch_size
+        self.outs: list[StepOutput] = []
+        self.distances = np.zeros(0)
+        self.extra: dict[int, tuple[_Scored, int]] = {}
+
+    def add(self, out: StepOutput, distances: np.ndarray) -> None:
+        self.outs.append(out)
+        self.distances = np.concatenate([self.distances, distances])
+
+    def extend(self, nodes: list[int], other: _Scored) -> None:
+        for k, n in enumerate(nodes):
+            self.extra[n] = (other, k)
+
+    def output(self, k: int) -> StepOutput:
+        return self.outs[k // self.batch_size][k % self.batch_size]
+
+    def output_for(self, candidates: list[int], node: int) -> StepOutput | None:
+        if node in candidates:
+            return self.output(candidates.index(node))
+        if node in self.extra:
+            other, k = self.extra[node]
+            return other.output(k)
+        return None

@@ -1,0 +1,198 @@
+"""TopoNavigator: localisation hysteresis, driving a plan to arrival, replanning after a kidnap."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pignav_sdk import (
+    NavigatorConfig,
+    NavStepOutput,
+    Policy,
+    StepOutput,
+    TopoMap,
+    TopoMapError,
+    TopoNavigator,
+    WaypointController,
+)
+from pignav_sdk.topomap import Edge, Node
+
+
+class World:
+    """Places with ground-truth poses; an 'image' of a place is 8 x 8 pixels whose first pixel holds its id."""
+
+    def __init__(self):
+        self.places = []
+
+    def image(self, pose):
+        self.places.append(tuple(float(v) for v in pose))
+        i = len(self.places) - 1
+        img = np.full((8, 8, 3), 127, np.uint8)
+        img[0, 0, 0], img[0, 0, 1] = i % 256, i // 256
+        return img
+
+
+class FakePolicy:
+    """Predicts from the ground truth of a `World`, plus noise: distance, relative pose, straight waypoints."""
+
+    def __init__(self, world, noise=0.04, seed=0):
+        self.world, self.noise, self.rng = world, noise, np.random.default_rng(seed)
+        self.calls = 0
+
+    @staticmethod
+    def ids(images):
+        images = list(images) if isinstance(images, list | tuple) or np.asarray(images).ndim == 4 else [images]
+        return np.array([int(im[0, 0, 0]) + 256 * int(im[0, 0, 1]) for im in images])
+
+    def step_batch(self, obs, goal):
+        self.calls += 1
+        io, ig = np.broadcast_arrays(self.ids(obs), self.ids(goal))
+        places = np.asarray(self.world.places)
+        a, b = places[io], places[ig]
+        d = b[:, :2] - a[:, :2]
+        c, s = np.cos(a[:, 2]), np.sin(a[:, 2])
+        rel = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], b[:, 2] - a[:, 2]], 1)
+        rel[:, :2] += self.rng.normal(0, self.noise, (len(io), 2))
+        dist = np.hypot(rel[:, 0], rel[:, 1]) + np.abs(self.rng.normal(0, self.noise, len(io)))
+        frac = np.minimum(1.0, 0.25 * np.arange(1, 11)[None, :] / np.maximum(dist[:, None], 1e-6))
+        waypoints = np.zeros((len(io), 10, 3))
+        waypoints[..., :2] = rel[:, None, :2] * frac[..., None]
+        f32 = np.float32
+        return StepOutput(waypoints.astype(f32), rel.astype(f32), dist.astype(f32), waypoints.astype(f32), 0.25, 0.0)
+
+
+def chain_map(world, poses, tours=None):
+    """A map built from poses (frames rendered by `world`) with the fake policy."""
+    images = [world.image(p) for p in poses]
+    return TopoMap.build(images, np.asarray(poses), policy=FakePolicy(world), tours=tours)
+
+
+def drive(pose, out, step=0.3):
+    """Move `step` metres toward the first waypoint (robot frame) and face the direction of travel."""
+    x, y = out.waypoints[0, :2]
+    heading = pose[2] + math.atan2(y, x)
+    dist = min(step, math.hypot(x, y) * 4)
+    return (pose[0] + dist * math.cos(heading), pose[1] + dist * math.sin(heading), heading)
+
+
+@pytest.fixture
+def corridor():
+    world = World()
+    poses = [(0.5 * i, 0.0, 0.0) for i in range(20)]
+    return world, chain_map(world, poses)
+
+
+def test_constant_observation_never_switches_node(corridor):
+    world, topomap = corridor
+    goal = world.image((9.5, 0.0, 0.0))
+    obs = world.image((2.25, 0.0, 0.0))  # half-way between nodes 4 and 5: noise alone picks the best
+    nav = TopoNavigator(FakePolicy(world, noise=0.04, seed=1), topomap)
+    nav.set_goal(goal)
+    visited = {nav.step(obs).state.current_node for _ in range(100)}
+    assert len(visited) == 1 and visited <= {4, 5}
+    assert nav.state.switched is False and nav.state.localisation == "window"
+    # Without hysteresis the same observation flickers: the test above has teeth.
+    flicker = TopoNavigator(FakePolicy(world, noise=0.04, seed=1), topomap, NavigatorConfig(hysteresis=0.0))
+    flicker.set_goal(goal)
+    assert len({flicker.step(obs).state.current_node for _ in range(100)}) > 1
+
+
+def test_drives_the_plan_and_declares_arrival(corridor):
+    world, topomap = corridor
+    goal_pose = (9.6, 0.1, 0.0)
+    nav = TopoNavigator(FakePolicy(world), topomap)
+    assert nav.set_goal(world.image(goal_pose)) == 19
+    pose, states = (0.0, 0.0, 0.0), []
+    for _ in range(80):
+        out = nav.step(world.image(pose))
+        states.append(out.state)
+        if out.state.reached:
+            break
+        pose = drive(pose, out)
+    assert states[-1].reached and math.hypot(pose[0] - 9.6, pose[1] - 0.1) < 0.45
+    nodes = [s.current_node for s in states]
+    assert nodes[0] == 0 and nodes == sorted(nodes)  # steady progress, no flicker back
+    assert [s.replan_reason for s in states if s.replanned] == ["new goal"]
+    assert states[0].path == tuple(range(20)) and states[0].subgoal_node == 2 and states[0].target == "node"
+    assert states[-1].target == "goal" and states[-1].subgoal_node is None
+    assert all(s.subgoal_node is None or s.subgoal_node > s.current_node for s in states)
+
+
+def test_step_with_goal_image_stands_in_for_a_policy(corridor):
+    world, topomap = corridor
+    goal_a, goal_b = world.image((9.5, 0.0, 0.0)), world.image((1.0, 0.0, 0.0))
+    obs = world.image((0.0, 0.0, 0.0))
+    nav = TopoNavigator(FakePolicy(world), topomap)
+    out = nav.step(obs, goal_a)
+    assert isinstance(out, NavStepOutput) and isinstance(out, StepOutput)
+    assert out.waypoints.shape == (10, 3) and out.state.goal_node == 19
+    assert out.distance == pytest.approx(9.5, abs=0.4)  # to the goal, not to the subgoal
+    assert out.target_distance == pytest.approx(1.0, abs=0.2)  # to the subgoal, two nodes ahead
+    assert nav.step(obs, goal_a.copy()).state.replanned is False  # same goal image: no new goal
+    assert nav.step(obs, goal_b).state.goal_node == 2
+    cmd = WaypointController().command(out)
+    assert cmd.linear > 0 and abs(cmd.angular) < 0.2
+    nav.reset()
+    with pytest.raises(TopoMapError, match="no goal"):
+        nav.step(obs)
+
+
+def test_replans_after_a_kidnap():
+    world = World()
+    along_x = [(0.5 * i, 0.0, 0.0) for i in range(20)]  # tour 0: a corridor along x
+    along_y = [(5.0, 0.5 * i, math.pi / 2) for i in range(11)]  # tour 1: a side corridor from (5, 0)
+    topomap = chain_map(world, along_x + along_y, tours=[0] * 20 + [1] * 11)
+    side_end = len(topomap) - 1
+    nav = TopoNavigator(FakePolicy(world), topomap)
+    nav.set_goal(world.image((9.5, 0.0, 0.0)))
+    pose = (1.0, 0.0, 0.0)
+    for _ in range(3):
+        out = nav.step(world.image(pose))
+    assert out.state.current_node == 2 and side_end not in out.state.path
+    pose = (5.0, 5.0, -math.pi / 2)  # kidnapped to the end of the side corridor, facing back
+    out = nav.step(world.image(pose))
+    s = out.state
+    assert s.replanned and s.localisation == "global" and s.current_node == side_end
+    assert "lost" in s.replan_reason and "off the plan" in s.replan_reason
+    assert s.path[0] == side_end and s.path[-1] == 19
+    assert any(topomap.nodes[n].tour == 0 and topomap.nodes[n].index >= 10 for n in s.path)
+    for _ in range(80):
+        if out.state.reached:
+            break
+        pose = drive(pose, out)
+        out = nav.step(world.image(pose))
+    assert out.state.reached and math.hypot(pose[0] - 9.5, pose[1]) < 0.45
+
+
+def test_blocked_edge_replans_the_other_way():
+    world = World()
+    ring = [(math.cos(a), math.sin(a), a + math.pi / 2) for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]
+    images = [world.image(p) for p in ring]
+    edges = [Edge(min(i, (i + 1) % 12), max(i, (i + 1) % 12), 0.52, "consecutive") for i in range(12)]
+    topomap = TopoMap(images, [Node(i, 0, i, ring[i]) for i in range(12)], edges)
+    nav = TopoNavigator(FakePolicy(world, noise=0.0), topomap)
+    nav.set_goal(images[3])
+    out = nav.step(world.image(ring[0]))
+    assert out.state.path == (0, 1, 2, 3)
+    nav.block_edge(1, 2)
+    out = nav.step(world.image(ring[0]))
+    assert out.state.replan_reason == "edge 1-2 blocked"
+    assert out.state.path == (0, 11, 10, 9, 8, 7, 6, 5, 4, 3)
+
+
+def test_goal_far_from_every_node_is_refused(corridor):
+    world, topomap = corridor
+    nav = TopoNavigator(FakePolicy(world), topomap, NavigatorConfig(goal_max_distance=1.0))
+    with pytest.raises(TopoMapError, match="not near any map node"):
+        nav.set_goal(world.image((5.0, 8.0, 0.0)))
+
+
+def test_real_policy_smoke(tiny_config, random_image):
+    policy = Policy.from_config(tiny_config(), seed=0)
+    images = [random_image(i) for i in range(5)]
+    edges = [Edge(i, i + 1, 0.5, "consecutive") for i in range(4)]
+    topomap = TopoMap(images, [Node(i, 0, i) for i in range(5)], edges)
+    nav = TopoNavigator(policy, topomap)
+    out = nav.step(random_image(10), random_image(11))
+    assert out.waypoints.shape == (10, 3) and np.isfinite(out.distance)
+    assert set(out.state.scores) == set(range(5))
