@@ -297,3 +297,22 @@ def test_bfloat16_close_to_float32(tmp_path, setting, tiny_config, make_lively, 
     _assert_bf16_close(a, b)
     assert not np.array_equal(a.waypoints, b.waypoints)  # bf16 really ran
     _assert_bf16_close(p32.step(obs[0], goals[0]), p16.step(obs[0], goals[0]))
+
+
+def test_the_issue_api_exactly(tmp_path, monkeypatch, random_image):
+    import pignav_sdk
+    from pignav_sdk import PigNavConfig, Policy, StepOutput  # noqa: F401 - the documented imports
+
+    monkeypatch.chdir(tmp_path)
+    policy = Policy.from_config(PigNavConfig(size="tiny", image_size=96), seed=0)
+    policy.save_pretrained("ckpt/")
+    policy = Policy.from_pretrained("ckpt/")
+    obs_rgb, goal_rgb = random_image(0, 480, 640), random_image(1, 480, 640)
+    out: StepOutput = policy.step(obs_rgb, goal_rgb)
+    assert out.waypoints.shape == (10, 3) and out.waypoints.dtype == np.float32
+    assert out.relative_pose.shape == (3,) and isinstance(out.distance, float)
+    assert out.global_path.shape == (10, 3)
+    batch = policy.step_batch(np.stack([obs_rgb, goal_rgb]), np.stack([goal_rgb, obs_rgb]))
+    assert batch.waypoints.shape == (2, 10, 3) and batch.distance.shape == (2,)
+    policy.reset()
+    assert all(hasattr(pignav_sdk, name) for name in pignav_sdk.__all__)
