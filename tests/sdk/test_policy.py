@@ -215,7 +215,10 @@ def test_threads_give_the_same_results_as_a_serial_run(policy, random_image):
     assert not errors
     assert len(results) == 4 * 3 * 4
     for (i, _), out in results.items():
-        assert_outputs_equal(out, serial[i])
+        # Bit-identical on the machines we ran; 1e-5 leaves room for BLAS libraries that pick their
+        # own thread count (and so summation order) when called from several threads.
+        for f in FIELDS:
+            np.testing.assert_allclose(getattr(out, f), getattr(serial[i], f), rtol=0, atol=1e-5, err_msg=f)
     assert policy.num_steps == len(results)
 
 
