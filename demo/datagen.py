@@ -135,7 +135,6 @@ def _sample_task(planner: Planner, rng: np.random.Generator, lo: float, hi: floa
 def generate_trajectory(world: World, planner: Planner, cfg: DatagenConfig, scene: int, index: int) -> Trajectory:
     """Drive one expert trajectory in ``world`` (deterministic for (cfg.seed, scene, index))."""
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, scene, index]))
-    expert = Expert(planner, spacing=cfg.spacing, n_waypoints=1)
     start, goal = _sample_task(planner, rng, cfg.min_length_m, cfg.max_length_m)
     path = planner.shortest_path(start, goal)
     heading = math.atan2(path[1, 1] - path[0, 1], path[1, 0] - path[0, 0]) if len(path) > 1 else 0.0
@@ -150,6 +149,20 @@ def generate_trajectory(world: World, planner: Planner, cfg: DatagenConfig, scen
                 break
     world.set_pose((start[0], start[1], yaw), check=False)
     drift_at = int(rng.integers(3, 30)) if rng.uniform() < cfg.recovery_prob else -1
+    positions, yaws, frames, drifted = drive_expert(world, planner, cfg, rng, goal, drift_at=drift_at)
+    return Trajectory(traj_name(scene, index), scene, positions, yaws, frames, goal, perturbed, drifted)
+
+
+def drive_expert(world: World, planner: Planner, cfg: DatagenConfig, rng: np.random.Generator, goal,
+                 *, drift_at: int = -1) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    """Drive the expert from the world's current pose to ``goal`` (x, y), rendering a frame per step.
+
+    Heading noise, rate-limited turns and an optional drift-and-recover segment starting at frame
+    ``drift_at`` (-1: none) as described in the module docstring. Returns (positions (T, 2) m,
+    yaws (T,) rad, frames (T, S, S, 3) uint8, whether it drifted).
+    """
+    goal = np.asarray(goal, np.float64)[:2]
+    expert = Expert(planner, spacing=cfg.spacing, n_waypoints=1)
     drift_left, drift_angle, drifted, stuck = 0, 0.0, False, 0
     max_turn = math.radians(cfg.max_turn_deg)
     noise = math.radians(cfg.heading_noise_deg)
@@ -187,7 +200,7 @@ def generate_trajectory(world: World, planner: Planner, cfg: DatagenConfig, scen
             stuck = 0
     positions = np.asarray(poses)[:, :2].astype(np.float64)
     yaws = np.asarray([float(wrap_angle(p[2])) for p in poses], np.float64)
-    return Trajectory(traj_name(scene, index), scene, positions, yaws, np.stack(frames), goal, perturbed, drifted)
+    return positions, yaws, np.stack(frames), drifted
 
 
 def write_trajectory(traj: Trajectory, out: Path, *, write_npy: bool = True, jpeg_quality: int = 95) -> None:
