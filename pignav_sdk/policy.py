@@ -16,13 +16,15 @@ from .checkpoint import load_checkpoint, match_state_dict, save_checkpoint
 from .config import PigNavConfig
 from .errors import ConfigError, InvalidInputError
 from .modeling.pignav import PigNavModel
+from .precision import bfloat16_copy, int8_copy, weights_key
 from .preprocess import preprocess_images
 from .units import distance_to_metric, pose4_to_metric
 
-DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16}
+#: Compute dtypes. ``int8`` is dynamic quantization of the Linear layers (CPU only; `pignav_sdk.precision`).
+DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16, "int8": torch.qint8}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # eq=False: comparing numpy fields with == is ambiguous
 class StepOutput:
     """What the policy predicts for one observation (or a batch, with a leading dimension B).
 
@@ -83,7 +85,9 @@ def _device_and_dtype(
             raise ConfigError(f"dtype must be one of {list(DTYPES)}, got {dtype!r}")
         dtype = DTYPES[dtype]
     if dtype not in DTYPES.values():
-        raise ConfigError(f"dtype must be torch.float32 or torch.bfloat16, got {dtype}")
+        raise ConfigError(f"dtype must be torch.float32 or torch.bfloat16 (or torch.qint8 for int8), got {dtype}")
+    if dtype == torch.qint8 and dev.type != "cpu":
+        raise ConfigError(f"dtype='int8' runs on CPU only, got device={device!r}; use dtype='bfloat16' on {dev.type}")
     return dev, dtype
 
 
@@ -99,6 +103,11 @@ class Policy:
     at once and get the same results as serial calls. Do not change the weights (training,
     `load_state_dict`) while other threads step. Throughput is better with one thread calling
     `step_batch` on a batch than with many threads calling `step`.
+
+    Precision (`dtype`): ``"float32"`` (default) runs `model` as it is. ``"bfloat16"`` (autocast; AMX on
+    recent Intel CPUs) and ``"int8"`` (dynamically quantized Linear layers, CPU only) run a copy of
+    `model` made on first use and remade whenever its weights change; `model` itself stays float32.
+    Outputs are float32 in every case. `docs/benchmarks.md` gives the speed and the deviations.
     """
 
     def __init__(
@@ -115,6 +124,7 @@ class Policy:
         self.provenance = dict(provenance or {})
         self.num_steps = 0
         self._lock = threading.Lock()
+        self._fast: tuple[Any, torch.nn.Module] | None = None  # (weights_key, bf16 / int8 copy of model)
 
     # -- construction ---------------------------------------------------------------------------
 
@@ -208,13 +218,28 @@ class Policy:
 
     def predict_normalized(self, obs: torch.Tensor, goal: torch.Tensor) -> dict[str, torch.Tensor]:
         """Preprocessed (B, 3, S, S) tensors -> the model's raw outputs (normalised units, float32)."""
+        model = self._inference_model()
         with torch.inference_mode():
             if self.dtype == torch.bfloat16:
                 with torch.autocast(self.device.type, dtype=torch.bfloat16):
-                    out = self.model(obs, goal)
+                    out = model(obs, goal)
             else:
-                out = self.model(obs, goal)
+                out = model(obs, goal)
             return {k: v.float() for k, v in out.items()}
+
+    def _inference_model(self) -> torch.nn.Module:
+        """`self.model` in float32; otherwise its bf16 / int8 copy, rebuilt when the model's weights change."""
+        if self.dtype == torch.float32:
+            return self.model
+        key = weights_key(self.model)
+        fast = self._fast
+        if fast is None or fast[0] != key:
+            with self._lock:
+                fast = self._fast
+                if fast is None or fast[0] != key:
+                    convert = int8_copy if self.dtype == torch.qint8 else bfloat16_copy
+                    fast = self._fast = (key, convert(self.model))
+        return fast[1]
 
     def step(self, obs: Any, goal: Any, *, color_order: str = "rgb") -> StepOutput:
         """Predict for one observation and one goal image.

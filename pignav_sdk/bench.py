@@ -1,0 +1,484 @@
+"""Latency of the real `Policy.step` path, side by side with this machine's matmul peak and a naive reference.
+
+Everything a result reports is timed in the same run, *interleaved* (round after round, each timed call in
+turn), so that a shared or throttled machine slows all of them alike and the ratios stay meaningful:
+
+* ``step``: `Policy.step` on two uint8 camera frames (480 x 640 by default), preprocessing included;
+  with ``batch > 1`` also ``batch``: one `Policy.step_batch` of one observation against B goal frames
+  (what topological-map localisation does);
+* ``preprocess``: `Policy.preprocess` of the two frames alone, and ``model``: `Policy.predict_normalized`
+  on the preprocessed tensors alone;
+* ``reference``: the same network and weights written the naive way (`NaiveReference`: float32,
+  eager, ``nn.MultiheadAttention``), on the preprocessed tensors;
+* ``peak``: one square 2048 matmul in the run's dtype (``int8``: int8 x int8 -> int32 `torch._int_mm`).
+
+Derived figures (JSON keys): ``steps_per_s`` = 1000 / step p50; ``gflop_per_step`` = the model's analytic
+matmul FLOPs (`PigNavModel.flops_per_step`); ``achieved_gflops`` = gflop_per_step * steps_per_s;
+``peak_gflops`` from the peak's p50; ``achieved_over_peak``; ``speedup_vs_reference`` = reference p50 /
+model p50 (model paths only, preprocessing excluded from both); ``deviation``: how far this dtype's outputs
+are from float32's on the same weights and frames (waypoint and relative-pose positions in cm, yaw in
+degrees, distance in m); ``onnx`` (with ``with_onnx``): onnxruntime's latency on the exported float32 model.
+``machine.loadavg`` is the 1-minute load average before and after the run.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import platform
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+from torch import nn
+
+from .config import SIZE_PRESETS, PigNavConfig
+from .errors import ConfigError
+from .modeling.pignav import GOAL, OBS, PigNavModel
+from .policy import Policy, StepOutput
+
+SIZES = tuple(SIZE_PRESETS)
+BENCH_DTYPES = ("float32", "bfloat16", "int8")
+
+
+# -- the naive reference ----------------------------------------------------------------------------
+
+
+class _NaiveBlock(nn.Module):
+    def __init__(self, block: nn.Module) -> None:
+        super().__init__()
+        C = block.norm1.normalized_shape[0]
+        self.norm1, self.norm2 = copy.deepcopy(block.norm1), copy.deepcopy(block.norm2)
+        self.attn = nn.MultiheadAttention(C, block.attn.num_heads, batch_first=True)
+        with torch.no_grad():
+            self.attn.in_proj_weight.copy_(block.attn.qkv.weight)
+            self.attn.in_proj_bias.copy_(block.attn.qkv.bias)
+            self.attn.out_proj.weight.copy_(block.attn.proj.weight)
+            self.attn.out_proj.bias.copy_(block.attn.proj.bias)
+        self.fc1, self.fc2 = copy.deepcopy(block.mlp.fc1), copy.deepcopy(block.mlp.fc2)
+        self.ls1, self.ls2 = copy.deepcopy(block.ls1), copy.deepcopy(block.ls2)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        h = self.norm1(x)
+        x = x + self.ls1(self.attn(h, h, h)[0])
+        return x + self.ls2(self.fc2(torch.nn.functional.gelu(self.fc1(self.norm2(x)))))
+
+
+class NaiveReference(nn.Module):
+    """The baseline of the speed issue: the same early/late-fusion network and weights as `model`, written the
+    way a first implementation would be (float32, eager, ``nn.MultiheadAttention`` with its defaults).
+
+    forward(obs, goal) takes the same (B, 3, S, S) inputs and returns the same named outputs as `PigNavModel`.
+    """
+
+    def __init__(self, model: PigNavModel) -> None:
+        super().__init__()
+        model = copy.deepcopy(model).float().cpu()
+        self.fusion = model.config.fusion
+        self.patch_embed, self.norm, self.heads = model.patch_embed, model.norm, model.heads
+        self.cls_token, self.pos_embed, self.type_embed = model.cls_token, model.pos_embed, model.type_embed
+        self.blocks = nn.ModuleList(_NaiveBlock(b) for b in model.blocks)
+        self.eval()
+
+    def _embed(self, images: torch.Tensor, image_type: int) -> torch.Tensor:
+        return self.patch_embed(images) + self.pos_embed[:, 1:] + self.type_embed[image_type]
+
+    def _encode(self, tokens: torch.Tensor) -> torch.Tensor:
+        cls = (self.cls_token + self.pos_embed[:, :1]).expand(tokens.shape[0], -1, -1)
+        x = torch.cat([cls, tokens], dim=1)
+        for block in self.blocks:
+            x = block(x)
+        return self.norm(x[:, 0])
+
+    def forward(self, obs: torch.Tensor, goal: torch.Tensor) -> dict[str, torch.Tensor]:
+        if self.fusion == "early":
+            feature = self._encode(torch.cat([self._embed(obs, OBS), self._embed(goal, GOAL)], dim=1))
+        else:
+            B = obs.shape[0]
+            cls_obs, cls_goal = self._encode(torch.cat([self._embed(obs, OBS), self._embed(goal, GOAL)])).split(B)
+            feature = torch.cat([cls_obs, cls_goal, cls_obs - cls_goal], dim=-1)
+        return {name: head(feature) for name, head in self.heads.items()}
+
+
+# -- inputs -------------------------------------------------------------------------------------------
+
+
+def synthetic_frames(n: int, height: int = 480, width: int = 640, seed: int = 0) -> list[np.ndarray]:
+    """`n` smooth random RGB uint8 frames (low-resolution noise, bilinearly enlarged), H x W x 3."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        small = rng.integers(0, 256, (max(height // 16, 2), max(width // 16, 2), 3), dtype=np.uint8)
+        out.append(cv2.resize(small, (width, height), interpolation=cv2.INTER_LINEAR))
+    return out
+
+
+def load_frames(directory: str | os.PathLike, n: int) -> list[np.ndarray]:
+    """Up to `n` RGB frames read from the .jpg / .png files under `directory`, evenly spaced in name order."""
+    files = sorted(p for p in Path(directory).rglob("*") if p.suffix.lower() in (".jpg", ".jpeg", ".png"))
+    if not files:
+        raise ConfigError(f"--frames {directory}: no .jpg or .png files found under it")
+    picks = [files[round(i * (len(files) - 1) / max(n - 1, 1))] for i in range(min(n, len(files)))]
+    return [cv2.cvtColor(cv2.imread(str(f), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB) for f in picks]
+
+
+# -- timing -------------------------------------------------------------------------------------------
+
+
+def summarize(seconds: list[float]) -> dict[str, float]:
+    """Per-call durations (s) -> p50 / p90 / mean in milliseconds and the sample count."""
+    ms = sorted(s * 1000.0 for s in seconds)
+    return {
+        "p50_ms": statistics.median(ms),
+        "p90_ms": ms[min(len(ms) - 1, math.ceil(0.9 * len(ms)) - 1)],
+        "mean_ms": statistics.fmean(ms),
+        "n": len(ms),
+    }
+
+
+def time_interleaved(
+    fns: dict[str, Callable[[], Any]], *, seconds: float = 10.0, rounds: int = 5, warmup: int = 2
+) -> dict[str, dict[str, float]]:
+    """Time each function in turn, round after round, for about `seconds` in total.
+
+    Every function gets about the same wall time per round (at least one call), so that load changes on a
+    shared machine hit all of them alike. Returns `summarize` of each function's per-call times.
+    """
+    cost = {}
+    for name, fn in fns.items():
+        for _ in range(warmup):
+            fn()
+        t = time.perf_counter()
+        fn()
+        cost[name] = max(time.perf_counter() - t, 1e-6)
+    share = seconds / (rounds * len(fns))
+    calls = {name: max(1, round(share / c)) for name, c in cost.items()}
+    samples: dict[str, list[float]] = {name: [] for name in fns}
+    for _ in range(rounds):
+        for name, fn in fns.items():
+            for _ in range(calls[name]):
+                t = time.perf_counter()
+                fn()
+                samples[name].append(time.perf_counter() - t)
+    return {name: summarize(s) for name, s in samples.items()}
+
+
+def matmul_peak_fn(dtype: str, n: int = 2048) -> tuple[Callable[[], Any], float]:
+    """A function doing one n x n matmul in `dtype` (int8: `torch._int_mm`) and its GFLOP (GOP) count."""
+    gen = torch.Generator().manual_seed(0)
+    if dtype == "int8":
+        a = torch.randint(-128, 128, (n, n), dtype=torch.int8, generator=gen)
+        b = torch.randint(-128, 128, (n, n), dtype=torch.int8, generator=gen)
+        fn = lambda: torch._int_mm(a, b)  # noqa: E731
+    else:
+        a = torch.randn(n, n, generator=gen).to(getattr(torch, dtype))
+        b = torch.randn(n, n, generator=gen).to(getattr(torch, dtype))
+        fn = lambda: torch.mm(a, b)  # noqa: E731
+    return fn, 2 * n**3 / 1e9
+
+
+# -- deviation ----------------------------------------------------------------------------------------
+
+
+def _position_cm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(a[..., :2] - b[..., :2], axis=-1) * 100.0
+
+
+def _yaw_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.degrees(np.abs(np.angle(np.exp(1j * (a[..., 2] - b[..., 2])))))
+
+
+def deviation(reference: StepOutput, other: StepOutput) -> dict[str, float]:
+    """How far batched `other` is from batched `reference`: max / mean over all poses and samples.
+
+    Keys: ``waypoints_cm_max``, ``waypoints_cm_mean`` (Euclidean xy error), ``waypoints_yaw_deg_max`` and,
+    when the heads exist, ``relative_pose_cm_max``, ``global_path_cm_max``, ``distance_m_max``, and the
+    reference's own scale ``waypoints_m_mean_abs`` (mean |xy| of the float32 waypoints, metres).
+    """
+    wp = _position_cm(reference.waypoints, other.waypoints)
+    out = {
+        "waypoints_cm_max": float(wp.max()),
+        "waypoints_cm_mean": float(wp.mean()),
+        "waypoints_yaw_deg_max": float(_yaw_deg(reference.waypoints, other.waypoints).max()),
+        "waypoints_m_mean_abs": float(np.linalg.norm(reference.waypoints[..., :2], axis=-1).mean()),
+    }
+    if reference.relative_pose is not None:
+        out["relative_pose_cm_max"] = float(_position_cm(reference.relative_pose, other.relative_pose).max())
+    if reference.global_path is not None:
+        out["global_path_cm_max"] = float(_position_cm(reference.global_path, other.global_path).max())
+    if reference.distance is not None:
+        out["distance_m_max"] = float(np.abs(reference.distance - other.distance).max())
+    return out
+
+
+# -- the benchmark ------------------------------------------------------------------------------------
+
+
+def load_policy(model: str, *, image_size: int | None = None, dtype: str = "float32") -> tuple[Policy, str]:
+    """A size preset (random weights, seed 0) or a bundled name / checkpoint directory -> (policy, weights)."""
+    if model in SIZES:
+        config = PigNavConfig(size=model, image_size=image_size or 224)
+        return Policy.from_config(config, seed=0, dtype=dtype), "random (seed 0)"
+    return Policy.from_pretrained(model, image_size=image_size, dtype=dtype), "checkpoint"
+
+
+def _machine() -> dict[str, Any]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+        flags = Path("/proc/cpuinfo").read_text()
+        amx = "amx_bf16" in flags
+    except OSError:
+        amx = False
+    return {"cpu": cpu, "cores": os.cpu_count(), "amx": amx, "torch": torch.__version__,
+            "threads": torch.get_num_threads(), "loadavg": [_load()]}  # fmt: skip
+
+
+def _load() -> float | None:
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:
+        return None
+
+
+def run_benchmark(
+    model: str = "base",
+    *,
+    image_size: int | None = None,
+    dtype: str = "float32",
+    batch: int = 1,
+    threads: int | None = None,
+    frame_size: tuple[int, int] = (480, 640),
+    seconds: float = 10.0,
+    rounds: int = 5,
+    reference: bool = True,
+    with_onnx: bool = False,
+    frames_dir: str | os.PathLike | None = None,
+    deviation_pairs: int = 8,
+    log: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Benchmark one (model, dtype, batch) on this machine; returns the JSON-able result (see module doc).
+
+    Args:
+        model: ``tiny`` / ``small`` / ``base`` (random weights) or a bundled name / checkpoint directory.
+        image_size: run the model at another input side (pixels).
+        dtype: ``float32``, ``bfloat16`` or ``int8``.
+        batch: B > 1 also times one `step_batch` of one observation against B goals.
+        threads: torch CPU threads (default: torch's choice).
+        frame_size: (H, W) of the synthetic uint8 camera frames.
+        seconds: about how long the interleaved timing runs (warm-up excluded).
+        reference: also time the naive float32 reference (`NaiveReference`).
+        with_onnx: also export to ONNX and time onnxruntime (needs the ``onnx`` extra).
+        frames_dir: real frames (.jpg / .png) for the deviation measurement instead of synthetic ones.
+        deviation_pairs: (obs, goal) pairs the deviation from float32 is measured on.
+        log: progress messages go here (e.g. ``print``).
+    """
+    if dtype not in BENCH_DTYPES:
+        raise ConfigError(f"dtype must be one of {list(BENCH_DTYPES)}, got {dtype!r}")
+    if batch < 1:
+        raise ConfigError(f"batch must be >= 1, got {batch}")
+    say = log or (lambda _msg: None)
+    if threads is not None:
+        torch.set_num_threads(threads)
+    machine = _machine()
+    policy, weights = load_policy(model, image_size=image_size, dtype=dtype)
+    net = policy.model
+    H, W = frame_size
+    obs, goal = synthetic_frames(2, H, W, seed=1)
+    goals = synthetic_frames(batch, H, W, seed=2) if batch > 1 else None
+    t = time.perf_counter()
+    policy.step(obs, goal)  # builds the bf16 / int8 copy
+    setup_ms = (time.perf_counter() - t) * 1000.0
+    obs_t, _ = policy.preprocess(obs)
+    goal_t, _ = policy.preprocess(goal)
+
+    fns: dict[str, Callable[[], Any]] = {
+        "step": lambda: policy.step(obs, goal),
+        "preprocess": lambda: (policy.preprocess(obs), policy.preprocess(goal)),
+        "model": lambda: policy.predict_normalized(obs_t, goal_t),
+    }
+    if goals is not None:
+        fns["batch"] = lambda: policy.step_batch(obs, goals)
+    if reference:
+        naive = NaiveReference(net)
+
+        def run_reference() -> Any:
+            with torch.no_grad():
+                return naive(obs_t, goal_t)
+
+        fns["reference"] = run_reference
+    peak_fn, peak_gflop = matmul_peak_fn(dtype)
+    fns["peak"] = peak_fn
+    onnx_result = None
+    if with_onnx:
+        onnx_result, onnx_fns = _onnx_setup(policy, obs_t, goal_t, obs, goal, threads)
+        fns.update(onnx_fns)
+
+    say(f"timing {', '.join(fns)} for about {seconds:.0f} s ...")
+    timings = time_interleaved(fns, seconds=seconds, rounds=rounds)
+    gflop = net.flops_per_step() / 1e9
+    step_s = timings["step"]["p50_ms"] / 1000.0
+    peak = peak_gflop / (timings["peak"]["p50_ms"] / 1000.0)
+    c = policy.config
+    result: dict[str, Any] = {
+        "model": {"name": model, "weights": weights, "size": c.size, "image_size": c.image_size,
+                  "patch_size": c.patch_size, "width": c.width, "depth": c.depth, "fusion": c.fusion,
+                  "tokens": 1 + 2 * c.num_patches, "params": net.num_parameters()},  # fmt: skip
+        "dtype": dtype,
+        "batch": batch,
+        "frame": [H, W],
+        "setup_ms": setup_ms,
+        "timings": timings,
+        "gflop_per_step": gflop,
+        "steps_per_s": 1.0 / step_s,
+        "achieved_gflops": gflop / step_s,
+        "model_gflops": gflop / (timings["model"]["p50_ms"] / 1000.0),
+        "peak_gflops": peak,
+        "achieved_over_peak": gflop / step_s / peak,
+        "speedup_vs_reference": (timings["reference"]["p50_ms"] / timings["model"]["p50_ms"]) if reference else None,
+    }
+    if goals is not None:
+        result["batch_over_single"] = timings["batch"]["p50_ms"] / timings["step"]["p50_ms"]
+        result["batch_goals_per_s"] = batch / (timings["batch"]["p50_ms"] / 1000.0)
+    if onnx_result is not None:
+        onnx_result["speedup_vs_reference"] = (
+            timings["reference"]["p50_ms"] / timings["onnx_model"]["p50_ms"] if reference else None
+        )
+        result["onnx"] = onnx_result
+    result["deviation"] = None
+    if dtype != "float32":
+        say(f"deviation of {dtype} from float32 on {deviation_pairs} frame pairs ...")
+        result["deviation"] = _deviation_vs_float32(policy, deviation_pairs, frames_dir, (H, W))
+    result["deviation_frames"] = str(frames_dir) if frames_dir else "synthetic"
+    machine["loadavg"].append(_load())
+    result["machine"] = machine
+    return result
+
+
+def _deviation_vs_float32(
+    policy: Policy, pairs: int, frames_dir: str | os.PathLike | None, frame_size: tuple[int, int]
+) -> dict[str, float]:
+    frames = load_frames(frames_dir, 2 * pairs) if frames_dir else synthetic_frames(2 * pairs, *frame_size, seed=3)
+    obs, goals = frames[: len(frames) // 2], frames[len(frames) // 2 :]
+    n = min(len(obs), len(goals))
+    fp32 = Policy(policy.model, dtype="float32")
+    return deviation(fp32.step_batch(obs[:n], goals[:n]), policy.step_batch(obs[:n], goals[:n]))
+
+
+def _onnx_setup(
+    policy: Policy, obs_t: torch.Tensor, goal_t: torch.Tensor, obs: np.ndarray, goal: np.ndarray, threads: int | None
+) -> tuple[dict[str, Any], dict[str, Callable[[], Any]]]:
+    from .export import export_onnx, onnx_session
+
+    directory = tempfile.mkdtemp(prefix="pignav-bench-onnx-")
+    path = Path(directory) / "model.onnx"
+    report = export_onnx(policy, path)
+    session = onnx_session(path, threads=threads)
+    feeds = {"obs": obs_t.numpy(), "goal": goal_t.numpy()}
+
+    def onnx_step() -> Any:
+        o, _ = policy.preprocess(obs)
+        g, _ = policy.preprocess(goal)
+        return session.run(None, {"obs": o.numpy(), "goal": g.numpy()})
+
+    info = {"max_abs_diff": report.max_abs_diff, "onnxruntime": report.onnxruntime_version, "path": str(path)}
+    return info, {"onnx_model": lambda: session.run(None, feeds), "onnx_step": onnx_step}
+
+
+# -- reporting ----------------------------------------------------------------------------------------
+
+
+def format_result(r: dict[str, Any]) -> str:
+    """A human-readable summary of one `run_benchmark` result."""
+    t, m = r["timings"], r["model"]
+    lines = [
+        f"model      {m['name']} ({m['weights']}): {m['size']} {m['image_size']} px / patch {m['patch_size']}, "
+        f"{m['tokens']} tokens, {m['params'] / 1e6:.2f} M params, {r['gflop_per_step']:.2f} GFLOP/step",
+        f"machine    {r['machine']['cpu']}, {r['machine']['threads']} threads, torch {r['machine']['torch']}, "
+        f"load {r['machine']['loadavg'][0]} -> {r['machine']['loadavg'][-1]}",
+        f"dtype      {r['dtype']}   frames {r['frame'][0]}x{r['frame'][1]} uint8   first call {r['setup_ms']:.0f} ms",
+    ]
+
+    def row(label: str, key: str) -> str:
+        s = t[key]
+        return f"{label:<11}p50 {s['p50_ms']:9.3f} ms   p90 {s['p90_ms']:9.3f} ms   (n={s['n']})"
+
+    lines.append(row("step", "step"))
+    lines.append(row("preprocess", "preprocess"))
+    lines.append(row("model", "model"))
+    if "batch" in t:
+        lines.append(row(f"batch {r['batch']}", "batch") + f"   = {r['batch_over_single']:.1f}x one step")
+    if "reference" in t:
+        lines.append(row("reference", "reference") + "   (naive float32 eager)")
+    if "onnx_model" in t:
+        lines.append(row("onnx model", "onnx_model") + f"   max |diff| {r['onnx']['max_abs_diff']:.2e}")
+        lines.append(row("onnx step", "onnx_step"))
+    lines.append(
+        f"throughput {r['steps_per_s']:.1f} steps/s, {r['achieved_gflops']:.0f} GFLOP/s achieved "
+        f"(model alone {r['model_gflops']:.0f}); {r['dtype']} 2048-matmul peak {r['peak_gflops']:.0f} GFLOP/s "
+        f"-> {100 * r['achieved_over_peak']:.0f}% of peak"
+    )
+    if r["speedup_vs_reference"] is not None:
+        lines.append(f"speed-up   {r['speedup_vs_reference']:.2f}x vs the naive float32 reference (model paths)")
+    d = r.get("deviation")
+    if d:
+        extra = f", distance {d['distance_m_max']:.4f} m" if "distance_m_max" in d else ""
+        lines.append(
+            f"deviation  vs float32 ({r['deviation_frames']} frames): waypoints max {d['waypoints_cm_max']:.3f} cm "
+            f"(mean {d['waypoints_cm_mean']:.3f} cm, yaw {d['waypoints_yaw_deg_max']:.3f} deg){extra}; "
+            f"float32 waypoints |xy| mean {d['waypoints_m_mean_abs']:.3f} m"
+        )
+    return "\n".join(lines)
+
+
+def markdown_table(results: list[dict[str, Any]]) -> str:
+    """Several results -> one Markdown table (the one in docs/benchmarks.md)."""
+    head = (
+        "| model | weights | dtype | B | load | step p50 / p90 ms | preprocess ms | model ms | steps/s "
+        "| GFLOP/step | GFLOP/s | peak GFLOP/s | of peak | reference ms | speed-up "
+        "| waypoint dev. max cm | distance dev. max m |"
+    )
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for r in results:
+        t, m, d = r["timings"], r["model"], r.get("deviation") or {}
+        load = r["machine"]["loadavg"]
+        name = f"{m['name']} {m['image_size']}px"
+        ref = f"{t['reference']['p50_ms']:.1f}" if "reference" in t else "-"
+        speed = f"{r['speedup_vs_reference']:.2f}x" if r.get("speedup_vs_reference") else "-"
+        wp = f"{d['waypoints_cm_max']:.3f}" if "waypoints_cm_max" in d else "-"
+        dist = f"{d['distance_m_max']:.4f}" if "distance_m_max" in d else "-"
+        lines.append(
+            f"| {name} | {r['model']['weights']} | {r['dtype']} | 1 | {load[0]}-{load[-1]} "
+            f"| {t['step']['p50_ms']:.2f} / {t['step']['p90_ms']:.2f} | {t['preprocess']['p50_ms']:.2f} "
+            f"| {t['model']['p50_ms']:.2f} | {r['steps_per_s']:.1f} | {r['gflop_per_step']:.2f} "
+            f"| {r['achieved_gflops']:.0f} | {r['peak_gflops']:.0f} | {100 * r['achieved_over_peak']:.0f}% "
+            f"| {ref} | {speed} | {wp} | {dist} |"
+        )
+        if "batch" in t:
+            lines.append(
+                f"| {name} | {r['model']['weights']} | {r['dtype']} | {r['batch']} (1 obs) | {load[0]}-{load[-1]} "
+                f"| {t['batch']['p50_ms']:.2f} / {t['batch']['p90_ms']:.2f} | - | - "
+                f"| {r['batch_goals_per_s']:.0f} goals/s | - | - | - | - | - "
+                f"| {r['batch_over_single']:.1f}x one step | - | - |"
+            )
+        if "onnx_model" in t:
+            o = r["onnx"]
+            sp = f"{o['speedup_vs_reference']:.2f}x" if o.get("speedup_vs_reference") else "-"
+            lines.append(
+                f"| {name} | {r['model']['weights']} | onnxruntime float32 | 1 | {load[0]}-{load[-1]} "
+                f"| {t['onnx_step']['p50_ms']:.2f} / {t['onnx_step']['p90_ms']:.2f} | - "
+                f"| {t['onnx_model']['p50_ms']:.2f} | {1000 / t['onnx_step']['p50_ms']:.1f} "
+                f"| {r['gflop_per_step']:.2f} | {r['gflop_per_step'] / t['onnx_step']['p50_ms'] * 1000:.0f} | - | - "
+                f"| {ref} | {sp} | max abs diff {o['max_abs_diff']:.1e} (normalised) | - |"
+            )
+    return "\n".join(lines)
