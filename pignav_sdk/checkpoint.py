@@ -72,6 +72,10 @@ def list_bundled() -> list[str]:
 def resolve(name_or_path: str | os.PathLike) -> Path:
     """A checkpoint directory, or the name of a bundled checkpoint -> its directory."""
     text = os.fspath(name_or_path)
+    if not text.strip():
+        raise CheckpointNotFoundError(
+            f"empty checkpoint name; pass a directory written by save_pretrained or one of {list_bundled()}"
+        )
     path = Path(text).expanduser()
     if path.is_file():
         if path.suffix.lower() in PICKLE_SUFFIXES:

@@ -266,3 +266,8 @@ def test_vit_import_reads_pth_with_weights_only(tmp_path, tiny_config):
     with pytest.raises(CheckpointFormatError, match=r"torch.load\(weights_only=True\)"):
         load_vit_weights(PigNavModel(tiny_config()), evil)
     assert not marker.exists()
+
+
+def test_empty_name():
+    with pytest.raises(CheckpointNotFoundError, match="empty checkpoint name"):
+        Policy.from_pretrained("")
