@@ -266,6 +266,16 @@ class GuardState:
     recoveries: int = 0
     stuck: bool = False
 
+    @property
+    def linear_scale(self) -> float | None:
+        """command_out.linear / command_in.linear outside recoveries (1 drive, `slowdown_ratio` slow, 0 stop);
+        None during a recovery or after giving up. For loops that move by a step length instead of a velocity."""
+        if self.mode not in ("drive", "slow", "stop"):
+            return None
+        if self.command_in.linear == 0:
+            return 1.0
+        return self.command_out.linear / self.command_in.linear
+
 
 @dataclass
 class _Sample:

@@ -75,8 +75,10 @@ def test_scan_zones_forward_and_reverse():
     guard = Guard(GuardConfig())
     assert guard.filter(cmd(0.3), scan=wall_scan(front=0.4), now=0).linear == 0.0
     assert guard.state.mode == "stop" and guard.state.obstacle_distance == pytest.approx(0.1)
+    assert guard.state.linear_scale == 0.0
     slow = guard.filter(cmd(0.3, -0.2), scan=wall_scan(front=0.7), now=0.1)
     assert guard.state.mode == "slow" and slow.linear == pytest.approx(0.09) and slow.angular == -0.2
+    assert guard.state.linear_scale == pytest.approx(0.3)
     assert guard.filter(cmd(0.3), scan=wall_scan(front=1.2), now=0.2).linear == 0.3
     assert guard.state.mode == "drive"
     # Reversing looks behind: the wall in front does not matter, one behind does.
@@ -133,6 +135,26 @@ def test_stuck_robot_backs_up_rotates_and_hands_back():
     states = [m for m in modes if m != "drive"]
     assert states == ["backup"] * states.count("backup") + ["rotate"] * states.count("rotate")  # one recovery
     assert guard.recoveries == 1
+
+
+def test_stopped_at_a_wall_recovers_turning_toward_the_open_side():
+    guard = Guard(GuardConfig())
+    # A wall ahead and, closer, one on the right: after stopping, the robot backs up and turns left.
+    angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)
+    ranges = np.full(360, np.inf)
+    ahead, right = np.abs(angles) < 0.6, (angles < -0.6) & (angles > -2.0)
+    ranges[ahead] = 0.42 / np.cos(angles[ahead])
+    ranges[right] = 0.5 / np.abs(np.sin(angles[right]))
+    scan = RangeScan(angles=angles, ranges=ranges)
+    pose, modes = np.zeros(3), []
+    for k in range(120):
+        out = guard.filter(cmd(0.3), scan=scan, pose=pose, now=k * DT)
+        modes.append(guard.state.mode)
+        pose[2] += out.angular * DT
+        pose[:2] += out.linear * DT * np.array([math.cos(pose[2]), math.sin(pose[2])])
+    assert modes[0] == "stop" and "backup" in modes and "rotate" in modes
+    assert pose[2] == pytest.approx(GuardConfig().rotate_angle, abs=0.07)  # turned left, away from the wall
+    assert guard.state.linear_scale is not None  # handed back to the policy (and the zones) afterwards
 
 
 def test_recovery_from_a_progress_signal_runs_on_time():

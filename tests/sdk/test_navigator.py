@@ -180,6 +180,19 @@ def test_blocked_edge_replans_the_other_way():
     assert out.state.path == (0, 11, 10, 9, 8, 7, 6, 5, 4, 3)
 
 
+def test_unreachable_goal_node_drives_to_the_goal_image_and_says_so():
+    world = World()
+    poses = [(0.5 * i, 0.0, 0.0) for i in range(4)] + [(0.5 * i, 6.0, 0.0) for i in range(4)]
+    images = [world.image(p) for p in poses]
+    edges = [Edge(i, i + 1, 0.5, "consecutive") for i in (0, 1, 2, 4, 5, 6)]  # two separate corridors
+    topomap = TopoMap(images, [Node(i, i // 4, i % 4, poses[i]) for i in range(8)], edges)
+    nav = TopoNavigator(FakePolicy(world, noise=0.0), topomap)
+    nav.set_goal(images[7])
+    s = nav.step(world.image((0.0, 0.0, 0.0))).state
+    assert s.current_node == 0 and s.goal_node == 7 and s.target == "goal" and s.path == (0,)
+    assert "cannot be reached" in s.replan_reason and math.isinf(s.path_length) and not s.reached
+
+
 def test_goal_far_from_every_node_is_refused(corridor):
     world, topomap = corridor
     nav = TopoNavigator(FakePolicy(world), topomap, NavigatorConfig(goal_max_distance=1.0))
