@@ -73,8 +73,9 @@ class RangeScan:
                 f"{ranges.shape[0]} ranges"
             )
         if not (_number(self.range_min) and self.range_min >= 0) or not self.range_max > self.range_min:
-            raise InvalidInputError(f"RangeScan: need 0 <= range_min < range_max, got {self.range_min}, "
-                                    f"{self.range_max}")
+            raise InvalidInputError(
+                f"RangeScan: need 0 <= range_min < range_max, got {self.range_min}, {self.range_max}"
+            )
         object.__setattr__(self, "angles", angles)
         object.__setattr__(self, "ranges", ranges)
 
@@ -146,8 +147,19 @@ class GuardConfig:
     max_recoveries: int = 3
 
     def __post_init__(self) -> None:
-        positive = ("front", "rear", "half_width", "stop_margin", "slowdown_margin", "depth_max", "stuck_time",
-                    "min_progress", "backup_speed", "rotate_speed", "rotate_angle")
+        positive = (
+            "front",
+            "rear",
+            "half_width",
+            "stop_margin",
+            "slowdown_margin",
+            "depth_max",
+            "stuck_time",
+            "min_progress",
+            "backup_speed",
+            "rotate_speed",
+            "rotate_angle",
+        )
         non_negative = ("side_margin", "depth_min", "min_command_linear", "min_command_angular", "backup_distance")
         for name in positive:
             if not (_number(getattr(self, name)) and getattr(self, name) > 0):
@@ -159,13 +171,17 @@ class GuardConfig:
             if not _number(getattr(self, name)):
                 raise ConfigError(f"{name} must be a finite number (metres), got {getattr(self, name)!r}")
         if self.slowdown_margin < self.stop_margin:
-            raise ConfigError(f"slowdown_margin ({self.slowdown_margin} m) must be >= stop_margin "
-                              f"({self.stop_margin} m): the slow-down zone contains the stop zone")
+            raise ConfigError(
+                f"slowdown_margin ({self.slowdown_margin} m) must be >= stop_margin "
+                f"({self.stop_margin} m): the slow-down zone contains the stop zone"
+            )
         if not (_number(self.slowdown_ratio) and 0 < self.slowdown_ratio <= 1):
             raise ConfigError(f"slowdown_ratio must be in (0, 1], got {self.slowdown_ratio!r}")
         if not self.max_obstacle_height > self.min_obstacle_height:
-            raise ConfigError(f"max_obstacle_height ({self.max_obstacle_height}) must be > min_obstacle_height "
-                              f"({self.min_obstacle_height})")
+            raise ConfigError(
+                f"max_obstacle_height ({self.max_obstacle_height}) must be > min_obstacle_height "
+                f"({self.min_obstacle_height})"
+            )
         if not self.depth_max > self.depth_min:
             raise ConfigError(f"depth_max ({self.depth_max}) must be > depth_min ({self.depth_min})")
         if not (_number(self.hfov) and 0 < self.hfov < math.pi):
@@ -180,8 +196,9 @@ class GuardConfig:
                 continue
             arr = np.asarray(poly, dtype=np.float64)
             if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 3 or not np.isfinite(arr).all():
-                raise ConfigError(f"{name} must be None or >= 3 finite (x, y) vertices in the robot frame, "
-                                  f"got {poly!r}")
+                raise ConfigError(
+                    f"{name} must be None or >= 3 finite (x, y) vertices in the robot frame, got {poly!r}"
+                )
             object.__setattr__(self, name, tuple(tuple(float(v) for v in p) for p in arr))
 
     def zones(self, direction: int) -> tuple[np.ndarray, np.ndarray]:
@@ -222,8 +239,13 @@ def depth_to_points(depth: Any, config: GuardConfig) -> np.ndarray:
     down = (v - (H - 1) / 2.0) / fx * z
     height = config.camera_height - down
     with np.errstate(invalid="ignore"):
-        ok = (np.isfinite(z) & (z >= config.depth_min) & (z <= config.depth_max)
-              & (height >= config.min_obstacle_height) & (height <= config.max_obstacle_height))
+        ok = (
+            np.isfinite(z)
+            & (z >= config.depth_min)
+            & (z <= config.depth_max)
+            & (height >= config.min_obstacle_height)
+            & (height <= config.max_obstacle_height)
+        )
     return np.stack([config.camera_x + z[ok], config.camera_y - right[ok]], axis=1).astype(np.float64)
 
 
@@ -441,7 +463,8 @@ class Guard:
     def _record(self, now: float, pose: np.ndarray | None, remaining: float | None, command: VelocityCommand) -> None:
         cfg = self.config
         asked = abs(command.linear) >= max(cfg.min_command_linear, 1e-9) or abs(command.angular) >= max(
-            cfg.min_command_angular, 1e-9)
+            cfg.min_command_angular, 1e-9
+        )
         xy = None if pose is None else (float(pose[0]), float(pose[1]))
         self._history.append(_Sample(now, xy, None if remaining is None else _as_float(remaining), asked))
         while len(self._history) > 1 and self._history[1].t <= now - cfg.stuck_time:
@@ -469,8 +492,15 @@ class Guard:
             return None
         return f"no progress: {what} {progress:.2f} m in {now - first.t:.1f} s (min_progress {cfg.min_progress} m)"
 
-    def _recover(self, command: VelocityCommand, now: float, pose: np.ndarray | None, points: np.ndarray | None,
-                 *, stuck: bool = False) -> VelocityCommand:
+    def _recover(
+        self,
+        command: VelocityCommand,
+        now: float,
+        pose: np.ndarray | None,
+        points: np.ndarray | None,
+        *,
+        stuck: bool = False,
+    ) -> VelocityCommand:
         cfg, rec = self.config, self._recovery
         elapsed = now - rec.started
         if rec.phase == "backup":
@@ -482,8 +512,14 @@ class Guard:
             done = (travelled >= cfg.backup_distance) if travelled is not None else elapsed >= nominal
             if blocked or done or elapsed >= 2 * nominal:
                 rec.notes.append("backup blocked behind" if blocked else "backed up")
-                self._recovery = rec = _Recovery("rotate", now, pose, turn=rec.turn, notes=rec.notes,
-                                                 last_yaw=None if pose is None else float(pose[2]))
+                self._recovery = rec = _Recovery(
+                    "rotate",
+                    now,
+                    pose,
+                    turn=rec.turn,
+                    notes=rec.notes,
+                    last_yaw=None if pose is None else float(pose[2]),
+                )
                 elapsed = 0.0
             else:
                 out = VelocityCommand(-cfg.backup_speed, 0.0, command.stamp)
@@ -507,16 +543,35 @@ class Guard:
             return out
         side = "left" if rec.turn > 0 else "right"
         out = VelocityCommand(0.0, rec.turn * cfg.rotate_speed, command.stamp)
-        return self._done("rotate", f"{rec.notes[0]}; recovery {self.recoveries}: rotating {side}", command, out,
-                          points, stuck=stuck)
+        return self._done(
+            "rotate", f"{rec.notes[0]}; recovery {self.recoveries}: rotating {side}", command, out, points, stuck=stuck
+        )
 
-    def _done(self, mode: str, reason: str, cmd_in: VelocityCommand, cmd_out: VelocityCommand,
-              points: np.ndarray | None, *, stuck: bool = False, direction: int | None = None) -> VelocityCommand:
+    def _done(
+        self,
+        mode: str,
+        reason: str,
+        cmd_in: VelocityCommand,
+        cmd_out: VelocityCommand,
+        points: np.ndarray | None,
+        *,
+        stuck: bool = False,
+        direction: int | None = None,
+    ) -> VelocityCommand:
         if direction is None:
             direction = -1 if cmd_out.linear < 0 else 1
         n_stop = n_slow = 0
         if points is not None:
             n_stop, n_slow = self._zone_counts(points, direction)
-        self.state = GuardState(mode, reason, cmd_in, cmd_out, self._obstacle_distance(points, direction),
-                                n_stop, n_slow, self.recoveries, stuck)
+        self.state = GuardState(
+            mode,
+            reason,
+            cmd_in,
+            cmd_out,
+            self._obstacle_distance(points, direction),
+            n_stop,
+            n_slow,
+            self.recoveries,
+            stuck,
+        )
         return cmd_out

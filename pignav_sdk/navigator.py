@@ -303,8 +303,10 @@ class TopoNavigator:
         best = min(scores, key=scores.get)
         lost_reason = None
         if mode == "window" and scores[best] > cfg.lost_distance:
-            lost_reason = (f"lost: no node within {cfg.window_hops} hops of node {previous} is predicted closer "
-                           f"than lost_distance={cfg.lost_distance} m (best {scores[best]:.2f} m)")
+            lost_reason = (
+                f"lost: no node within {cfg.window_hops} hops of node {previous} is predicted closer "
+                f"than lost_distance={cfg.lost_distance} m (best {scores[best]:.2f} m)"
+            )
             rest = [n for n in range(len(images)) if n not in scores]
             if rest:
                 more = self._score(obs, [images[n] for n in rest])
@@ -322,8 +324,11 @@ class TopoNavigator:
         if reason is None and self.plan is None:
             reason = "first localisation"
         if reason is None and current not in self.plan:
-            reason = (f"{lost_reason}; relocalised at node {current}, off the plan" if lost_reason
-                      else f"off the plan: localised at node {current}, which is not on the planned path")
+            reason = (
+                f"{lost_reason}; relocalised at node {current}, off the plan"
+                if lost_reason
+                else f"off the plan: localised at node {current}, which is not on the planned path"
+            )
         if reason is not None:
             self.plan = self.path_from(current)
             if len(self.plan) == 1 and current != self.goal_node:
@@ -368,8 +373,10 @@ class TopoNavigator:
 
     def _distances(self, out: StepOutput, n: int) -> np.ndarray:
         if out.distance is None:
-            raise TopoMapError("the policy has no distance head; TopoNavigator localises with it: use a checkpoint "
-                               "with the distance head on")
+            raise TopoMapError(
+                "the policy has no distance head; TopoNavigator localises with it: use a checkpoint "
+                "with the distance head on"
+            )
         d = np.asarray(out.distance, dtype=np.float64).reshape(-1)
         if d.shape != (n,):
             raise TopoMapError(f"policy.step_batch returned {d.shape[0]} distances for {n} goals")

@@ -289,8 +289,9 @@ class TopoMap:
         frames = _as_uint8_frames(list(images), "images") if len(images) else []
         nodes = tuple(nodes)
         if len(frames) != len(nodes) or not nodes:
-            raise TopoMapError(f"a map needs one image per node and at least one node, got {len(frames)} images "
-                               f"and {len(nodes)} nodes")
+            raise TopoMapError(
+                f"a map needs one image per node and at least one node, got {len(frames)} images and {len(nodes)} nodes"
+            )
         for i, n in enumerate(nodes):
             if not isinstance(n, Node) or n.id != i:
                 raise TopoMapError(f"nodes must be Node objects with ids 0..N-1 in order; entry {i} is {n!r}")
@@ -368,8 +369,9 @@ class TopoMap:
             cons.extend(zip(idx[:-1].tolist(), idx[1:].tolist(), strict=True))
         ca = np.array([a for a, _ in cons], dtype=np.int64)
         cb = np.array([b for _, b in cons], dtype=np.int64)
-        d_cons, _, calls = score_pairs(policy, frames, np.concatenate([ca, cb]), np.concatenate([cb, ca]),
-                                       cfg.batch_size)
+        d_cons, _, calls = score_pairs(
+            policy, frames, np.concatenate([ca, cb]), np.concatenate([cb, ca]), cfg.batch_size
+        )
         d_ab_c, d_ba_c = d_cons[: len(ca)], d_cons[len(ca) :]
         if P is not None:
             step_len = np.hypot(*(P[cb, :2] - P[ca, :2]).T) if len(ca) else np.zeros(0)
@@ -417,8 +419,10 @@ class TopoMap:
 
     def __repr__(self) -> str:
         kinds = [e.kind for e in self._edges]
-        return (f"TopoMap(nodes={len(self)}, consecutive={kinds.count('consecutive')}, "
-                f"closures={kinds.count('closure')}, tours={len({n.tour for n in self._nodes})})")
+        return (
+            f"TopoMap(nodes={len(self)}, consecutive={kinds.count('consecutive')}, "
+            f"closures={kinds.count('closure')}, tours={len({n.tour for n in self._nodes})})"
+        )
 
     @property
     def images(self) -> tuple[np.ndarray, ...]:
@@ -476,8 +480,9 @@ class TopoMap:
             node before each node on its shortest path from `source` (-1 for the source and unreachable nodes).
         """
         self._check_node(source)
-        skip = {self._edge_index[(min(a, b), max(a, b))] for a, b in blocked if (min(a, b), max(a, b)) in
-                self._edge_index}
+        skip = {
+            self._edge_index[(min(a, b), max(a, b))] for a, b in blocked if (min(a, b), max(a, b)) in self._edge_index
+        }
         dist = [math.inf] * len(self)
         prev = [-1] * len(self)
         done = [False] * len(self)
@@ -552,15 +557,24 @@ class TopoMap:
             "version": FORMAT_VERSION,
             "frame": "poses are (x m, y m, yaw rad) odometry, x forward, y left, yaw counter-clockwise",
             "units": "edge weights and distances in metres",
-            "nodes": [{"id": n.id, "tour": n.tour, "index": n.index, "pose": None if n.pose is None else list(n.pose)}
-                      for n in self._nodes],
-            "edges": [{"a": e.a, "b": e.b, "kind": e.kind, "weight": e.weight, "evidence": e.evidence}
-                      for e in self._edges],
+            "nodes": [
+                {"id": n.id, "tour": n.tour, "index": n.index, "pose": None if n.pose is None else list(n.pose)}
+                for n in self._nodes
+            ],
+            "edges": [
+                {"a": e.a, "b": e.b, "kind": e.kind, "weight": e.weight, "evidence": e.evidence} for e in self._edges
+            ],
             "build": self.info,
         }
 
-    def save(self, directory: str | os.PathLike, *, image_format: str = "png", jpeg_quality: int = 95,
-             overwrite: bool = False) -> Path:
+    def save(
+        self,
+        directory: str | os.PathLike,
+        *,
+        image_format: str = "png",
+        jpeg_quality: int = 95,
+        overwrite: bool = False,
+    ) -> Path:
         """Write ``frames/000000.png ...`` (RGB frames) and ``graph.json`` (nodes, edges, evidence) to `directory`.
 
         ``image_format="jpg"`` makes smaller files; it is lossy, so loaded images then differ slightly.
@@ -595,11 +609,16 @@ class TopoMap:
         except (OSError, json.JSONDecodeError) as exc:
             raise TopoMapError(f"{path} is not readable JSON: {exc}") from None
         if not isinstance(data, dict) or data.get("format") != FORMAT:
-            raise TopoMapError(f"{path} is not a {FORMAT} file (format field {data.get('format')!r})"
-                               if isinstance(data, dict) else f"{path} is not a {FORMAT} file")
+            raise TopoMapError(
+                f"{path} is not a {FORMAT} file (format field {data.get('format')!r})"
+                if isinstance(data, dict)
+                else f"{path} is not a {FORMAT} file"
+            )
         if data.get("version") != FORMAT_VERSION:
-            raise TopoMapError(f"{path} has format version {data.get('version')!r}; this SDK reads version "
-                               f"{FORMAT_VERSION}: upgrade pignav-sdk or rebuild the map")
+            raise TopoMapError(
+                f"{path} has format version {data.get('version')!r}; this SDK reads version "
+                f"{FORMAT_VERSION}: upgrade pignav-sdk or rebuild the map"
+            )
         try:
             nodes, images = [], []
             for n in data["nodes"]:
@@ -610,8 +629,10 @@ class TopoMap:
                 images.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
                 pose = None if n["pose"] is None else tuple(float(v) for v in n["pose"])
                 nodes.append(Node(int(n["id"]), int(n["tour"]), int(n["index"]), pose))
-            edges = [Edge(int(e["a"]), int(e["b"]), float(e["weight"]), str(e["kind"]), dict(e.get("evidence", {})))
-                     for e in data["edges"]]
+            edges = [
+                Edge(int(e["a"]), int(e["b"]), float(e["weight"]), str(e["kind"]), dict(e.get("evidence", {})))
+                for e in data["edges"]
+            ]
         except (KeyError, TypeError, ValueError) as exc:
             raise TopoMapError(
                 f"{path} is malformed ({type(exc).__name__}: {exc}); rebuild or re-save the map"

@@ -105,8 +105,7 @@ def simulate_stuck(guard, *, can_back_up=True, can_turn=True, seconds=20.0, use_
     pose = np.zeros(3)
     log = []
     for k in range(int(seconds / DT)):
-        out = guard.filter(cmd(0.3), pose=pose if use_pose else None, remaining=None if use_pose else 5.0,
-                           now=k * DT)
+        out = guard.filter(cmd(0.3), pose=pose if use_pose else None, remaining=None if use_pose else 5.0, now=k * DT)
         log.append((k * DT, guard.state.mode, out, pose.copy()))
         if out.linear < 0 and can_back_up:
             pose[:2] += out.linear * DT * np.array([math.cos(pose[2]), math.sin(pose[2])])

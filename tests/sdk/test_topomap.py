@@ -53,8 +53,14 @@ class FakePolicy:
         rel[:, :2] += self.rng.normal(0, self.noise, (len(io), 2))
         dist = np.hypot(rel[:, 0], rel[:, 1]) + np.abs(self.rng.normal(0, self.noise, len(io)))
         B = len(io)
-        return StepOutput(np.zeros((B, 10, 3), np.float32), rel.astype(np.float32) if self.relative_pose else None,
-                          dist.astype(np.float32), np.zeros((B, 10, 3), np.float32), 0.25, 0.0)
+        return StepOutput(
+            np.zeros((B, 10, 3), np.float32),
+            rel.astype(np.float32) if self.relative_pose else None,
+            dist.astype(np.float32),
+            np.zeros((B, 10, 3), np.float32),
+            0.25,
+            0.0,
+        )
 
 
 def loop_tour(laps_extra=6, spacing=0.5, length=6.0, width=3.0):
@@ -85,8 +91,15 @@ def drifting_odometry(truth, yaw_bias=0.004):
         dyaw = math.remainder(truth[k, 2] - truth[k - 1, 2], math.tau)
         yaw = odom[-1][2]
         c, s = np.cos(yaw), np.sin(yaw)
-        odom.append(np.array([odom[-1][0] + c * local[0] - s * local[1],
-                              odom[-1][1] + s * local[0] + c * local[1], yaw + dyaw + yaw_bias]))
+        odom.append(
+            np.array(
+                [
+                    odom[-1][0] + c * local[0] - s * local[1],
+                    odom[-1][1] + s * local[0] + c * local[1],
+                    yaw + dyaw + yaw_bias,
+                ]
+            )
+        )
     return np.array(odom)
 
 
@@ -131,10 +144,17 @@ def test_true_loop_closure_found_despite_odometry_drift(loop):
 def test_lookalikes_rejected_by_odometry(loop):
     truth, n, images = loop
     # Places 6 and 24 (opposite sides, 3 m apart) and 3 and 15 (5 m apart) look alike, both ways, consistently.
-    fake = {(6, 24): (0.3, 0.0), (24, 6): (-0.3, 0.0), (3, 15): (0.2, 0.0), (15, 3): (-0.2, 0.0),
-            (12, 20): (0.3, 0.0), (20, 12): (-0.3, 0.0)}
-    topomap = TopoMap.build(images, truth, policy=FakePolicy(truth, lookalikes=fake),
-                            config=TopoMapBuildConfig(odometry_drift=0.0))
+    fake = {
+        (6, 24): (0.3, 0.0),
+        (24, 6): (-0.3, 0.0),
+        (3, 15): (0.2, 0.0),
+        (15, 3): (-0.2, 0.0),
+        (12, 20): (0.3, 0.0),
+        (20, 12): (-0.3, 0.0),
+    }
+    topomap = TopoMap.build(
+        images, truth, policy=FakePolicy(truth, lookalikes=fake), config=TopoMapBuildConfig(odometry_drift=0.0)
+    )
     found = closures(topomap)
     assert not {(6, 24), (3, 15), (12, 20)} & found
     assert topomap.info["rejected"]["odometry_prefilter"] > 0
@@ -151,8 +171,13 @@ def test_lookalikes_rejected_by_relative_pose_disagreeing_with_odometry(loop):
     images = images + [place_image(extra)]
     fake = {(4, extra): (0.4, 0.0), (extra, 4): (-0.4, 0.0)}
     tours = np.r_[np.zeros(len(truth), int), 1]
-    topomap = TopoMap.build(images, places, policy=FakePolicy(places, lookalikes=fake), tours=tours,
-                            config=TopoMapBuildConfig(odometry_drift=0.0))
+    topomap = TopoMap.build(
+        images,
+        places,
+        policy=FakePolicy(places, lookalikes=fake),
+        tours=tours,
+        config=TopoMapBuildConfig(odometry_drift=0.0),
+    )
     assert (4, extra) not in closures(topomap)
     assert topomap.info["rejected"]["odometry"] >= 1
 
@@ -177,8 +202,12 @@ def test_asymmetric_and_cycle_inconsistent_pairs_rejected():
     images = [place_image(i) for i in range(6)]
     # 0 <-> 5: small both ways but wildly inconsistent relative poses (cycle error ~1 m)
     fake = {(0, 5): (0.5, 0.0), (5, 0): (0.5, 0.0)}
-    topomap = TopoMap.build(images, None, policy=FakePolicy(places, noise=0.0, lookalikes=fake),
-                            config=TopoMapBuildConfig(min_separation=2.4))
+    topomap = TopoMap.build(
+        images,
+        None,
+        policy=FakePolicy(places, noise=0.0, lookalikes=fake),
+        config=TopoMapBuildConfig(min_separation=2.4),
+    )
     assert (0, 5) not in closures(topomap)
     assert topomap.info["rejected"]["cycle"] == 1
 
