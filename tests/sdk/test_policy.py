@@ -190,9 +190,16 @@ def test_determinism(tiny_config, policy, obs, goal):
     assert torch.equal(torch.rand(3), expected)
 
 
-def test_threads_give_the_same_results_as_a_serial_run(policy, random_image):
+@pytest.mark.parametrize("dtype", ["float32", "bfloat16"])
+def test_threads_give_the_same_results_as_a_serial_run(tmp_path, policy, random_image, dtype):
+    if dtype != "float32":  # the reduced-precision copy is made on first use: by one of the threads
+        policy.save_pretrained(tmp_path)
+        policy = Policy.from_pretrained(tmp_path, dtype=dtype)
+        serial_policy = Policy.from_pretrained(tmp_path, dtype=dtype)
+    else:
+        serial_policy = policy
     pairs = [(random_image(i), random_image(50 + i)) for i in range(8)]
-    serial = [policy.step(o, g) for o, g in pairs]
+    serial = [serial_policy.step(o, g) for o, g in pairs]
     results: dict[tuple[int, int], StepOutput] = {}
     errors = []
     start = threading.Barrier(4)
