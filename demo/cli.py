@@ -112,8 +112,39 @@ def _cmd_record(args) -> int:
     return run(args)
 
 
+def _add_onpolicy(sub) -> None:
+    p = sub.add_parser("onpolicy", help="collect a policy's own mistakes, relabelled by the expert (DAgger-style)",
+                       description="Let a trained policy drive, hand over to the expert at random steps, and record "
+                                   "the expert's drive from there: states the expert alone never visits, in the GNM "
+                                   "layout (readable by `pignav train --data OUT`).")
+    p.add_argument("--model", required=True, help="bundled checkpoint name or checkpoint directory")
+    p.add_argument("--scene", type=int, action="append", required=True, metavar="SEED",
+                   help="apartment seed (repeatable)")
+    p.add_argument("--rollouts", type=int, required=True, metavar="N", help="rollouts per scene")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (must not exist or be empty)")
+    p.add_argument("--handovers", type=int, default=2, metavar="K", help="expert hand-overs per rollout (default 2)")
+    p.add_argument("--max-steps", type=int, default=60, metavar="N",
+                   help="hand-over points are drawn from policy steps 3..N (default 60)")
+    p.add_argument("--workers", type=int, default=1, metavar="W", help="parallel processes (default 1)")
+    p.add_argument("--image-size", type=int, default=96, metavar="PX", help="square camera resolution (default 96)")
+    p.add_argument("--seed", type=int, default=0, help="base random seed (default 0)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _cmd_onpolicy(args) -> int:
+    from .dagger import DaggerConfig, generate_onpolicy
+
+    cfg = DaggerConfig(model=args.model, scenes=args.scene, rollouts=args.rollouts, out=args.out,
+                       handovers=args.handovers, max_steps=args.max_steps, workers=args.workers,
+                       image_size=args.image_size, seed=args.seed)
+    meta = generate_onpolicy(cfg, progress=not args.quiet)
+    print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
+    return 0
+
+
 SUBCOMMANDS = {"datagen": (_add_datagen, _cmd_datagen), "eval": (_add_eval, _cmd_eval),
-               "serve": (_add_serve, _cmd_serve), "record": (_add_record, _cmd_record)}
+               "serve": (_add_serve, _cmd_serve), "record": (_add_record, _cmd_record),
+               "onpolicy": (_add_onpolicy, _cmd_onpolicy)}
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,161 @@
+"""On-policy data, labelled by the expert (DAgger-style): the states a trained policy drives itself into.
+
+A policy trained only on expert driving never sees the states its own mistakes lead to (facing a wall,
+off the path, in a corner), and in closed loop it gets stuck there. This tool collects exactly those
+states: for each rollout it samples a task (start, goal) like the benchmark does, lets the *policy*
+drive for a random number of steps through the benchmark's own `EpisodeRunner` (same motion rule), then
+hands over to the expert at that state and records the expert's drive from there to the goal, as an
+ordinary trajectory. Several hand-over points per rollout cover early and late mistakes.
+
+The output is a normal dataset in the GNM layout (see `pignav_demo.datagen`), readable by
+``pignav train --data DIR``: trajectory ``r<scene:04d>_<rollout:05d>_h<k>`` starts where the policy was
+after its k-th hand-over point. Deterministic for (seed, scene, rollout) and the policy's weights.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from .benchmark import LEVELS, Episode, EpisodeRunner, load_policy
+from .datagen import DatagenConfig, DatagenError, Trajectory, _sample_task, drive_expert, write_trajectory
+from .expert import Planner, path_length
+from .robot import World, wrap_angle
+
+GENERATOR_VERSION = "pignav_demo.dagger/1"
+
+
+@dataclass
+class DaggerConfig:
+    """Options of :func:`generate_onpolicy`.
+
+    Attributes:
+        model: checkpoint (bundled name or directory) whose mistakes to collect.
+        scenes: scene seeds; rollouts: rollouts *per scene*; out: output folder (new or empty).
+        handovers: hand-over points per rollout, at policy steps drawn from [min_steps, max_steps].
+        min_length_m, max_length_m: geodesic start-goal distance range of the tasks.
+    """
+
+    model: str
+    scenes: list[int] = field(default_factory=lambda: [0])
+    rollouts: int = 20
+    out: str = "data/onpolicy"
+    handovers: int = 2
+    min_steps: int = 3
+    max_steps: int = 60
+    min_length_m: float = 2.0
+    max_length_m: float = 16.0
+    image_size: int = 96
+    seed: int = 0
+    spacing: float = 0.25
+    workers: int = 1
+    write_npy: bool = True
+
+    def validate(self) -> None:
+        if not self.scenes or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.scenes):
+            raise DatagenError(f"scenes must be non-negative integers, got {self.scenes!r}")
+        if self.rollouts < 1 or self.handovers < 1 or self.workers < 1:
+            raise DatagenError("rollouts, handovers and workers must be >= 1")
+        if not 0 <= self.min_steps <= self.max_steps:
+            raise DatagenError(f"need 0 <= min_steps <= max_steps, got {self.min_steps}, {self.max_steps}")
+
+
+_STATE: dict = {}
+
+
+def _setup(cfg: DaggerConfig, scene: int):
+    key = (scene, cfg.image_size, cfg.model)
+    if _STATE.get("key") != key:
+        if "world" in _STATE:
+            _STATE["world"].close()
+        import torch
+
+        torch.set_num_threads(1)  # one process per core
+        world = World(scene, image_size=cfg.image_size)
+        _STATE.update(key=key, world=world, planner=Planner(world.grid), policy=load_policy(cfg.model))
+    return _STATE["world"], _STATE["planner"], _STATE["policy"]
+
+
+def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
+    """One rollout: policy driving, with expert drives recorded from `cfg.handovers` of its states."""
+    world, planner, policy = _setup(cfg, scene)
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, scene, index, 7]))
+    start, goal = _sample_task(planner, rng, cfg.min_length_m, cfg.max_length_m)
+    path = planner.shortest_path(start, goal)
+    h0 = math.atan2(path[1, 1] - path[0, 1], path[1, 0] - path[0, 0]) if len(path) > 1 else 0.0
+    h1 = math.atan2(path[-1, 1] - path[-2, 1], path[-1, 0] - path[-2, 0]) if len(path) > 1 else 0.0
+    start_pose = (float(start[0]), float(start[1]), float(wrap_angle(h0 + rng.uniform(-1.5, 1.5))))
+    goal_pose = (float(goal[0]), float(goal[1]), float(h1))
+    d = path_length(path)
+    level = next((lv for lv, (lo, hi) in LEVELS.items() if lo <= d < hi), "hard")
+    episode = Episode(scene, level, index, start_pose, goal_pose, d, path)
+    runner = EpisodeRunner(world, policy, planner=planner, max_steps=cfg.max_steps + 1)
+    runner.reset(episode)
+    stops = sorted(int(s) for s in rng.integers(cfg.min_steps, cfg.max_steps + 1, size=cfg.handovers))
+    dg = DatagenConfig(scenes=[scene], image_size=cfg.image_size, spacing=cfg.spacing)
+    out = []
+    for k, stop in enumerate(stops):
+        while runner.steps < stop and not runner.done:
+            runner.step()
+        if runner.done and runner.success:
+            break  # the policy got there by itself: nothing to correct
+        pose = world.pose
+        positions, yaws, frames, _ = drive_expert(world, planner, dg, rng, goal)
+        world.set_pose(pose, check=False)  # back to where the policy was, and let it go on
+        if len(positions) >= 2:
+            name = f"r{scene:04d}_{index:05d}_h{k}"
+            out.append(Trajectory(name, scene, positions, yaws, frames, goal, True, False))
+    return out
+
+
+def _job(args: tuple[dict, int, int]) -> list[dict]:
+    cfg_d, scene, index = args
+    cfg = DaggerConfig(**cfg_d)
+    rows = []
+    for traj in rollout(cfg, scene, index):
+        write_trajectory(traj, Path(cfg.out), write_npy=cfg.write_npy)
+        rows.append({"name": traj.name, "scene": scene, "rollout": index, "frames": len(traj.positions),
+                     "length_m": round(path_length(traj.positions), 4)})
+    return rows
+
+
+def generate_onpolicy(cfg: DaggerConfig, *, progress: bool = True) -> dict:
+    """Run all rollouts and write the dataset; returns the sidecar written to ``OUT/dataset.json``."""
+    cfg.validate()
+    out = Path(cfg.out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise DatagenError(f"output folder {out} exists and is not empty; choose a new --out")
+    load_policy(cfg.model)  # fail early, in this process, with the loader's clear message
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(asdict(cfg), s, k) for s in cfg.scenes for k in range(cfg.rollouts)]
+    rows: list[dict] = []
+    with tqdm(total=len(jobs), desc="on-policy rollouts", unit="rollout", disable=not progress) as bar:
+        if cfg.workers == 1:
+            for j in jobs:
+                rows += _job(j)
+                bar.update(1)
+        else:
+            with ProcessPoolExecutor(max_workers=cfg.workers) as pool:
+                for r in pool.map(_job, jobs, chunksize=max(1, min(8, len(jobs) // (4 * cfg.workers)))):
+                    rows += r
+                    bar.update(1)
+    rows.sort(key=lambda r: r["name"])
+    meta = {
+        "generator": GENERATOR_VERSION,
+        "metric_waypoint_spacing": cfg.spacing,
+        "image_size": cfg.image_size,
+        "model": cfg.model,
+        "scenes": list(cfg.scenes),
+        "options": {k: v for k, v in asdict(cfg).items() if k not in ("out", "workers", "scenes")},
+        "frame": "world: x east, y north, yaw CCW from +x (radians); positions in metres",
+        "num_frames": int(sum(r["frames"] for r in rows)),
+        "trajectories": rows,
+    }
+    (out / "dataset.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    return meta

@@ -1,0 +1,29 @@
+import json
+
+import numpy as np
+import pytest
+
+from pignav_demo.dagger import DaggerConfig, generate_onpolicy
+from pignav_demo.datagen import DatagenError
+from pignav_sdk.train import load_trajectories
+
+
+def test_onpolicy_rollouts_are_expert_labelled_and_deterministic(tmp_path):
+    cfg = dict(model="random", scenes=[0], rollouts=2, handovers=2, max_steps=6, image_size=32)
+    a = generate_onpolicy(DaggerConfig(out=str(tmp_path / "a"), **cfg), progress=False)
+    b = generate_onpolicy(DaggerConfig(out=str(tmp_path / "b"), **cfg), progress=False)
+    assert a["trajectories"] == b["trajectories"] and a["num_frames"] > 0
+    trajs = load_trajectories(tmp_path / "a")
+    assert {t.name.split("#")[0] for t in trajs} == {r["name"] for r in a["trajectories"]}
+    for t in trajs:  # expert drives: frames about one spacing apart, never a jump
+        steps = np.linalg.norm(np.diff(t.positions, axis=0), axis=1)
+        assert steps.max() <= 0.25 + 1e-6
+    meta = json.loads((tmp_path / "a" / "dataset.json").read_text())
+    assert meta["metric_waypoint_spacing"] == 0.25 and meta["model"] == "random"
+
+
+def test_onpolicy_refuses_bad_input(tmp_path):
+    with pytest.raises(DatagenError):
+        generate_onpolicy(DaggerConfig(model="random", rollouts=0, out=str(tmp_path / "x")), progress=False)
+    with pytest.raises(Exception, match="available"):
+        generate_onpolicy(DaggerConfig(model="no-such-model", out=str(tmp_path / "y")), progress=False)
