@@ -157,6 +157,7 @@ class Trainer:
         self.steps_per_epoch = config.steps_per_epoch or max(1, len(self.train_set) // config.batch_size)
         self.total_steps = self.steps_per_epoch * config.epochs
         self.global_step = 0
+        self.wall_time_s = 0.0  # training wall time, summed over resumed sessions
         self.history: list[dict[str, Any]] = []
         if self.resuming:
             self._load_state(resume_dir)
@@ -168,16 +169,19 @@ class Trainer:
         opt = torch.load(directory / "optimizer.pt", map_location=self.device, weights_only=True)
         self.optimizer.load_state_dict(opt)
         self.global_step = int(state["global_step"])
+        self.wall_time_s = float(state.get("wall_time_s", 0.0))
         self.history = state.get("history", [])
 
     def save(self, directory: Path) -> Path:
         """Write model + optimizer + trainer state to `directory` (via a temp dir, then a rename)."""
         tmp = directory.with_name(directory.name + ".tmp")
         shutil.rmtree(tmp, ignore_errors=True)
-        prov = {**self.provenance, "train_config": asdict(self.cfg), "global_step": self.global_step}
+        prov = {**self.provenance, "train_config": asdict(self.cfg), "global_step": self.global_step,
+                "wall_time_s": round(self.wall_time_s, 1)}
         save_checkpoint(tmp, self.model.config, self.model.state_dict(), provenance=prov)
         torch.save(self.optimizer.state_dict(), tmp / "optimizer.pt")
-        state = {"global_step": self.global_step, "provenance": self.provenance, "history": self.history}
+        state = {"global_step": self.global_step, "wall_time_s": self.wall_time_s, "provenance": self.provenance,
+                 "history": self.history}
         (tmp / "trainer_state.json").write_text(json.dumps(state, indent=1))
         old = directory.with_name(directory.name + ".old")
         shutil.rmtree(old, ignore_errors=True)
@@ -251,6 +255,7 @@ class Trainer:
         last_steps = min(self.total_steps, cfg.max_steps) if cfg.max_steps else self.total_steps
         bar = tqdm(total=last_steps, initial=start_step, desc="training", disable=not self.progress, unit="step")
         t0, seen = time.perf_counter(), 0
+        wall0 = self.wall_time_s
         try:
             while self.global_step < last_steps:
                 epoch, b = divmod(self.global_step, self.steps_per_epoch)
@@ -261,16 +266,20 @@ class Trainer:
                 batch = self.train_set.batch(idx, np.random.default_rng([cfg.seed, epoch, b]), augment=cfg.augment)
                 stats = self.train_step(batch)
                 seen += len(idx)
-                rate = seen / (time.perf_counter() - t0)
+                elapsed = time.perf_counter() - t0
+                self.wall_time_s = wall0 + elapsed
+                rate = seen / elapsed
                 bar.update(1)
                 bar.set_postfix(loss=f"{stats['loss']:.3f}", samples_s=f"{rate:.0f}", epoch=epoch)
                 if self.global_step % cfg.log_every == 0:
-                    row = {"step": self.global_step, "epoch": epoch, "samples_per_s": rate, **stats}
+                    row = {"step": self.global_step, "epoch": epoch, "samples_per_s": rate,
+                           "wall_time_s": round(self.wall_time_s, 1), **stats}
                     log.write(json.dumps(row) + "\n")
                     log.flush()
                 if self.global_step % self.steps_per_epoch == 0:
                     val = self.validate()
-                    row = {"step": self.global_step, "epoch": epoch + 1, **val}
+                    row = {"step": self.global_step, "epoch": epoch + 1, "wall_time_s": round(self.wall_time_s, 1),
+                           **val}
                     self.history.append(row)
                     log.write(json.dumps(row) + "\n")
                     log.flush()
