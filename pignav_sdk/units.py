@@ -37,7 +37,7 @@ def relative_poses(positions: np.ndarray, yaws: np.ndarray, origin: int | tuple)
     """World-frame trajectory -> poses relative to the pose at `origin`.
 
     positions: (T, 2) metres in a world frame; yaws: (T,) radians. Returns (T, 3) [x, y, yaw] of every
-    pose expressed in the robot frame at index `origin` (x forward, y left), yaw wrapped to (-pi, pi].
+    pose expressed in the robot frame at index `origin` (x forward, y left), yaw wrapped to [-pi, pi].
     """
     positions = np.asarray(positions, dtype=np.float64)
     yaws = np.asarray(yaws, dtype=np.float64)
