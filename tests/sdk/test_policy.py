@@ -326,3 +326,40 @@ def test_the_issue_api_exactly(tmp_path, monkeypatch, random_image):
     assert batch.waypoints.shape == (2, 10, 3) and batch.distance.shape == (2,)
     policy.reset()
     assert all(hasattr(pignav_sdk, name) for name in pignav_sdk.__all__)
+
+
+# lively_policy(fusion=...).step(random_image(1, 120, 160), random_image(2, 90, 90)) on torch 2.13 CPU
+GOLDEN = {
+    "early": {
+        "waypoints[0, 4, 9]": [
+            [0.04062, -0.02615, 2.28854], [0.01818, 0.03, 0.76753], [0.03111, -0.11658, -1.24198]
+        ],
+        "relative_pose": [0.00725, 0.22743, 2.72873],
+        "distance": 0.1134,
+        "global_path[9]": [-0.02306, 0.01042, 1.2088],
+    },
+    "late": {
+        "waypoints[0, 4, 9]": [
+            [0.04265, 0.0173, 1.19912], [0.00586, -0.06701, 2.78731], [-0.07147, -0.02429, -1.87461]
+        ],
+        "relative_pose": [-0.03285, 0.03029, 3.01304],
+        "distance": 0.0,
+        "global_path[9]": [-0.08801, 0.07206, -2.23778],
+    },
+}
+
+
+@pytest.mark.parametrize("fusion", ["early", "late"])
+def test_golden_outputs_catch_silent_drift(lively_policy, random_image, fusion):
+    """Fixed weights, fixed images, recorded outputs: a change to preprocessing, the model or the unit
+    conversion that alters the numbers fails here. Re-record only for an intended change (and say so)."""
+    out = lively_policy(fusion=fusion).step(random_image(1, 120, 160), random_image(2, 90, 90))
+    golden = GOLDEN[fusion]
+    got = {
+        "waypoints[0, 4, 9]": out.waypoints[[0, 4, 9]],
+        "relative_pose": out.relative_pose,
+        "distance": out.distance,
+        "global_path[9]": out.global_path[9],
+    }
+    for key, value in got.items():
+        np.testing.assert_allclose(value, golden[key], rtol=0, atol=1e-4, err_msg=key)
