@@ -23,6 +23,7 @@ degrees, distance in m); ``onnx`` (with ``with_onnx``): onnxruntime's latency on
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
 import os
@@ -30,7 +31,7 @@ import platform
 import statistics
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -229,6 +230,18 @@ def load_policy(model: str, *, image_size: int | None = None, dtype: str = "floa
     return Policy.from_pretrained(model, image_size=image_size, dtype=dtype), "checkpoint"
 
 
+@contextlib.contextmanager
+def _torch_threads(threads: int | None) -> Iterator[None]:
+    """Run with `threads` torch CPU threads (None: unchanged), restoring the previous count afterwards."""
+    previous = torch.get_num_threads()
+    if threads is not None:
+        torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
+
+
 def _machine() -> dict[str, Any]:
     cpu = platform.processor() or platform.machine()
     try:
@@ -265,6 +278,7 @@ def run_benchmark(
     with_onnx: bool = False,
     frames_dir: str | os.PathLike | None = None,
     deviation_pairs: int = 8,
+    peak_n: int = 2048,
     log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Benchmark one (model, dtype, batch) on this machine; returns the JSON-able result (see module doc).
@@ -281,6 +295,7 @@ def run_benchmark(
         with_onnx: also export to ONNX and time onnxruntime (needs the ``onnx`` extra).
         frames_dir: real frames (.jpg / .png) for the deviation measurement instead of synthetic ones.
         deviation_pairs: (obs, goal) pairs the deviation from float32 is measured on.
+        peak_n: side of the square matmul that measures the peak (2048 in the docs' tables).
         log: progress messages go here (e.g. ``print``).
     """
     if dtype not in BENCH_DTYPES:
@@ -288,81 +303,81 @@ def run_benchmark(
     if batch < 1:
         raise ConfigError(f"batch must be >= 1, got {batch}")
     say = log or (lambda _msg: None)
-    if threads is not None:
-        torch.set_num_threads(threads)
-    machine = _machine()
-    policy, weights = load_policy(model, image_size=image_size, dtype=dtype)
-    net = policy.model
-    H, W = frame_size
-    obs, goal = synthetic_frames(2, H, W, seed=1)
-    goals = synthetic_frames(batch, H, W, seed=2) if batch > 1 else None
-    t = time.perf_counter()
-    policy.step(obs, goal)  # builds the bf16 / int8 copy
-    setup_ms = (time.perf_counter() - t) * 1000.0
-    obs_t, _ = policy.preprocess(obs)
-    goal_t, _ = policy.preprocess(goal)
+    with _torch_threads(threads):
+        machine = _machine()
+        policy, weights = load_policy(model, image_size=image_size, dtype=dtype)
+        net = policy.model
+        H, W = frame_size
+        obs, goal = synthetic_frames(2, H, W, seed=1)
+        goals = synthetic_frames(batch, H, W, seed=2) if batch > 1 else None
+        t = time.perf_counter()
+        policy.step(obs, goal)  # builds the bf16 / int8 copy
+        setup_ms = (time.perf_counter() - t) * 1000.0
+        obs_t, _ = policy.preprocess(obs)
+        goal_t, _ = policy.preprocess(goal)
 
-    fns: dict[str, Callable[[], Any]] = {
-        "step": lambda: policy.step(obs, goal),
-        "preprocess": lambda: (policy.preprocess(obs), policy.preprocess(goal)),
-        "model": lambda: policy.predict_normalized(obs_t, goal_t),
-    }
-    if goals is not None:
-        fns["batch"] = lambda: policy.step_batch(obs, goals)
-    if reference:
-        naive = NaiveReference(net)
+        fns: dict[str, Callable[[], Any]] = {
+            "step": lambda: policy.step(obs, goal),
+            "preprocess": lambda: (policy.preprocess(obs), policy.preprocess(goal)),
+            "model": lambda: policy.predict_normalized(obs_t, goal_t),
+        }
+        if goals is not None:
+            fns["batch"] = lambda: policy.step_batch(obs, goals)
+        if reference:
+            naive = NaiveReference(net)
 
-        def run_reference() -> Any:
-            with torch.no_grad():
-                return naive(obs_t, goal_t)
+            def run_reference() -> Any:
+                with torch.no_grad():
+                    return naive(obs_t, goal_t)
 
-        fns["reference"] = run_reference
-    peak_fn, peak_gflop = matmul_peak_fn(dtype)
-    fns["peak"] = peak_fn
-    onnx_result = None
-    if with_onnx:
-        onnx_result, onnx_fns = _onnx_setup(policy, obs_t, goal_t, obs, goal, threads)
-        fns.update(onnx_fns)
+            fns["reference"] = run_reference
+        peak_fn, peak_gflop = matmul_peak_fn(dtype, peak_n)
+        fns["peak"] = peak_fn
+        onnx_result = None
+        if with_onnx:
+            onnx_result, onnx_fns = _onnx_setup(policy, obs_t, goal_t, obs, goal, threads)
+            fns.update(onnx_fns)
 
-    say(f"timing {', '.join(fns)} for about {seconds:.0f} s ...")
-    timings = time_interleaved(fns, seconds=seconds, rounds=rounds)
-    gflop = net.flops_per_step() / 1e9
-    step_s = timings["step"]["p50_ms"] / 1000.0
-    peak = peak_gflop / (timings["peak"]["p50_ms"] / 1000.0)
-    c = policy.config
-    result: dict[str, Any] = {
-        "model": {"name": model, "weights": weights, "size": c.size, "image_size": c.image_size,
-                  "patch_size": c.patch_size, "width": c.width, "depth": c.depth, "fusion": c.fusion,
-                  "tokens": 1 + 2 * c.num_patches, "params": net.num_parameters()},  # fmt: skip
-        "dtype": dtype,
-        "batch": batch,
-        "frame": [H, W],
-        "setup_ms": setup_ms,
-        "timings": timings,
-        "gflop_per_step": gflop,
-        "steps_per_s": 1.0 / step_s,
-        "achieved_gflops": gflop / step_s,
-        "model_gflops": gflop / (timings["model"]["p50_ms"] / 1000.0),
-        "peak_gflops": peak,
-        "achieved_over_peak": gflop / step_s / peak,
-        "speedup_vs_reference": (timings["reference"]["p50_ms"] / timings["model"]["p50_ms"]) if reference else None,
-    }
-    if goals is not None:
-        result["batch_over_single"] = timings["batch"]["p50_ms"] / timings["step"]["p50_ms"]
-        result["batch_goals_per_s"] = batch / (timings["batch"]["p50_ms"] / 1000.0)
-    if onnx_result is not None:
-        onnx_result["speedup_vs_reference"] = (
-            timings["reference"]["p50_ms"] / timings["onnx_model"]["p50_ms"] if reference else None
-        )
-        result["onnx"] = onnx_result
-    result["deviation"] = None
-    if dtype != "float32":
-        say(f"deviation of {dtype} from float32 on {deviation_pairs} frame pairs ...")
-        result["deviation"] = _deviation_vs_float32(policy, deviation_pairs, frames_dir, (H, W))
-    result["deviation_frames"] = str(frames_dir) if frames_dir else "synthetic"
-    machine["loadavg"].append(_load())
-    result["machine"] = machine
-    return result
+        say(f"timing {', '.join(fns)} for about {seconds:.0f} s ...")
+        timings = time_interleaved(fns, seconds=seconds, rounds=rounds)
+        gflop = net.flops_per_step() / 1e9
+        step_s = timings["step"]["p50_ms"] / 1000.0
+        peak = peak_gflop / (timings["peak"]["p50_ms"] / 1000.0)
+        c = policy.config
+        result: dict[str, Any] = {
+            "model": {"name": model, "weights": weights, "size": c.size, "image_size": c.image_size,
+                      "patch_size": c.patch_size, "width": c.width, "depth": c.depth, "fusion": c.fusion,
+                      "tokens": 1 + 2 * c.num_patches, "params": net.num_parameters()},  # fmt: skip
+            "dtype": dtype,
+            "batch": batch,
+            "frame": [H, W],
+            "setup_ms": setup_ms,
+            "timings": timings,
+            "gflop_per_step": gflop,
+            "steps_per_s": 1.0 / step_s,
+            "achieved_gflops": gflop / step_s,
+            "model_gflops": gflop / (timings["model"]["p50_ms"] / 1000.0),
+            "peak_gflops": peak,
+            "peak_matmul": peak_n,
+            "achieved_over_peak": gflop / step_s / peak,
+            "speedup_vs_reference": timings["reference"]["p50_ms"] / timings["model"]["p50_ms"] if reference else None,
+        }
+        if goals is not None:
+            result["batch_over_single"] = timings["batch"]["p50_ms"] / timings["step"]["p50_ms"]
+            result["batch_goals_per_s"] = batch / (timings["batch"]["p50_ms"] / 1000.0)
+        if onnx_result is not None:
+            onnx_result["speedup_vs_reference"] = (
+                timings["reference"]["p50_ms"] / timings["onnx_model"]["p50_ms"] if reference else None
+            )
+            result["onnx"] = onnx_result
+        result["deviation"] = None
+        if dtype != "float32":
+            say(f"deviation of {dtype} from float32 on {deviation_pairs} frame pairs ...")
+            result["deviation"] = _deviation_vs_float32(policy, deviation_pairs, frames_dir, (H, W))
+        result["deviation_frames"] = str(frames_dir) if frames_dir else "synthetic"
+        machine["loadavg"].append(_load())
+        result["machine"] = machine
+        return result
 
 
 def _deviation_vs_float32(

@@ -31,6 +31,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
     p.add_argument("--frame", default="480x640", metavar="HxW", help="camera frame size (uint8 RGB)")
     p.add_argument("--seconds", type=float, default=10.0, help="about how long the timed part runs")
+    p.add_argument("--peak-size", type=int, default=2048, metavar="N", help="side of the square matmul for the peak")
     p.add_argument("--no-reference", action="store_true", help="skip the naive float32 reference")
     p.add_argument("--onnx", action="store_true", help="also export to ONNX and time onnxruntime")
     p.add_argument("--frames", default=None, metavar="DIR",
@@ -81,7 +82,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     result = run_benchmark(
         args.model, image_size=args.image_size, dtype=args.dtype, batch=args.batch, threads=args.threads,
         frame_size=_frame_size(args.frame), seconds=args.seconds, reference=not args.no_reference,
-        with_onnx=args.onnx, frames_dir=args.frames, log=print,
+        with_onnx=args.onnx, frames_dir=args.frames, peak_n=args.peak_size, log=print,
     )  # fmt: skip
     print(format_result(result))
     if args.json:

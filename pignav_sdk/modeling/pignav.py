@@ -87,9 +87,8 @@ class PigNavModel(nn.Module):
 
     def forward_late(self, obs: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
         """Each image encoded on its own (stacked along the batch): -> (B, 3C) = [obs, goal, obs - goal]."""
-        B = obs.shape[0]
         tokens = torch.cat([self.embed_patches(obs, OBS), self.embed_patches(goal, GOAL)], dim=0)
-        cls_obs, cls_goal = self.encode(tokens).split(B, dim=0)
+        cls_obs, cls_goal = self.encode(tokens).unflatten(0, (2, -1)).unbind(0)  # batch size stays symbolic (ONNX)
         return torch.cat([cls_obs, cls_goal, cls_obs - cls_goal], dim=-1)
 
     def forward_heads(self, feature: torch.Tensor) -> dict[str, torch.Tensor]:

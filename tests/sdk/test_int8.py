@@ -1,0 +1,94 @@
+"""Reduced-precision inference: dtype='int8' (dynamic quantization) and the bfloat16 weight copy."""
+
+import numpy as np
+import pytest
+import torch
+
+from pignav_sdk import ConfigError, Policy
+from pignav_sdk.bench import deviation
+
+#: Bounds on the tiny *random* ("lively") model of conftest.py, whose waypoints are ~16 cm from the robot on
+#: average (spacing 0.25 m); measured: int8 1.2 cm, bfloat16 0.34 cm at most. They catch a broken path; they
+#: say nothing about a trained model (docs/benchmarks.md measures those).
+INT8_WAYPOINT_CM = 3.0
+BF16_WAYPOINT_CM = 1.0
+
+
+def _frames(random_image, n, seed):
+    return [random_image(seed + i) for i in range(n)]
+
+
+@pytest.fixture
+def pair_batches(random_image):
+    return _frames(random_image, 6, 10), _frames(random_image, 6, 20)
+
+
+def _twin(lively_policy, dtype):
+    ref = lively_policy()
+    other = Policy(ref.model, dtype=dtype)
+    return ref, other
+
+
+@pytest.mark.parametrize("dtype", ["int8", torch.qint8])
+def test_int8_is_accepted(tiny_config, dtype):
+    policy = Policy.from_config(tiny_config(), dtype=dtype)
+    assert policy.dtype == torch.qint8
+    assert "qint8" in repr(policy)
+
+
+def test_int8_refused_off_cpu(tiny_config):
+    with pytest.raises(ConfigError, match="int8.*CPU only"):
+        Policy.from_config(tiny_config(), dtype="int8", device="meta")
+
+
+def test_int8_close_to_float32_and_really_quantized(lively_policy, pair_batches):
+    ref, q = _twin(lively_policy, "int8")
+    obs, goals = pair_batches
+    a, b = ref.step_batch(obs, goals), q.step_batch(obs, goals)
+    for field in ("waypoints", "relative_pose", "global_path"):
+        assert getattr(b, field).dtype == np.float32
+    d = deviation(a, b)
+    assert d["waypoints_m_mean_abs"] > 0.05  # the model's outputs are not near zero
+    assert 0 < d["waypoints_cm_max"] <= INT8_WAYPOINT_CM
+    assert d["distance_m_max"] <= 0.05
+    modules = {type(m).__module__ for m in q._inference_model().modules()}
+    assert any("quantized" in name for name in modules)
+    assert all(type(m) is torch.nn.Linear for m in q.model.modules() if "Linear" in type(m).__name__)
+
+
+def test_bfloat16_copy_gives_exactly_the_autocast_numbers(lively_policy, random_image):
+    ref, p16 = _twin(lively_policy, "bfloat16")
+    obs, goal = ref.preprocess(random_image(1))[0], ref.preprocess(random_image(2))[0]
+    with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16):
+        expected = ref.model(obs, goal)  # what bfloat16 inference did before the weights were cast once
+    got = p16.predict_normalized(obs, goal)
+    for name, value in expected.items():
+        torch.testing.assert_close(got[name], value.float(), rtol=0, atol=0)
+    assert all(p.dtype == torch.float32 for p in p16.model.parameters())  # the policy's model stays float32
+    obs, goals = [random_image(i) for i in range(4)], [random_image(10 + i) for i in range(4)]
+    d = deviation(ref.step_batch(obs, goals), p16.step_batch(obs, goals))
+    assert 0 < d["waypoints_cm_max"] <= BF16_WAYPOINT_CM
+
+
+@pytest.mark.parametrize("dtype", ["int8", "bfloat16"])
+def test_copy_follows_weight_changes(tiny_config, make_lively, random_image, dtype):
+    policy = Policy.from_config(tiny_config(), dtype=dtype)
+    obs, goal = random_image(1), random_image(2)
+    before = policy.step(obs, goal).waypoints
+    make_lively(policy.model, seed=3)  # in-place change after the copy was made
+    after = policy.step(obs, goal).waypoints
+    fresh = Policy(policy.model, dtype=dtype).step(obs, goal).waypoints
+    assert not np.allclose(before, after)
+    np.testing.assert_array_equal(after, fresh)
+
+
+def test_int8_policy_saves_float32_weights(lively_policy, tmp_path, random_image):
+    ref, q = _twin(lively_policy, "int8")
+    q.step(random_image(1), random_image(2))
+    q.save_pretrained(tmp_path)
+    loaded = Policy.from_pretrained(tmp_path)
+    for (name, a), b in zip(ref.model.state_dict().items(), loaded.model.state_dict().values(), strict=True):
+        assert a.dtype == torch.float32 and torch.equal(a, b), name
+    q8 = Policy.from_pretrained(tmp_path, dtype="int8")
+    obs, goal = random_image(1), random_image(2)
+    np.testing.assert_array_equal(q8.step(obs, goal).waypoints, q.step(obs, goal).waypoints)
