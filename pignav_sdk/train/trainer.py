@@ -105,7 +105,9 @@ def build_model(model_config: PigNavConfig | None, init: str | None) -> tuple[Pi
         if model_config is not None and model_config.image_size != config.image_size:
             config = config.replace(image_size=model_config.image_size)
         model = PigNavModel(config)
-        model.load_state_dict(match_state_dict(model, ckpt.state_dict, source=str(ckpt.path)))
+        resize = config.image_size != ckpt.config.image_size  # otherwise every tensor must match exactly
+        state = match_state_dict(model, ckpt.state_dict, source=str(ckpt.path), resize_pos_embed_to_model=resize)
+        model.load_state_dict(state)
         return model, {"init": str(init), "init_sha256": ckpt.sha256}
     if model_config is None:
         raise ConfigError("give a model config or an init checkpoint")
