@@ -5,7 +5,6 @@ from __future__ import annotations
 import time
 
 import pytest
-from webdemo_helpers import dist, floor_goal_ray, wall_ray
 
 
 def _wait_idle(demo, timeout=20.0):
@@ -15,33 +14,33 @@ def _wait_idle(demo, timeout=20.0):
         time.sleep(0.05)
 
 
-def test_click_on_floor_sets_goal_and_robot_reaches_it(demo_server, connect):
+def test_click_on_floor_sets_goal_and_robot_reaches_it(demo_server, connect, web):
     _wait_idle(demo_server)
     client = connect()
     client.wait_for_text("Status:")  # the page's panel arrived
     start = demo_server.sim.world.pose
-    origin, direction, goal_xy = floor_goal_ray(demo_server)
+    origin, direction, goal_xy = web.floor_goal_ray(demo_server)
     client.click(origin, direction)
     client.wait_for_text("Goal set at", timeout=20)
     txt = client.wait_for_text("Status: reached", timeout=40)
     assert "SPL 1.00" in txt  # the expert drives the shortest path
     assert "Reached the goal in" in txt
     end = demo_server.sim.world.pose
-    assert dist(end, goal_xy) <= 0.5 + 1e-6
-    assert dist(end, start) > 1.0
+    assert web.dist(end, goal_xy) <= 0.5 + 1e-6
+    assert web.dist(end, start) > 1.0
     robot = client.positions("/robot")
     assert len(robot) > 10, "the page got too few pose updates"
-    assert dist(robot[-1], start) > 1.0  # what the page shows moved too
+    assert web.dist(robot[-1], start) > 1.0  # what the page shows moved too
     # the panel shows predicted vs true distance and goal pose
     assert "distance to goal" in txt and "goal pose (robot frame)" in txt
 
 
-def test_click_on_wall_is_refused_with_a_message(demo_server, connect):
+def test_click_on_wall_is_refused_with_a_message(demo_server, connect, web):
     _wait_idle(demo_server)
     client = connect()
     client.wait_for_text("Status:")
     episodes = demo_server.sim.snapshot().episodes
-    client.click(*wall_ray(demo_server))
+    client.click(*web.wall_ray(demo_server))
     client.wait_for_text("That click hit a wall", timeout=10)
     deadline = time.monotonic() + 5
     while not client.notifications and time.monotonic() < deadline:
@@ -50,7 +49,7 @@ def test_click_on_wall_is_refused_with_a_message(demo_server, connect):
     assert demo_server.sim.snapshot().episodes == episodes  # no episode started
 
 
-def test_click_at_the_sky_is_refused(demo_server, connect):
+def test_click_at_the_sky_is_refused(demo_server, connect, web):
     _wait_idle(demo_server)
     client = connect()
     client.wait_for_text("Status:")
@@ -58,12 +57,12 @@ def test_click_at_the_sky_is_refused(demo_server, connect):
     client.wait_for_text("does not point at the floor", timeout=10)
 
 
-def test_two_tabs_see_the_same_world_and_closing_one_mid_episode_is_harmless(demo_server, connect):
+def test_two_tabs_see_the_same_world_and_closing_one_mid_episode_is_harmless(demo_server, connect, web):
     _wait_idle(demo_server)
     a, b = connect(), connect()
     a.wait_for_text("Status:")
     b.wait_for_text("Status:")
-    origin, direction, _ = floor_goal_ray(demo_server, seed=1)
+    origin, direction, _ = web.floor_goal_ray(demo_server, seed=1)
     a.click(origin, direction)
     b.wait_for_text("Goal set at", timeout=20)  # tab b sees tab a's goal
     a.close()  # tab a goes away mid-episode
@@ -77,7 +76,7 @@ class _Exploding:
         raise RuntimeError("boom (test)")
 
 
-def test_policy_exception_stops_robot_shows_error_and_server_keeps_serving(demo_server, connect):
+def test_policy_exception_stops_robot_shows_error_and_server_keeps_serving(demo_server, connect, web):
     _wait_idle(demo_server)
     client = connect()
     client.wait_for_text("Status:")
@@ -86,20 +85,20 @@ def test_policy_exception_stops_robot_shows_error_and_server_keeps_serving(demo_
     worker.policy = _Exploding()
     try:
         before = demo_server.sim.world.pose
-        client.click(*floor_goal_ray(demo_server, seed=2)[:2])
+        client.click(*web.floor_goal_ray(demo_server, seed=2)[:2])
         txt = client.wait_for_text("Policy error, robot stopped: RuntimeError: boom (test)", timeout=20)
         assert "error (robot stopped)" in txt
         time.sleep(0.5)
-        assert dist(demo_server.sim.world.pose, before) < 1e-9  # zero velocity: it did not move
+        assert web.dist(demo_server.sim.world.pose, before) < 1e-9  # zero velocity: it did not move
     finally:
         worker.policy = good
     # still serving: a new goal works
-    client.click(*floor_goal_ray(demo_server, seed=3)[:2])
+    client.click(*web.floor_goal_ray(demo_server, seed=3)[:2])
     client.wait_for_text("Status: reached", timeout=40)
 
 
 @pytest.mark.parametrize("button", ["random_goal"])
-def test_random_goal_and_reset(demo_server, connect, button):
+def test_random_goal_and_reset(demo_server, connect, web, button):
     _wait_idle(demo_server)
     client = connect()
     client.wait_for_text("Status:")
@@ -107,5 +106,5 @@ def test_random_goal_and_reset(demo_server, connect, button):
     client.wait_for_text("Goal set at", timeout=20)
     demo_server.sim.submit("reset")
     client.wait_for_text("Robot reset", timeout=20)
-    assert dist(demo_server.sim.world.pose, demo_server.sim.start_pose) < 1e-9
+    assert web.dist(demo_server.sim.world.pose, demo_server.sim.start_pose) < 1e-9
     assert "Status: idle" in client.text()
