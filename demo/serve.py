@@ -74,8 +74,10 @@ class DemoView:
         scene, gui = server.scene, server.gui
         desc = world.scene.description
         x0, y0, x1, y1 = desc.bounds
-        server.initial_camera.position = ((x0 + x1) / 2, y0 - 0.35 * (y1 - y0), 0.9 * max(x1 - x0, y1 - y0))
-        server.initial_camera.look_at = ((x0 + x1) / 2, (y0 + y1) / 2, 0.0)
+        # from the south, above; aimed right of the centre so that the side panel does not hide the apartment
+        cx, cy, span = (x0 + x1) / 2 + 0.16 * (x1 - x0), (y0 + y1) / 2, max(x1 - x0, y1 - y0)
+        server.initial_camera.position = (cx, y0 - 0.3 * (y1 - y0), 0.85 * span)
+        server.initial_camera.look_at = (cx, cy, 0.0)
         draw_apartment(scene, world.scene)
         draw_props(scene, world.scene)
         self.robot = draw_urdf(scene, "/robot", husky_urdf_path())
@@ -294,7 +296,7 @@ def run(args) -> int:
         return 2
     if demo.spec.notice:
         print(f"NOTICE: {demo.spec.notice}", flush=True)
-    if demo.port != demo.requested_port:
+    if demo.requested_port != 0 and demo.port != demo.requested_port:
         print(f"port {demo.requested_port} is busy; serving on port {demo.port} instead", flush=True)
     if not is_loopback(args.host):
         print(f"WARNING: bound to {args.host}: anyone who can reach this machine on port {demo.port} can open "
