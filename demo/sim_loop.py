@@ -18,6 +18,7 @@ World frame: x east, y north, z up, metres; poses ``(x, y, yaw)``, yaw counter-c
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import os
@@ -44,7 +45,7 @@ DEFAULT_MODEL = "pignav-sim-apt0"
 REFERENCE_MODELS = ("oracle", "random")
 STUCK_WINDOW = 15  # steps
 STUCK_DISTANCE = 0.3  # metres: less net displacement than this over STUCK_WINDOW steps is "stuck"
-TICK_HZ = 40.0
+TICK_HZ = 60.0
 
 
 class ModelSpecError(ValueError):
@@ -269,10 +270,19 @@ class View(Protocol):
     def push(self, frame: FrameState) -> None: ...
 
 
-def _rate(stamps) -> float:
-    """Median rate (Hz) of a sequence of timestamps (seconds): 1 / the median interval."""
+def _mean_rate(stamps, gap: float = 0.5) -> float:
+    """Mean rate (Hz) over the intervals shorter than ``gap`` seconds (pauses between episodes left out)."""
+    dt = np.diff(np.asarray(stamps)) if len(stamps) > 2 else np.zeros(0)
+    dt = dt[(dt > 0) & (dt < gap)]
+    return float(1.0 / dt.mean()) if len(dt) else 0.0
+
+
+def _rate(stamps, last: int | None = None) -> float:
+    """Median rate (Hz) of a sequence of timestamps (seconds): 1 / the median interval (of the ``last`` ones)."""
     if len(stamps) < 3:
         return 0.0
+    if last is not None and len(stamps) > last:
+        stamps = list(itertools.islice(stamps, len(stamps) - last, None))
     dt = np.diff(np.asarray(stamps))
     dt = dt[dt > 0]
     return float(1.0 / np.median(dt)) if len(dt) else 0.0
@@ -314,10 +324,11 @@ class Simulation:
         self._awaiting = False
         self._next_step_t = 0.0
         self._seg = (self.start_pose.copy(), self.start_pose.copy(), 0.0, 1.0)  # from, to, t0, duration
-        self._step_stamps: deque = deque(maxlen=120)
-        self._pose_stamps: deque = deque(maxlen=400)
-        self._latencies: deque = deque(maxlen=120)
-        self._tick_costs: deque = deque(maxlen=400)
+        self._step_stamps: deque = deque(maxlen=5000)
+        self._pose_stamps: deque = deque(maxlen=20000)
+        self._latencies: deque = deque(maxlen=5000)
+        self._tick_costs: deque = deque(maxlen=20000)
+        self._rates_t = 0.0
         self.frame = FrameState(robot_pose=self.start_pose.copy(), model=model, notice=notice)
         self.frame.trail = np.asarray([self.start_pose[:2]])
         self.error_count = 0
@@ -340,9 +351,11 @@ class Simulation:
         self._commands.put((kind, args))
 
     def stats(self) -> dict:
-        """Median rates so far: policy steps/s and pose updates/s (while moving); inference and tick ms."""
+        """Rates so far (1 / median interval, and 1 / mean interval without pauses): policy steps/s and pose
+        updates/s while moving; median inference and tick ms."""
         med = lambda d: 1000 * float(np.median(d)) if d else 0.0  # noqa: E731
         return {"policy_hz": _rate(self._step_stamps), "pose_hz": _rate(self._pose_stamps),
+                "policy_hz_mean": _mean_rate(self._step_stamps, 2.0), "pose_hz_mean": _mean_rate(self._pose_stamps),
                 "latency_ms": med(self._latencies), "tick_ms": med(self._tick_costs),
                 "policy_samples": len(self._step_stamps), "pose_samples": len(self._pose_stamps)}
 
@@ -407,9 +420,11 @@ class Simulation:
             self._pose_stamps.append(now)
         self.frame.robot_pose = shown
         self.frame.t = now
-        st = self.stats()
-        self.frame.policy_hz, self.frame.pose_hz, self.frame.latency_ms = (st["policy_hz"], st["pose_hz"],
-                                                                           st["latency_ms"])
+        if now - self._rates_t > 0.5:  # the page's rate readout: recent medians, twice a second
+            self._rates_t = now
+            f = self.frame
+            f.policy_hz, f.pose_hz = _rate(self._step_stamps, 50), _rate(self._pose_stamps, 200)
+            f.latency_ms = 1000 * float(np.median(list(self._latencies)[-50:])) if self._latencies else 0.0
 
     # ------------------------------------------------------------------------------------------ commands
     def _say(self, message: str) -> None:
@@ -549,7 +564,7 @@ class Simulation:
         self._stand_in.output = item.output
         info = self.runner.step(obs=self.frame.obs_image)  # the benchmark's move rule, collision-checked
         after = self.world.pose
-        rate = _rate(self._step_stamps) or self.step_hz
+        rate = _rate(self._step_stamps, 20) or self.step_hz
         self._seg = (self.frame.robot_pose.copy(), after, now, float(np.clip(1.0 / rate, 1.0 / self.step_hz, 1.0)))
         self._show_prediction(item.output, item.pose)
         self.frame.trail = np.asarray(self.runner.trajectory)[:, :2]
