@@ -121,13 +121,28 @@ def synthetic_frames(n: int, height: int = 480, width: int = 640, seed: int = 0)
     return out
 
 
-def load_frames(directory: str | os.PathLike, n: int) -> list[np.ndarray]:
-    """Up to `n` RGB frames read from the .jpg / .png files under `directory`, evenly spaced in name order."""
-    files = sorted(p for p in Path(directory).rglob("*") if p.suffix.lower() in (".jpg", ".jpeg", ".png"))
-    if not files:
+def load_frame_pairs(directory: str | os.PathLike, n: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Up to `n` (observation, goal) RGB frame pairs from real recordings under `directory`.
+
+    Each folder holding .jpg / .png frames named by their index (a GNM-layout trajectory: 0.jpg, 1.jpg, ...)
+    gives one pair: the frame a quarter of the way along as the observation, three quarters as the goal.
+    Folders are picked evenly spaced in name order.
+    """
+    suffixes = (".jpg", ".jpeg", ".png")
+    folders = sorted({p.parent for p in Path(directory).rglob("*") if p.suffix.lower() in suffixes})
+    if not folders:
         raise ConfigError(f"--frames {directory}: no .jpg or .png files found under it")
-    picks = [files[round(i * (len(files) - 1) / max(n - 1, 1))] for i in range(min(n, len(files)))]
-    return [cv2.cvtColor(cv2.imread(str(f), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB) for f in picks]
+    picks = [folders[round(i * (len(folders) - 1) / max(n - 1, 1))] for i in range(min(n, len(folders)))]
+
+    def order(path: Path) -> tuple[int, str]:
+        return (int(path.stem), "") if path.stem.isdigit() else (1 << 62, path.stem)
+
+    obs, goals = [], []
+    for folder in dict.fromkeys(picks):
+        files = sorted((p for p in folder.iterdir() if p.suffix.lower() in suffixes), key=order)
+        for target, index in ((obs, len(files) // 4), (goals, (3 * len(files)) // 4)):
+            target.append(cv2.cvtColor(cv2.imread(str(files[index]), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB))
+    return obs, goals
 
 
 # -- timing -------------------------------------------------------------------------------------------
@@ -277,7 +292,7 @@ def run_benchmark(
     reference: bool = True,
     with_onnx: bool = False,
     frames_dir: str | os.PathLike | None = None,
-    deviation_pairs: int = 8,
+    deviation_pairs: int = 16,
     peak_n: int = 2048,
     log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
@@ -293,8 +308,8 @@ def run_benchmark(
         seconds: about how long the interleaved timing runs (warm-up excluded).
         reference: also time the naive float32 reference (`NaiveReference`).
         with_onnx: also export to ONNX and time onnxruntime (needs the ``onnx`` extra).
-        frames_dir: real frames (.jpg / .png) for the deviation measurement instead of synthetic ones.
-        deviation_pairs: (obs, goal) pairs the deviation from float32 is measured on.
+        frames_dir: recorded trajectories (.jpg / .png) for the deviation measurement instead of synthetic frames.
+        deviation_pairs: (obs, goal) pairs the deviation from float32 is measured on (`load_frame_pairs`).
         peak_n: side of the square matmul that measures the peak (2048 in the docs' tables).
         log: progress messages go here (e.g. ``print``).
     """
@@ -383,11 +398,13 @@ def run_benchmark(
 def _deviation_vs_float32(
     policy: Policy, pairs: int, frames_dir: str | os.PathLike | None, frame_size: tuple[int, int]
 ) -> dict[str, float]:
-    frames = load_frames(frames_dir, 2 * pairs) if frames_dir else synthetic_frames(2 * pairs, *frame_size, seed=3)
-    obs, goals = frames[: len(frames) // 2], frames[len(frames) // 2 :]
-    n = min(len(obs), len(goals))
+    if frames_dir:
+        obs, goals = load_frame_pairs(frames_dir, pairs)
+    else:
+        frames = synthetic_frames(2 * pairs, *frame_size, seed=3)
+        obs, goals = frames[:pairs], frames[pairs:]
     fp32 = Policy(policy.model, dtype="float32")
-    return deviation(fp32.step_batch(obs[:n], goals[:n]), policy.step_batch(obs[:n], goals[:n]))
+    return deviation(fp32.step_batch(obs, goals), policy.step_batch(obs, goals))
 
 
 def _onnx_setup(

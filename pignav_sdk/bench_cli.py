@@ -36,6 +36,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--onnx", action="store_true", help="also export to ONNX and time onnxruntime")
     p.add_argument("--frames", default=None, metavar="DIR",
                    help="measure the deviation from float32 on the .jpg/.png frames under DIR (default synthetic)")
+    p.add_argument("--pairs", type=int, default=16, help="(obs, goal) pairs for the deviation from float32")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the result as JSON to OUT")
     p.add_argument("--table", nargs="+", default=None, metavar="JSON",
                    help="do not run: print the Markdown table of saved --json results")
@@ -82,7 +83,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     result = run_benchmark(
         args.model, image_size=args.image_size, dtype=args.dtype, batch=args.batch, threads=args.threads,
         frame_size=_frame_size(args.frame), seconds=args.seconds, reference=not args.no_reference,
-        with_onnx=args.onnx, frames_dir=args.frames, peak_n=args.peak_size, log=print,
+        with_onnx=args.onnx, frames_dir=args.frames, deviation_pairs=args.pairs, peak_n=args.peak_size, log=print,
     )  # fmt: skip
     print(format_result(result))
     if args.json:

@@ -8,7 +8,8 @@ what training changes) and runs a copy made here when its dtype is ``bfloat16`` 
   stream stay float32). The numbers are the same as autocast on the float32 model, which casts every
   weight again on every call; casting once saves that traffic (about 0.5 GB per ViT-B step).
 * ``int8``: dynamic quantization of every Linear layer (weights int8 per output channel, activations
-  quantized per call); the rest runs in float32. On CPUs with AMX / VNNI the oneDNN kernels are used.
+  quantized per call), on oneDNN's AMX / VNNI kernels where the CPU has them. On CPUs with native bfloat16
+  the attention (softmax(QK^T)V) and the patch-embedding convolution run in bfloat16, the rest in float32.
 
 `weights_key` tells when the float32 model's weights changed (in-place updates bump a tensor's
 version counter), so that the copy can be rebuilt.
@@ -23,6 +24,9 @@ from collections.abc import Hashable
 import torch
 from torch import nn
 
+from .errors import ConfigError
+from .modeling.vit import Attention
+
 #: Quantized engines in order of preference (oneDNN uses AMX int8 where the CPU has it).
 _INT8_ENGINES = ("onednn", "x86", "fbgemm", "qnnpack")
 
@@ -32,16 +36,77 @@ def weights_key(model: nn.Module) -> Hashable:
     return tuple((t.data_ptr(), t._version) for t in (*model.parameters(), *model.buffers()))
 
 
-def bfloat16_copy(model: nn.Module) -> nn.Module:
-    """A copy of `model` with Linear and Conv2d parameters in bfloat16; run it under bfloat16 autocast."""
+class PackedLinear(nn.Module):
+    """A bfloat16 Linear whose weight is pre-packed once into oneDNN's blocked (AMX) layout.
+
+    ``forward(x)`` = ``F.linear(x.bfloat16(), weight, bias)``, bit for bit (the same oneDNN kernel), without
+    re-laying out the weight on every call (about 25% faster per ViT-B matmul on AMX). Inference only.
+    """
+
+    def __init__(self, linear: nn.Linear) -> None:
+        super().__init__()
+        self.in_features, self.out_features = linear.in_features, linear.out_features
+        weight = linear.weight.detach().to(torch.bfloat16)
+        self.bias = None if linear.bias is None else linear.bias.detach().to(torch.bfloat16)
+        self.packed = torch.ops.mkldnn._reorder_linear_weight(weight, None)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.ops.mkldnn._linear_pointwise(x.to(torch.bfloat16), self.packed, self.bias, "none", [], "")
+
+
+def _packing_works(device: torch.device) -> bool:
+    """Whether `PackedLinear` runs here and matches `F.linear` exactly (CPU with oneDNN bf16 only)."""
+    if device.type != "cpu" or not torch.backends.mkldnn.is_available():
+        return False
+    try:
+        if not torch.ops.mkldnn._is_mkldnn_bf16_supported():
+            return False
+        probe = nn.Linear(64, 48)
+        x = torch.randn(2, 5, 64)
+        with torch.inference_mode():
+            expected = nn.functional.linear(x.bfloat16(), probe.weight.bfloat16(), probe.bias.bfloat16())
+            return torch.equal(PackedLinear(probe)(x), expected)
+    except (RuntimeError, AttributeError, TypeError):  # an op missing or refused in this torch build
+        return False
+
+
+def bfloat16_copy(model: nn.Module, *, pack: bool = True) -> nn.Module:
+    """A copy of `model` with Linear and Conv2d parameters in bfloat16; run it under bfloat16 autocast.
+
+    With `pack` (and where oneDNN supports it), Linear layers become `PackedLinear`s: same numbers, faster.
+    """
     fast = copy.deepcopy(model)
+    device = next(model.parameters()).device
+    pack = pack and _packing_works(device)
     with torch.no_grad():
-        for module in fast.modules():
-            if isinstance(module, nn.Linear | nn.Conv2d):
-                module.to(torch.bfloat16)
+        for module in list(fast.modules()):
+            for name, child in module.named_children():
+                if pack and type(child) is nn.Linear:
+                    setattr(module, name, PackedLinear(child))
+                elif isinstance(child, nn.Linear | nn.Conv2d):
+                    child.to(torch.bfloat16)
     for p in fast.parameters():
         p.requires_grad_(False)
     return fast.eval()
+
+
+class InBfloat16(nn.Module):
+    """Runs `module` (parameters cast to bfloat16) on a bfloat16 copy of its input; returns the input's dtype."""
+
+    def __init__(self, module: nn.Module) -> None:
+        super().__init__()
+        self.module = module.to(torch.bfloat16)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.module(x.to(torch.bfloat16)).to(x.dtype)
+
+
+def _bfloat16_is_fast(device: torch.device) -> bool:
+    """CPU with native bfloat16 (AVX512-BF16 / AMX), where bf16 attention beats float32."""
+    try:
+        return device.type == "cpu" and bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (RuntimeError, AttributeError):
+        return False
 
 
 def int8_engine() -> str | None:
@@ -51,13 +116,14 @@ def int8_engine() -> str | None:
 
 
 def int8_copy(model: nn.Module) -> nn.Module:
-    """A float32 copy of `model` with every Linear layer dynamically quantized to int8 (CPU only).
+    """A CPU copy of `model` with every Linear layer dynamically quantized to int8.
 
-    Weights are quantized per output channel (symmetric), activations per tensor at run time.
+    Weights are quantized per output channel (symmetric), activations per tensor at run time. Where the CPU
+    has native bfloat16, attention and the patch embedding run in bfloat16; everything else is float32.
     """
     engine = int8_engine()
     if engine is None:
-        raise RuntimeError("this torch build has no quantized CPU engine; use dtype='bfloat16' or 'float32'")
+        raise ConfigError("this torch build has no quantized CPU engine for dtype='int8'; use 'bfloat16' or 'float32'")
     from torch.ao.quantization import per_channel_dynamic_qconfig, quantize_dynamic
 
     fp32 = copy.deepcopy(model).float().cpu().eval()
@@ -69,6 +135,13 @@ def int8_copy(model: nn.Module) -> nn.Module:
             fast = quantize_dynamic(fp32, {nn.Linear: per_channel_dynamic_qconfig}, dtype=torch.qint8)
     finally:
         torch.backends.quantized.engine = previous
+    if _bfloat16_is_fast(next(model.parameters()).device):
+        for module in list(fast.modules()):
+            if isinstance(module, Attention):
+                module.sdpa_dtype = torch.bfloat16
+            for name, child in module.named_children():
+                if type(child) is nn.Conv2d:
+                    setattr(module, name, InBfloat16(child))
     for p in fast.parameters():
         p.requires_grad_(False)
     return fast.eval()

@@ -32,13 +32,18 @@ class Attention(nn.Module):
         self.num_heads = num_heads
         self.qkv = nn.Linear(width, 3 * width)
         self.proj = nn.Linear(width, width)
+        self.sdpa_dtype: torch.dtype | None = None  # inference copies may attend in bfloat16 (precision.py)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         B, T, C = x.shape
         qkv = self.qkv(x).reshape(B, T, 3, self.num_heads, C // self.num_heads)
+        if self.sdpa_dtype is not None:
+            qkv = qkv.to(self.sdpa_dtype)
         q, k, v = qkv.permute(2, 0, 3, 1, 4).unbind(0)  # each (B, h, T, d)
-        y = F.scaled_dot_product_attention(q, k, v)  # (B, h, T, d)
-        return self.proj(y.transpose(1, 2).reshape(B, T, C))
+        y = F.scaled_dot_product_attention(q, k, v).transpose(1, 2).reshape(B, T, C)
+        if self.sdpa_dtype is not None:
+            y = y.to(x.dtype)
+        return self.proj(y)
 
 
 class Mlp(nn.Module):

@@ -14,6 +14,7 @@ from pignav_sdk.bench import (
     NaiveReference,
     deviation,
     format_result,
+    load_frame_pairs,
     run_benchmark,
     summarize,
     time_interleaved,
@@ -117,3 +118,17 @@ def test_cli_bench_json_and_table(lively_policy, tmp_path, capsys):
 def test_cli_bench_rejects_bad_frame(capsys):
     assert main(["bench", "--size", "tiny", "--frame", "640"]) == 2
     assert "--frame" in capsys.readouterr().err
+
+
+def test_frame_pairs_from_trajectories(tmp_path, random_image):
+    import cv2
+
+    for t in range(3):
+        folder = tmp_path / f"traj{t}"
+        folder.mkdir()
+        for i in range(12):  # 0.jpg ... 11.jpg; name order (0, 1, 10, 11, 2, ...) is not time order
+            img = np.full((24, 32, 3), 20 * i, np.uint8)
+            cv2.imwrite(str(folder / f"{i}.jpg"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    obs, goals = load_frame_pairs(tmp_path, 2)
+    assert len(obs) == len(goals) == 2 and obs[0].shape == (24, 32, 3)
+    assert abs(int(obs[0].mean()) - 20 * 3) <= 2 and abs(int(goals[0].mean()) - 20 * 9) <= 2  # frames 3 and 9

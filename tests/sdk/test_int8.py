@@ -92,3 +92,33 @@ def test_int8_policy_saves_float32_weights(lively_policy, tmp_path, random_image
     q8 = Policy.from_pretrained(tmp_path, dtype="int8")
     obs, goal = random_image(1), random_image(2)
     np.testing.assert_array_equal(q8.step(obs, goal).waypoints, q.step(obs, goal).waypoints)
+
+
+def test_packed_linear_is_exactly_a_bf16_linear():
+    from pignav_sdk.precision import PackedLinear, _packing_works
+
+    if not _packing_works(torch.device("cpu")):
+        pytest.skip("oneDNN bfloat16 packing is not available in this torch build / CPU")
+    torch.manual_seed(0)
+    linear = torch.nn.Linear(48, 40)
+    for shape in ((1, 48), (3, 7, 48)):
+        x = torch.randn(shape)
+        with torch.inference_mode():
+            expected = torch.nn.functional.linear(x.bfloat16(), linear.weight.bfloat16(), linear.bias.bfloat16())
+            assert torch.equal(PackedLinear(linear)(x), expected)
+
+
+def test_attention_dtype_switch_is_off_by_default(lively_policy, random_image):
+    from pignav_sdk.modeling.vit import Attention
+
+    policy = lively_policy()
+    attns = [m for m in policy.model.modules() if isinstance(m, Attention)]
+    assert attns and all(m.sdpa_dtype is None for m in attns)  # float32 numerics untouched
+    x = torch.randn(2, 9, policy.config.width)
+    with torch.inference_mode():
+        a = attns[0](x)
+        attns[0].sdpa_dtype = torch.bfloat16
+        b = attns[0](x)
+        attns[0].sdpa_dtype = None
+    assert b.dtype == torch.float32 and not torch.equal(a, b)
+    torch.testing.assert_close(a, b, atol=0.05, rtol=0.05)
