@@ -32,12 +32,12 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--enable-unsafe-swiftshader", "-
                  "--no-first-run", "--disable-gpu", "--disable-component-update", "--disable-sync"]
 
 
-def _long_goal(sim, rng) -> np.ndarray:
+def _long_goal(sim, rng, lo: float = 5.0, hi: float = 10.0) -> np.ndarray:
     here = sim.world.pose[:2]
     for _ in range(200):
         xy = sim.planner.sample_free(rng)
         d = sim.planner.geodesic_distance(here, xy)
-        if 5.0 <= d <= 10.0:
+        if lo <= d <= hi:
             path = sim.planner.shortest_path(here, xy)
             v = path[-1] - path[-2]
             return np.array([xy[0], xy[1], float(np.arctan2(v[1], v[0]))])
@@ -45,11 +45,25 @@ def _long_goal(sim, rng) -> np.ndarray:
 
 
 def _close_notifications(page) -> None:
-    try:  # viser's "software WebGL" notice covers a corner of the view
-        for b in page.locator(".mantine-Notification-closeButton").all():
-            b.click(timeout=1000)
-    except Exception:
-        pass
+    """Close viser's "software WebGL" notice (it covers a corner of the view in a headless browser)."""
+    page.evaluate("() => document.querySelectorAll('.mantine-Notification-closeButton').forEach(b => b.click())")
+
+
+def _screenshot_mid_episode(sim, view, page, path: str, rng) -> None:
+    """A long episode at 2 steps/s; the picture is taken while the robot is on its way."""
+    view.sld_speed.value = 2  # the page's speed slider (its callback sets the simulation's step rate)
+    sim.submit("goal", pose=_long_goal(sim, rng, 9.0, 14.0))
+    t_end = time.monotonic() + 60
+    while time.monotonic() < t_end:
+        snap = sim.snapshot()
+        if snap.status == "navigating" and snap.steps >= 6:
+            break
+        time.sleep(0.05)
+    _close_notifications(page)
+    time.sleep(0.5)
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    page.screenshot(path=path)
+    sim.submit("reset")
 
 
 def measure(model: str | None, *, seconds: float, browser: bool, screenshot: str | None, step_hz: float,
@@ -73,18 +87,18 @@ def measure(model: str | None, *, seconds: float, browser: bool, screenshot: str
             time.sleep(2.0)
             _close_notifications(page)
         sim, rng = demo.sim, np.random.default_rng(seed)
+        if screenshot is not None and page is not None:
+            _screenshot_mid_episode(sim, demo.view, page, screenshot, rng)
+            demo.view.sld_speed.value = step_hz
+            time.sleep(0.5)
         sim.reset_stats()
         t_end = time.monotonic() + seconds
-        shot_taken, episodes = screenshot is None, 0
+        episodes = 0
         while time.monotonic() < t_end:
             if sim.snapshot().status != "navigating":
                 sim.submit("goal", pose=_long_goal(sim, rng))
                 episodes += 1
                 time.sleep(0.3)
-            if not shot_taken and page is not None and sim.snapshot().steps >= 12:
-                os.makedirs(os.path.dirname(os.path.abspath(screenshot)), exist_ok=True)
-                page.screenshot(path=screenshot)
-                shot_taken = True
             time.sleep(0.05)
         st = sim.stats()
         return {"model": demo.spec.name, "browser": bool(browser), "seconds": seconds, "episodes": episodes,

@@ -54,7 +54,10 @@ def is_loopback(host: str) -> bool:
 
 
 def _fmt_pose(p) -> str:
-    return "n/a" if p is None else f"({p[0]:+.2f}, {p[1]:+.2f}) m, {math.degrees(p[2]):+.0f} deg"
+    if p is None:
+        return "n/a"
+    x, y, deg = round(p[0], 2) + 0.0, round(p[1], 2) + 0.0, int(round(math.degrees(p[2])))  # no "-0"
+    return f"({x:+.2f}, {y:+.2f}) m, {deg:+d} deg"
 
 
 def _fmt_m(v) -> str:
@@ -76,7 +79,7 @@ class DemoView:
         x0, y0, x1, y1 = desc.bounds
         # from the south, above; aimed right of the centre so that the side panel does not hide the apartment
         cx, cy, span = (x0 + x1) / 2 + 0.16 * (x1 - x0), (y0 + y1) / 2, max(x1 - x0, y1 - y0)
-        server.initial_camera.position = (cx, y0 - 0.3 * (y1 - y0), 0.85 * span)
+        server.initial_camera.position = (cx, cy - 0.5 * (y1 - y0), 0.95 * span)  # steep: walls hide little
         server.initial_camera.look_at = (cx, cy, 0.0)
         draw_apartment(scene, world.scene)
         draw_props(scene, world.scene)
@@ -86,7 +89,10 @@ class DemoView:
         self.frustum = scene.add_camera_frustum(
             "/robot/camera", fov=math.radians(cam.hfov_deg), aspect=1.0, scale=0.25, image=blank,
             position=(cam.forward_m, 0.0, cam.height_m), wxyz=CAM_WXYZ, color=(30, 30, 30))
+        # labels are drawn over everything (no depth test): the robot and the goal stay findable behind walls
+        scene.add_label("/robot/label", "robot", position=(0.0, 0.0, 0.9), depth_test=False, anchor="bottom-center")
         self.goal = scene.add_frame("/goal", show_axes=False, visible=False)
+        scene.add_label("/goal/label", "goal", position=(0.0, 0.0, 0.9), depth_test=False, anchor="bottom-center")
         scene.add_cylinder("/goal/marker", radius=0.5, height=0.02, color=GOAL_COLOR, opacity=0.35,
                            position=(0.0, 0.0, 0.01))
         self.goal_frustum = scene.add_camera_frustum(
@@ -173,17 +179,17 @@ class DemoView:
             return
         wps = np.asarray(f.pred_waypoints, float)
         pts = np.concatenate([wps[:, :2], np.full((len(wps), 1), 0.05)], 1).astype(np.float32)
-        scene.add_point_cloud("/pred/waypoints", points=pts, colors=WAYPOINT_COLOR, point_size=0.09,
+        scene.add_point_cloud("/pred/waypoints", points=pts, colors=WAYPOINT_COLOR, point_size=0.14,
                               point_shape="circle")
         start = np.array([[f.robot_pose[0], f.robot_pose[1], 0.05]], np.float32)
         line = np.concatenate([start, pts], 0)
         scene.add_line_segments("/pred/waypoint_line", np.stack([line[:-1], line[1:]], 1), WAYPOINT_COLOR,
-                                thickness=0.02)
+                                thickness=0.04)
         if f.pred_global_path is not None:
             g = np.asarray(f.pred_global_path, float)
             gpts = np.concatenate([start, np.concatenate([g[:, :2], np.full((len(g), 1), 0.08)], 1)], 0)
             scene.add_spline_catmull_rom("/pred/global_path", points=gpts.astype(np.float32), color=GLOBAL_COLOR,
-                                         thickness=0.03)
+                                         thickness=0.06)
         else:
             scene.remove_by_name("/pred/global_path")
 
@@ -192,7 +198,7 @@ class DemoView:
             self._scene.remove_by_name("/trail")
             return
         pts = np.concatenate([trail, np.full((len(trail), 1), 0.03)], 1).astype(np.float32)
-        self._scene.add_line_segments("/trail", np.stack([pts[:-1], pts[1:]], 1), TRAIL_COLOR, thickness=0.04)
+        self._scene.add_line_segments("/trail", np.stack([pts[:-1], pts[1:]], 1), TRAIL_COLOR, thickness=0.06)
 
     def _write_text(self, f: FrameState) -> None:
         self.banner.content = f"**Notice:** {f.notice}" if f.notice else ""
