@@ -237,11 +237,19 @@ def deviation(reference: StepOutput, other: StepOutput) -> dict[str, float]:
 # -- the benchmark ------------------------------------------------------------------------------------
 
 
-def load_policy(model: str, *, image_size: int | None = None, dtype: str = "float32") -> tuple[Policy, str]:
-    """A size preset (random weights, seed 0) or a bundled name / checkpoint directory -> (policy, weights)."""
+def load_policy(
+    model: str, *, image_size: int | None = None, dtype: str = "float32", **shape: int | None
+) -> tuple[Policy, str]:
+    """A size preset (random weights, seed 0) or a bundled name / checkpoint directory -> (policy, weights).
+
+    `shape` (``patch_size``, ``depth``, ...: `PigNavConfig` fields) changes a preset; ``None`` values are ignored.
+    """
+    shape = {k: v for k, v in shape.items() if v is not None}
     if model in SIZES:
-        config = PigNavConfig(size=model, image_size=image_size or 224)
+        config = PigNavConfig(size=model, image_size=image_size or 224, **shape)
         return Policy.from_config(config, seed=0, dtype=dtype), "random (seed 0)"
+    if shape:
+        raise ConfigError(f"{sorted(shape)} only change a size preset {list(SIZES)}, not the checkpoint {model!r}")
     return Policy.from_pretrained(model, image_size=image_size, dtype=dtype), "checkpoint"
 
 
@@ -294,6 +302,8 @@ def run_benchmark(
     frames_dir: str | os.PathLike | None = None,
     deviation_pairs: int = 16,
     peak_n: int = 2048,
+    patch_size: int | None = None,
+    depth: int | None = None,
     log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Benchmark one (model, dtype, batch) on this machine; returns the JSON-able result (see module doc).
@@ -311,6 +321,7 @@ def run_benchmark(
         frames_dir: recorded trajectories (.jpg / .png) for the deviation measurement instead of synthetic frames.
         deviation_pairs: (obs, goal) pairs the deviation from float32 is measured on (`load_frame_pairs`).
         peak_n: side of the square matmul that measures the peak (2048 in the docs' tables).
+        patch_size, depth: change a size preset (e.g. the bundled model's shape: tiny, depth 4, patch 8, 64 px).
         log: progress messages go here (e.g. ``print``).
     """
     if dtype not in BENCH_DTYPES:
@@ -320,7 +331,7 @@ def run_benchmark(
     say = log or (lambda _msg: None)
     with _torch_threads(threads):
         machine = _machine()
-        policy, weights = load_policy(model, image_size=image_size, dtype=dtype)
+        policy, weights = load_policy(model, image_size=image_size, dtype=dtype, patch_size=patch_size, depth=depth)
         net = policy.model
         H, W = frame_size
         obs, goal = synthetic_frames(2, H, W, seed=1)
@@ -484,7 +495,7 @@ def markdown_table(results: list[dict[str, Any]]) -> str:
     for r in results:
         t, m, d = r["timings"], r["model"], r.get("deviation") or {}
         load = r["machine"]["loadavg"]
-        name = f"{m['name']} {m['image_size']}px"
+        name = f"{m['name']} {m['image_size']}px p{m['patch_size']} d{m['depth']}"
         ref = f"{t['reference']['p50_ms']:.1f}" if "reference" in t else "-"
         speed = f"{r['speedup_vs_reference']:.2f}x" if r.get("speedup_vs_reference") else "-"
         wp = f"{d['waypoints_cm_max']:.3f}" if "waypoints_cm_max" in d else "-"

@@ -25,6 +25,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--size", "--model", dest="model", default="base", metavar="tiny|small|base|NAME_OR_DIR",
                    help=f"a size preset {list(SIZE_PRESETS)} (random weights) or a bundled name / checkpoint dir")
     p.add_argument("--image-size", type=int, default=None, help="model input side in pixels (default 224 or ckpt's)")
+    p.add_argument("--patch-size", type=int, default=None, help="change a size preset's patch size (default 16)")
+    p.add_argument("--depth", type=int, default=None, help="change a size preset's depth (default 12)")
     p.add_argument("--dtype", default="float32", choices=["float32", "bfloat16", "int8"], help="compute dtype")
     p.add_argument("--batch", type=int, default=1,
                    help="B > 1 also times one step_batch of 1 observation against B goals")
@@ -83,7 +85,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     result = run_benchmark(
         args.model, image_size=args.image_size, dtype=args.dtype, batch=args.batch, threads=args.threads,
         frame_size=_frame_size(args.frame), seconds=args.seconds, reference=not args.no_reference,
-        with_onnx=args.onnx, frames_dir=args.frames, deviation_pairs=args.pairs, peak_n=args.peak_size, log=print,
+        with_onnx=args.onnx, frames_dir=args.frames, deviation_pairs=args.pairs, peak_n=args.peak_size,
+        patch_size=args.patch_size, depth=args.depth, log=print,
     )  # fmt: skip
     print(format_result(result))
     if args.json:

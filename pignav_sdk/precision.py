@@ -40,18 +40,42 @@ class PackedLinear(nn.Module):
     """A bfloat16 Linear whose weight is pre-packed once into oneDNN's blocked (AMX) layout.
 
     ``forward(x)`` = ``F.linear(x.bfloat16(), weight, bias)``, bit for bit (the same oneDNN kernel), without
-    re-laying out the weight on every call (about 25% faster per ViT-B matmul on AMX). Inference only.
+    re-laying out the weight on every call (about 25% faster per ViT-B matmul on AMX). With ``gelu=True`` it
+    is ``F.gelu(F.linear(...))`` with the (exact, erf) GELU applied to the float32 accumulator before the
+    rounding to bfloat16, in the matmul's epilogue (one pass less over the activations). Inference only.
     """
 
-    def __init__(self, linear: nn.Linear) -> None:
+    def __init__(self, linear: nn.Linear, *, gelu: bool = False) -> None:
         super().__init__()
         self.in_features, self.out_features = linear.in_features, linear.out_features
         weight = linear.weight.detach().to(torch.bfloat16)
         self.bias = None if linear.bias is None else linear.bias.detach().to(torch.bfloat16)
         self.packed = torch.ops.mkldnn._reorder_linear_weight(weight, None)
+        self.post_op, self.algorithm = ("gelu", "none") if gelu else ("none", "")
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.ops.mkldnn._linear_pointwise(x.to(torch.bfloat16), self.packed, self.bias, "none", [], "")
+        x = x.to(torch.bfloat16)
+        return torch.ops.mkldnn._linear_pointwise(x, self.packed, self.bias, self.post_op, [], self.algorithm)
+
+
+def _is_exact_gelu(module: nn.Module) -> bool:
+    return type(module) is nn.GELU and module.approximate == "none"
+
+
+def _pack_linears(module: nn.Module) -> None:
+    """Replace the Linear layers under `module` by `PackedLinear`s, folding a GELU that follows one into it."""
+    children = list(module.named_children())
+    for i, (name, child) in enumerate(children):
+        if type(child) is not nn.Linear:
+            _pack_linears(child)
+            continue
+        # a GELU right after the Linear: the next child of an nn.Sequential, or `act` after `fc1` (vit.Mlp)
+        nxt = children[i + 1] if i + 1 < len(children) else None
+        fold = nxt is not None and _is_exact_gelu(nxt[1]) and (isinstance(module, nn.Sequential) or
+                                                                (name, nxt[0]) == ("fc1", "act"))  # fmt: skip
+        setattr(module, name, PackedLinear(child, gelu=fold))
+        if fold:
+            setattr(module, nxt[0], nn.Identity())
 
 
 def _packing_works(device: torch.device) -> bool:
@@ -73,18 +97,17 @@ def _packing_works(device: torch.device) -> bool:
 def bfloat16_copy(model: nn.Module, *, pack: bool = True) -> nn.Module:
     """A copy of `model` with Linear and Conv2d parameters in bfloat16; run it under bfloat16 autocast.
 
-    With `pack` (and where oneDNN supports it), Linear layers become `PackedLinear`s: same numbers, faster.
+    With `pack` (and where oneDNN supports it), Linear layers become `PackedLinear`s (a following exact GELU
+    folded in): the same numbers as autocast up to the GELU's rounding, and faster.
     """
     fast = copy.deepcopy(model)
     device = next(model.parameters()).device
-    pack = pack and _packing_works(device)
     with torch.no_grad():
-        for module in list(fast.modules()):
-            for name, child in module.named_children():
-                if pack and type(child) is nn.Linear:
-                    setattr(module, name, PackedLinear(child))
-                elif isinstance(child, nn.Linear | nn.Conv2d):
-                    child.to(torch.bfloat16)
+        if pack and _packing_works(device):
+            _pack_linears(fast)
+        for module in fast.modules():
+            if isinstance(module, nn.Linear | nn.Conv2d):
+                module.to(torch.bfloat16)
     for p in fast.parameters():
         p.requires_grad_(False)
     return fast.eval()

@@ -56,14 +56,18 @@ def test_int8_close_to_float32_and_really_quantized(lively_policy, pair_batches)
     assert all(type(m) is torch.nn.Linear for m in q.model.modules() if "Linear" in type(m).__name__)
 
 
-def test_bfloat16_copy_gives_exactly_the_autocast_numbers(lively_policy, random_image):
+def test_bfloat16_copy_matches_autocast_on_the_float32_model(lively_policy, random_image):
+    from pignav_sdk.precision import bfloat16_copy
+
     ref, p16 = _twin(lively_policy, "bfloat16")
     obs, goal = ref.preprocess(random_image(1))[0], ref.preprocess(random_image(2))[0]
     with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16):
         expected = ref.model(obs, goal)  # what bfloat16 inference did before the weights were cast once
+        unpacked = bfloat16_copy(ref.model, pack=False)(obs, goal)
     got = p16.predict_normalized(obs, goal)
     for name, value in expected.items():
-        torch.testing.assert_close(got[name], value.float(), rtol=0, atol=0)
+        torch.testing.assert_close(unpacked[name], value, rtol=0, atol=0)  # casting once changes nothing
+        torch.testing.assert_close(got[name], value.float(), rtol=0.02, atol=0.02)  # GELU folded into the matmul
     assert all(p.dtype == torch.float32 for p in p16.model.parameters())  # the policy's model stays float32
     obs, goals = [random_image(i) for i in range(4)], [random_image(10 + i) for i in range(4)]
     d = deviation(ref.step_batch(obs, goals), p16.step_batch(obs, goals))
