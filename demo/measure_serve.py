@@ -125,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="measure a randomly initialised model of this size")
     p.add_argument("--image-size", type=int, default=96, help="model input for --random-init (default 96)")
     p.add_argument("--patch-size", type=int, default=16, help="patch size for --random-init (default 16)")
+    p.add_argument("--depth", type=int, default=None, help="encoder depth for --random-init (default: the size's)")
     p.add_argument("--seconds", type=float, default=30.0, help="how long to drive (default 30)")
     p.add_argument("--max-step-hz", type=float, default=10.0, help="the page's speed setting (default 10)")
     p.add_argument("--no-browser", action="store_true", help="measure without a browser connected")
@@ -136,13 +137,15 @@ def main(argv: list[str] | None = None) -> int:
         if args.random_init:
             from pignav_sdk import PigNavConfig, Policy
 
-            cfg = PigNavConfig(size=args.random_init, image_size=args.image_size, patch_size=args.patch_size)
+            extra = {} if args.depth is None else {"depth": args.depth}
+            cfg = PigNavConfig(size=args.random_init, image_size=args.image_size, patch_size=args.patch_size, **extra)
             model = os.path.join(tmp, f"random-{args.random_init}")
             Policy.from_config(cfg, seed=0).save_pretrained(model)
         res = measure(model, seconds=args.seconds, browser=not args.no_browser, screenshot=args.screenshot,
                       step_hz=args.max_step_hz)
     if args.random_init:
-        res["model"] = f"random-init {args.random_init} ({args.image_size} px, patch {args.patch_size})"
+        depth = "" if args.depth is None else f", depth {args.depth}"
+        res["model"] = f"random-init {args.random_init} ({args.image_size} px, patch {args.patch_size}{depth})"
     print(json.dumps(res, indent=1))
     if args.json:
         with open(args.json, "w") as f:

@@ -68,8 +68,6 @@ class DemoView:
     """The page: builds the viser scene and panel, and applies each frame as one atomic batch."""
 
     def __init__(self, server, world: World, *, models: list[str], model: str) -> None:
-        import viser  # noqa: F401  (the server object comes from viser; imported here for clarity of deps)
-
         self.server = server
         self.sim: Simulation | None = None
         self._seen = {"text": -1, "obs": -1, "goal": -1, "pred": -1, "trail": -1}

@@ -108,3 +108,21 @@ def test_random_goal_and_reset(demo_server, connect, web, button):
     client.wait_for_text("Robot reset", timeout=20)
     assert web.dist(demo_server.sim.world.pose, demo_server.sim.start_pose) < 1e-9
     assert "Status: idle" in client.text()
+
+
+def test_without_a_bundled_model_the_page_says_so_and_the_expert_drives(monkeypatch, web):
+    from pignav_demo import sim_loop
+    from pignav_demo.serve import DemoServer
+
+    monkeypatch.setattr(sim_loop, "list_pretrained", lambda: [])
+    demo = DemoServer(model=None, port=0)
+    try:
+        assert demo.spec.kind == "oracle"
+        client = web.ViserTestClient(demo.port)
+        try:
+            txt = client.wait_for_text("No trained model is bundled with this install", timeout=20)
+            assert "model `oracle`" in txt
+        finally:
+            client.close()
+    finally:
+        demo.close()
