@@ -91,7 +91,7 @@ def goal_from_click(origin, direction, desc: SceneDescription,
     if desc.room_at(x, y) is None:
         return GoalRefusal(f"({x:.2f}, {y:.2f}) m is outside the apartment; click on the floor inside it.", (x, y))
     if not is_goal_free(x, y):
-        return GoalRefusal(f"The robot does not fit at ({x:.2f}, {y:.2f}) m (too close to a wall or furniture); "
-                           "click on open floor.", (x, y))
+        return GoalRefusal(f"The robot does not fit at ({x:.2f}, {y:.2f}) m (too close to a wall or furniture, or "
+                           "cut off from the rest of the floor); click on open floor.", (x, y))
     yaw = math.atan2(d[1], d[0]) if math.hypot(d[0], d[1]) > 1e-6 else 0.0
     return GoalPick((x, y, yaw))
