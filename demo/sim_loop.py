@@ -4,12 +4,12 @@ Threads and who owns what:
 
 - the **simulation thread** (:class:`Simulation`) owns the :class:`~pignav_demo.robot.World` (PyBullet holds
   the GIL while it renders). It drains a command queue (goals from clicks, reset, pause, speed, model),
-  renders observations and goal images, applies each policy step to the world (collision-checked) and, about
-  30 times a second, hands a :class:`FrameState` to the view, with the robot's pose interpolated between
+  renders observations and goal images, applies each policy step to the world (collision-checked) and, up to
+  60 times a second, hands a :class:`FrameState` to the view, with the robot's pose interpolated between
   policy steps so that the motion is smooth;
 - the **policy worker** (:class:`PolicyWorker`) holds a latest-observation slot: the simulation thread puts
-  ``(observation, goal image)`` there, the worker runs the driver (a :class:`~pignav_sdk.Policy`, or the
-  A* expert / a random policy) and posts the :class:`~pignav_sdk.StepOutput` back. A step that raises stops
+  ``(observation, goal image)`` there, the worker runs the policy (a :class:`~pignav_sdk.Policy`, or the
+  benchmark's A* expert / random policy) and posts the :class:`~pignav_sdk.StepOutput` back. A step that raises stops
   the robot and reports the error; both threads keep running;
 - viser's callbacks (in viser's threads) only call :meth:`Simulation.submit`.
 

@@ -107,3 +107,21 @@ def test_stuck_rule():
     moving = [(0.25 * i, 0.0, 0.0) for i in range(sim_loop.STUCK_WINDOW + 1)]
     assert not sim_loop._is_stuck(moving)
     assert not sim_loop._is_stuck(still[:3])
+
+
+def test_pause_holds_the_robot_and_unpause_resumes(world):
+    sim = Simulation(world, make_policy(resolve_model("oracle")), model="oracle", step_hz=20.0)
+    sim.start()
+    try:
+        sim.submit("random_goal")
+        _run_until(sim, lambda f: f.status == "navigating" and f.steps >= 2)
+        sim.submit("pause", paused=True)
+        _run_until(sim, lambda f: f.paused)
+        time.sleep(0.3)  # a step in flight may still land
+        steps = sim.snapshot().steps
+        time.sleep(0.5)
+        assert sim.snapshot().steps == steps and sim.snapshot().status == "navigating"
+        sim.submit("pause", paused=False)
+        _run_until(sim, lambda f: f.steps > steps or f.status == "reached")
+    finally:
+        sim.stop()
