@@ -72,18 +72,23 @@ class DemoView:
         self.sim: Simulation | None = None
         self._seen = {"text": -1, "obs": -1, "goal": -1, "pred": -1, "trail": -1}
         self._rates_t = 0.0
-        scene, gui = server.scene, server.gui
-        desc = world.scene.description
-        x0, y0, x1, y1 = desc.bounds
+        self._scene = server.scene
+        cam = world.camera
+        blank = np.zeros((cam.image_size, cam.image_size, 3), np.uint8)
+        self._build_scene(world, blank)
+        self._build_panel(models, model, blank)
+        server.scene.on_click()(self._on_click)
+
+    def _build_scene(self, world: World, blank: np.ndarray) -> None:
+        scene, cam = self.server.scene, world.camera
+        x0, y0, x1, y1 = world.scene.description.bounds
         # from the south, above; aimed right of the centre so that the side panel does not hide the apartment
         cx, cy, span = (x0 + x1) / 2 + 0.16 * (x1 - x0), (y0 + y1) / 2, max(x1 - x0, y1 - y0)
-        server.initial_camera.position = (cx, cy - 0.5 * (y1 - y0), 0.95 * span)  # steep: walls hide little
-        server.initial_camera.look_at = (cx, cy, 0.0)
+        self.server.initial_camera.position = (cx, cy - 0.5 * (y1 - y0), 0.95 * span)  # steep: walls hide little
+        self.server.initial_camera.look_at = (cx, cy, 0.0)
         draw_apartment(scene, world.scene)
         draw_props(scene, world.scene)
         self.robot = draw_urdf(scene, "/robot", husky_urdf_path())
-        cam = world.camera
-        blank = np.zeros((cam.image_size, cam.image_size, 3), np.uint8)
         self.frustum = scene.add_camera_frustum(
             "/robot/camera", fov=math.radians(cam.hfov_deg), aspect=1.0, scale=0.25, image=blank,
             position=(cam.forward_m, 0.0, cam.height_m), wxyz=CAM_WXYZ, color=(30, 30, 30))
@@ -96,8 +101,9 @@ class DemoView:
         self.goal_frustum = scene.add_camera_frustum(
             "/goal/camera", fov=math.radians(cam.hfov_deg), aspect=1.0, scale=0.35, image=blank,
             position=(cam.forward_m, 0.0, cam.height_m), wxyz=CAM_WXYZ, color=GOAL_COLOR)
-        self._scene = scene
 
+    def _build_panel(self, models: list[str], model: str, blank: np.ndarray) -> None:
+        gui = self.server.gui
         gui.configure_theme(control_width="large", show_share_button=False)  # never offer the share tunnel
         self.banner = gui.add_markdown("", visible=False)
         self.status = gui.add_markdown("**Status: idle**")
@@ -113,25 +119,25 @@ class DemoView:
             self.sld_speed = gui.add_slider("Max policy steps/s", min=1, max=30, step=1, initial_value=10)
             self.dd_model = gui.add_dropdown("Model", options=models, initial_value=model)
         self.rates = gui.add_markdown("")
-
+        # callbacks run in viser's threads: they only enqueue commands for the simulation thread
         self.btn_random.on_click(lambda _: self._submit("random_goal"))
         self.btn_reset.on_click(lambda _: self._submit("reset"))
         self.chk_pause.on_update(lambda _: self._submit("pause", paused=self.chk_pause.value))
         self.sld_speed.on_update(lambda _: self._submit("speed", step_hz=float(self.sld_speed.value)))
         self.dd_model.on_update(lambda _: self._submit("model", name=self.dd_model.value))
 
-        @scene.on_click()
-        def _(event) -> None:  # the click handler: only enqueue, the simulation thread decides
-            client = event.client
+    def _on_click(self, event) -> None:
+        """A click in the 3D view (viser gives the camera ray): enqueue it; the simulation thread intersects it
+        with the floor, accepts or refuses it (see :func:`pignav_demo.serve_goal.goal_from_click`)."""
+        client = event.client
 
-            def reply(text: str) -> None:
-                try:
-                    client.add_notification("Goal refused", text, auto_close_seconds=5.0, color="red")
-                except Exception:  # the tab may be gone already
-                    pass
+        def reply(text: str) -> None:  # a refusal, shown as a notification in the tab that clicked
+            try:
+                client.add_notification("Goal refused", text, auto_close_seconds=5.0, color="red")
+            except Exception:  # the tab may be gone already
+                pass
 
-            self._submit("click", origin=tuple(event.ray_origin), direction=tuple(event.ray_direction),
-                         reply=reply)
+        self._submit("click", origin=tuple(event.ray_origin), direction=tuple(event.ray_direction), reply=reply)
 
     def _submit(self, kind: str, **args) -> None:
         if self.sim is not None:
@@ -148,13 +154,14 @@ class DemoView:
                 seen["obs"] = f.obs_version
                 self.frustum.image = f.obs_image
                 self.obs_img.image = f.obs_image
-            if f.goal_version != seen["goal"] and f.goal_pose is not None:
+            if f.goal_version != seen["goal"]:
                 seen["goal"] = f.goal_version
-                self.goal.position = (float(f.goal_pose[0]), float(f.goal_pose[1]), 0.0)
-                self.goal.wxyz = yaw_wxyz(float(f.goal_pose[2]))
-                self.goal.visible = True
-                self.goal_frustum.image = f.goal_image
-                self.goal_img.image = f.goal_image
+                self.goal.visible = f.goal_pose is not None
+                if f.goal_pose is not None:
+                    self.goal.position = (float(f.goal_pose[0]), float(f.goal_pose[1]), 0.0)
+                    self.goal.wxyz = yaw_wxyz(float(f.goal_pose[2]))
+                    self.goal_frustum.image = f.goal_image
+                    self.goal_img.image = f.goal_image
             if f.pred_version != seen["pred"]:
                 seen["pred"] = f.pred_version
                 self._draw_prediction(f)
