@@ -304,6 +304,7 @@ def run_benchmark(
     peak_n: int = 2048,
     patch_size: int | None = None,
     depth: int | None = None,
+    profile: bool = False,
     log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """Benchmark one (model, dtype, batch) on this machine; returns the JSON-able result (see module doc).
@@ -322,6 +323,7 @@ def run_benchmark(
         deviation_pairs: (obs, goal) pairs the deviation from float32 is measured on (`load_frame_pairs`).
         peak_n: side of the square matmul that measures the peak (2048 in the docs' tables).
         patch_size, depth: change a size preset (e.g. the bundled model's shape: tiny, depth 4, patch 8, 64 px).
+        profile: also run `torch.profiler` over a few steps; ``result["profile"]`` lists the top operators.
         log: progress messages go here (e.g. ``print``).
     """
     if dtype not in BENCH_DTYPES:
@@ -401,9 +403,33 @@ def run_benchmark(
             say(f"deviation of {dtype} from float32 on {deviation_pairs} frame pairs ...")
             result["deviation"] = _deviation_vs_float32(policy, deviation_pairs, frames_dir, (H, W))
         result["deviation_frames"] = str(frames_dir) if frames_dir else "synthetic"
+        if profile:
+            say("profiling a few steps ...")
+            result["profile"] = profile_step(lambda: policy.step(obs, goal))
         machine["loadavg"].append(_load())
         result["machine"] = machine
         return result
+
+
+def profile_step(step: Callable[[], Any], *, calls: int = 5, top: int = 10) -> list[dict[str, Any]]:
+    """`torch.profiler` over `calls` calls of `step` -> the `top` operators by self CPU time, per call."""
+    from torch.profiler import ProfilerActivity, profile
+
+    step()
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        t = time.perf_counter()
+        for _ in range(calls):
+            step()
+        wall_us = (time.perf_counter() - t) * 1e6 / calls
+    events = sorted(prof.key_averages(), key=lambda e: e.self_cpu_time_total, reverse=True)
+    rows = [{"op": "(wall time per call, profiler on)", "self_ms": wall_us / 1000, "share": 1.0, "calls": 1}]
+    for e in events[:top]:
+        self_us = e.self_cpu_time_total / calls
+        rows.append({"op": e.key, "self_ms": self_us / 1000, "share": self_us / wall_us, "calls": e.count // calls})
+    other_us = wall_us - sum(e.self_cpu_time_total for e in events) / calls
+    rows.append({"op": "(outside torch ops: Python, OpenCV resize, numpy)", "self_ms": other_us / 1000,
+                 "share": other_us / wall_us, "calls": 1})  # fmt: skip
+    return rows
 
 
 def _deviation_vs_float32(
@@ -481,6 +507,8 @@ def format_result(r: dict[str, Any]) -> str:
             f"(mean {d['waypoints_cm_mean']:.3f} cm, yaw {d['waypoints_yaw_deg_max']:.3f} deg){extra}; "
             f"float32 waypoints |xy| mean {d['waypoints_m_mean_abs']:.3f} m"
         )
+    for row in r.get("profile") or []:
+        lines.append(f"profile    {row['self_ms']:8.3f} ms {100 * row['share']:5.1f}%  {row['calls']:4d}x  {row['op']}")
     return "\n".join(lines)
 
 

@@ -39,6 +39,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--frames", default=None, metavar="DIR",
                    help="measure the deviation from float32 on the .jpg/.png frames under DIR (default synthetic)")
     p.add_argument("--pairs", type=int, default=16, help="(obs, goal) pairs for the deviation from float32")
+    p.add_argument("--profile", action="store_true", help="also print the top operators of a torch.profiler run")
     p.add_argument("--json", default=None, metavar="OUT", help="also write the result as JSON to OUT")
     p.add_argument("--table", nargs="+", default=None, metavar="JSON",
                    help="do not run: print the Markdown table of saved --json results")
@@ -86,7 +87,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         args.model, image_size=args.image_size, dtype=args.dtype, batch=args.batch, threads=args.threads,
         frame_size=_frame_size(args.frame), seconds=args.seconds, reference=not args.no_reference,
         with_onnx=args.onnx, frames_dir=args.frames, deviation_pairs=args.pairs, peak_n=args.peak_size,
-        patch_size=args.patch_size, depth=args.depth, log=print,
+        patch_size=args.patch_size, depth=args.depth, profile=args.profile, log=print,
     )  # fmt: skip
     print(format_result(result))
     if args.json:
