@@ -31,7 +31,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from .expert import Expert, Planner, PlanningError, path_length, robot_to_world, world_to_robot
-from .robot import World, wrap_angle
+from .robot import CameraConfig, World, wrap_angle
 
 LEVELS: dict[str, tuple[float, float]] = {"easy": (2.0, 4.0), "medium": (4.0, 8.0), "hard": (8.0, 16.0)}
 SUCCESS_RADIUS = 0.5  # m
@@ -403,7 +403,7 @@ def run_eval_cli(args) -> int:
     if args.episodes < 1:
         raise BenchmarkError(f"--episodes must be >= 1, got {args.episodes}")
     policy = load_policy(args.model)
-    size = args.image_size or int(getattr(policy, "image_size", 96) or 96)
+    size = args.image_size or CameraConfig().image_size  # the robot's camera; the SDK resizes
     try:
         res = evaluate(policy, scene=args.scene, levels=levels, episodes=args.episodes, seed=args.seed,
                        max_steps=args.max_steps, image_size=size, plots_dir=args.plots, progress=not args.quiet)

@@ -57,7 +57,8 @@ def _add_eval(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="episode-sampling seed (default 0)")
     p.add_argument("--max-steps", type=int, default=100, metavar="N", help="policy steps per episode (default 100)")
     p.add_argument("--image-size", type=int, default=None, metavar="PX",
-                   help="camera resolution (default: the model's input size, 96 for built-in policies)")
+                   help="camera resolution (default 96, the robot's camera as in datagen; the SDK resizes "
+                        "frames to the model's input)")
     p.add_argument("--json", default=None, metavar="OUT", help="write results (levels + episodes) to this JSON file")
     p.add_argument("--plots", default=None, metavar="DIR", help="write a top-down map per episode to this folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -81,7 +82,7 @@ def _add_serve(sub) -> None:
                    help="address to bind (default 127.0.0.1, this machine only; 0.0.0.0 exposes the demo)")
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; the next free one if busy)")
     p.add_argument("--image-size", type=int, default=None, metavar="PX",
-                   help="camera resolution (default: the model's input size, 96 for oracle/random)")
+                   help="camera resolution (default 96, as in datagen; the SDK resizes frames to the model)")
     p.add_argument("--stats", action="store_true", help="print the policy and pose-update rates every 5 s")
 
 

@@ -252,7 +252,7 @@ def run(args) -> int:
     """Handler of ``pignav-demo record``."""
     from .benchmark import sample_episodes
     from .expert import Planner
-    from .robot import World
+    from .robot import CameraConfig, World
     from .scene import SceneError, generate_scene
     from .sim_loop import ModelSpecError, make_policy, resolve_model
 
@@ -268,7 +268,7 @@ def run(args) -> int:
         print(f"pignav-demo record: error: --episode must be >= 0, got {args.episode}", file=sys.stderr)
         return 2
     policy = make_policy(spec)
-    size = int(getattr(policy, "image_size", 96) or 96)
+    size = CameraConfig().image_size  # the robot's camera (as in datagen); the SDK resizes
     with World(scene, image_size=size) as world:
         planner = Planner(world.grid)
         episode = sample_episodes(planner, args.scene, args.level, args.episode + 1, args.seed)[args.episode]

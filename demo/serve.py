@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from .robot import World
+from .robot import CameraConfig, World
 from .scene import SceneError, generate_scene
 from .serve_scene import R_ROBOT_CV, draw_apartment, draw_props, draw_urdf, husky_urdf_path, matrix_wxyz, yaw_wxyz
 from .sim_loop import MAX_STEPS, FrameState, ModelSpecError, Simulation, available_models, make_policy, resolve_model
@@ -261,7 +261,7 @@ class DemoServer:
             policy = make_policy(spec)
         except Exception as e:
             raise ServeError(f"--model {spec.name!r} could not be loaded: {e}") from None
-        size = image_size or int(getattr(policy, "image_size", 96) or 96)
+        size = image_size or CameraConfig().image_size  # the robot's camera; the SDK resizes
         try:
             self.world = World(scene_obj, image_size=size)
         except ValueError as e:
