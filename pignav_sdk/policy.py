@@ -16,7 +16,7 @@ from .checkpoint import load_checkpoint, match_state_dict, save_checkpoint
 from .config import PigNavConfig
 from .errors import ConfigError, InvalidInputError
 from .modeling.pignav import PigNavModel
-from .precision import bfloat16_copy, int8_copy, weights_key
+from .precision import WeightsWatch, bfloat16_copy, int8_copy
 from .preprocess import preprocess_images
 from .units import distance_to_metric, pose4_to_metric
 
@@ -106,7 +106,8 @@ class Policy:
 
     Precision (`dtype`): ``"float32"`` (default) runs `model` as it is. ``"bfloat16"`` (autocast; AMX on
     recent Intel CPUs) and ``"int8"`` (dynamically quantized Linear layers, CPU only) run a copy of
-    `model` made on first use and remade whenever its weights change; `model` itself stays float32.
+    `model` made on first use and remade whenever its weights change in place (training, `load_state_dict`);
+    build a new Policy after replacing submodules. `model` itself stays float32.
     Outputs are float32 in every case. `docs/benchmarks.md` gives the speed and the deviations.
     """
 
@@ -124,7 +125,7 @@ class Policy:
         self.provenance = dict(provenance or {})
         self.num_steps = 0
         self._lock = threading.Lock()
-        self._fast: tuple[Any, torch.nn.Module] | None = None  # (weights_key, bf16 / int8 copy of model)
+        self._fast: tuple[WeightsWatch, torch.nn.Module] | None = None  # bf16 / int8 copy of model
 
     # -- construction ---------------------------------------------------------------------------
 
@@ -231,14 +232,13 @@ class Policy:
         """`self.model` in float32; otherwise its bf16 / int8 copy, rebuilt when the model's weights change."""
         if self.dtype == torch.float32:
             return self.model
-        key = weights_key(self.model)
         fast = self._fast
-        if fast is None or fast[0] != key:
+        if fast is None or fast[0].changed():
             with self._lock:
                 fast = self._fast
-                if fast is None or fast[0] != key:
+                if fast is None or fast[0].changed():
                     convert = int8_copy if self.dtype == torch.qint8 else bfloat16_copy
-                    fast = self._fast = (key, convert(self.model))
+                    fast = self._fast = (WeightsWatch(self.model), convert(self.model))
         return fast[1]
 
     def step(self, obs: Any, goal: Any, *, color_order: str = "rgb") -> StepOutput:

@@ -11,7 +11,7 @@ what training changes) and runs a copy made here when its dtype is ``bfloat16`` 
   quantized per call), on oneDNN's AMX / VNNI kernels where the CPU has them. On CPUs with native bfloat16
   the attention (softmax(QK^T)V) and the patch-embedding convolution run in bfloat16, the rest in float32.
 
-`weights_key` tells when the float32 model's weights changed (in-place updates bump a tensor's
+`WeightsWatch` tells when the float32 model's weights changed (in-place updates bump a tensor's
 version counter), so that the copy can be rebuilt.
 """
 
@@ -31,9 +31,19 @@ from .modeling.vit import Attention
 _INT8_ENGINES = ("onednn", "x86", "fbgemm", "qnnpack")
 
 
-def weights_key(model: nn.Module) -> Hashable:
-    """A cheap fingerprint of `model`'s tensors: changes when any is replaced or modified in place."""
-    return tuple((t.data_ptr(), t._version) for t in (*model.parameters(), *model.buffers()))
+class WeightsWatch:
+    """Tells cheaply whether a tensor of `model` was modified in place (version counter) or re-pointed
+    (``p.data = ...``) since the watch was made. Submodules added or replaced afterwards are not seen."""
+
+    def __init__(self, model: nn.Module) -> None:
+        self._tensors = [*model.parameters(), *model.buffers()]  # collected once: traversal costs ~0.5 ms
+        self._key = self._fingerprint()
+
+    def _fingerprint(self) -> Hashable:
+        return tuple((t.data_ptr(), t._version) for t in self._tensors)
+
+    def changed(self) -> bool:
+        return self._fingerprint() != self._key
 
 
 class PackedLinear(nn.Module):
@@ -63,9 +73,12 @@ def _is_exact_gelu(module: nn.Module) -> bool:
 
 
 def _pack_linears(module: nn.Module) -> None:
-    """Replace the Linear layers under `module` by `PackedLinear`s, folding a GELU that follows one into it."""
+    """Replace the Linear layers under `module` by `PackedLinear`s, folding a GELU that follows one into it
+    (`InFloat32` parts are left alone)."""
     children = list(module.named_children())
     for i, (name, child) in enumerate(children):
+        if isinstance(child, InFloat32):
+            continue
         if type(child) is not nn.Linear:
             _pack_linears(child)
             continue
@@ -94,23 +107,48 @@ def _packing_works(device: torch.device) -> bool:
         return False
 
 
-def bfloat16_copy(model: nn.Module, *, pack: bool = True) -> nn.Module:
+def bfloat16_copy(model: nn.Module, *, pack: bool = True, heads_in_float32: bool = False) -> nn.Module:
     """A copy of `model` with Linear and Conv2d parameters in bfloat16; run it under bfloat16 autocast.
 
-    With `pack` (and where oneDNN supports it), Linear layers become `PackedLinear`s (a following exact GELU
-    folded in): the same numbers as autocast up to the GELU's rounding, and faster.
+    With `pack`, where oneDNN supports it, Linear layers become `PackedLinear`s (a following exact GELU folded
+    in): faster, and the same numbers as autocast on the float32 model up to the GELU's rounding. With
+    ``pack=False`` the copy computes exactly what autocast on the float32 model does.
+    `heads_in_float32` (not used by `Policy`: see docs/benchmarks.md) keeps the heads float32.
     """
     fast = copy.deepcopy(model)
     device = next(model.parameters()).device
     with torch.no_grad():
+        if heads_in_float32:
+            _heads_in_float32(fast)
         if pack and _packing_works(device):
             _pack_linears(fast)
+        keep = {m for w in fast.modules() if isinstance(w, InFloat32) for m in w.modules()}
         for module in fast.modules():
-            if isinstance(module, nn.Linear | nn.Conv2d):
+            if isinstance(module, nn.Linear | nn.Conv2d) and module not in keep:
                 module.to(torch.bfloat16)
     for p in fast.parameters():
         p.requires_grad_(False)
     return fast.eval()
+
+
+class InFloat32(nn.Module):
+    """Runs `module` in float32 with autocast off: for the heads, whose one-row matmuls are 3-4x faster in
+    float32 than through a bfloat16 / int8 kernel's fixed overhead (and more accurate)."""
+
+    def __init__(self, module: nn.Module) -> None:
+        super().__init__()
+        self.module = module
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        with torch.autocast(x.device.type, enabled=False):
+            return self.module(x.float())
+
+
+def _heads_in_float32(model: nn.Module) -> None:
+    heads = getattr(model, "heads", None)
+    if isinstance(heads, nn.ModuleDict):
+        for name in list(heads):
+            heads[name] = InFloat32(heads[name])
 
 
 class InBfloat16(nn.Module):
@@ -139,7 +177,7 @@ def int8_engine() -> str | None:
 
 
 def int8_copy(model: nn.Module) -> nn.Module:
-    """A CPU copy of `model` with every Linear layer dynamically quantized to int8.
+    """A CPU copy of `model` with the encoder's Linear layers dynamically quantized to int8 (heads float32).
 
     Weights are quantized per output channel (symmetric), activations per tensor at run time. Where the CPU
     has native bfloat16, attention and the patch embedding run in bfloat16; everything else is float32.
@@ -155,7 +193,9 @@ def int8_copy(model: nn.Module) -> nn.Module:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # torch.ao.quantization's deprecation notice
-            fast = quantize_dynamic(fp32, {nn.Linear: per_channel_dynamic_qconfig}, dtype=torch.qint8)
+            # the encoder's Linear layers only: the heads' one-row matmuls are faster (and exact) in float32
+            spec = {"blocks" if hasattr(fp32, "blocks") else nn.Linear: per_channel_dynamic_qconfig}
+            fast = quantize_dynamic(fp32, spec, dtype=torch.qint8)
     finally:
         torch.backends.quantized.engine = previous
     if _bfloat16_is_fast(next(model.parameters()).device):
