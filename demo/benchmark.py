@@ -254,6 +254,37 @@ def _waypoints_from(out) -> np.ndarray:
     return np.nan_to_num(wps[:, :3])
 
 
+def step_targets(wps: np.ndarray, step_m: float) -> np.ndarray:
+    """(K, 3) robot-frame poses ``(x, y, yaw)`` the runner drives through, in order, to move at most ``step_m``
+    metres along the polyline (origin, waypoints...); the last one is where the step ends. The yaw turns
+    linearly along each segment (a zero-length segment is a turn in place)."""
+    pts = np.concatenate([np.zeros((1, 3)), wps], 0)
+    budget, out = step_m, []
+    for a, b in zip(pts[:-1], pts[1:], strict=True):
+        seg = float(np.hypot(*(b[:2] - a[:2])))
+        frac = 1.0 if seg <= budget else budget / seg
+        xy = a[:2] + frac * (b[:2] - a[:2])
+        out.append([xy[0], xy[1], a[2] + frac * float(wrap_angle(b[2] - a[2]))])
+        budget -= seg * frac
+        if budget <= 1e-9:
+            break
+    return np.asarray(out, np.float64).reshape(-1, 3)
+
+
+@dataclass(frozen=True)
+class Move:
+    """What a motion hook (``EpisodeRunner(motion=...)``) tells the runner to do in one step.
+
+    Attributes:
+        step_m: follow the waypoints for this many metres (the runner's usual rule, shortened), or
+        relative: when set, ``(dx m, dy m, dyaw rad)`` in the robot frame: one straight collision-checked move
+            instead of the waypoints (a guard's turn in place, back-up or rotation).
+    """
+
+    step_m: float
+    relative: tuple[float, float, float] | None = None
+
+
 class EpisodeRunner:
     """Runs episodes of one policy in one world, step by step or whole.
 
@@ -264,10 +295,14 @@ class EpisodeRunner:
         while not runner.done:
             info = runner.step()         # one policy call + one move of at most step_m metres
         result = runner.result()
+
+    ``motion`` is an optional hook between the policy and the move (e.g. the guard of
+    :class:`pignav_demo.navstack.GuardedMotion`): ``motion.begin_episode(world, episode)`` at each reset, and
+    ``motion.move(world, waypoints, step_m, step) -> Move`` each step.
     """
 
     def __init__(self, world: World, policy, *, planner: Planner | None = None, max_steps: int = MAX_STEPS,
-                 step_m: float = STEP_M, success_radius: float = SUCCESS_RADIUS) -> None:
+                 step_m: float = STEP_M, success_radius: float = SUCCESS_RADIUS, motion=None) -> None:
         if not callable(getattr(policy, "step", None)):
             raise BenchmarkError(f"a policy needs a step(obs, goal) method; got {type(policy).__name__}")
         self.world = world
@@ -276,6 +311,7 @@ class EpisodeRunner:
         self.max_steps = max_steps
         self.step_m = step_m
         self.success_radius = success_radius
+        self.motion = motion
         self.episode: Episode | None = None
 
     def reset(self, episode: Episode) -> np.ndarray:
@@ -287,6 +323,8 @@ class EpisodeRunner:
             self.policy.reset()
         if callable(getattr(self.policy, "begin_episode", None)):
             self.policy.begin_episode(self.world, episode, self.planner)
+        if self.motion is not None:
+            self.motion.begin_episode(self.world, episode)
         self.steps = 0
         self.collisions = 0
         self.path_length = 0.0
@@ -311,7 +349,13 @@ class EpisodeRunner:
         obs = self.world.render() if obs is None else obs
         out = self.policy.step(obs, self.goal_image)
         self.last_output = out
-        moved, collided = self._follow(_waypoints_from(out))
+        wps = _waypoints_from(out)
+        move = None if self.motion is None else self.motion.move(self.world, wps, self.step_m, self.steps)
+        if move is not None and move.relative is not None:
+            res = self.world.move_relative(*(float(v) for v in move.relative))
+            moved, collided = res.distance, res.collided
+        else:
+            moved, collided = self._follow(wps, None if move is None else move.step_m)
         self.steps += 1
         self.path_length += moved
         self.collisions += int(collided)
@@ -321,24 +365,16 @@ class EpisodeRunner:
         return {"pose": self.world.pose, "collided": collided, "moved": moved, "done": self.done,
                 "success": self.success, "output": out}
 
-    def _follow(self, wps: np.ndarray) -> tuple[float, bool]:
-        """Move along the polyline (current pose, waypoints...) by at most ``step_m``; (metres moved, blocked)."""
+    def _follow(self, wps: np.ndarray, step_m: float | None = None) -> tuple[float, bool]:
+        """Move along the polyline (current pose, waypoints...) by at most ``step_m`` (default: the runner's);
+        (metres moved, blocked)."""
         pose = self.world.pose
-        pts = np.concatenate([np.zeros((1, 3)), wps], 0)
-        budget, moved = self.step_m, 0.0
-        for a, b in zip(pts[:-1], pts[1:], strict=True):
-            seg = float(np.hypot(*(b[:2] - a[:2])))
-            frac = 1.0 if seg <= budget else budget / seg
-            xy = a[:2] + frac * (b[:2] - a[:2])
-            yaw = a[2] + frac * float(wrap_angle(b[2] - a[2]))
-            target = robot_to_world(pose, np.array([[xy[0], xy[1], yaw]]))[0]
-            res = self.world.move_to(target)
+        moved = 0.0
+        for target in step_targets(wps, self.step_m if step_m is None else step_m):
+            res = self.world.move_to(robot_to_world(pose, target[None])[0])
             moved += res.distance
             if res.collided:
                 return moved, True
-            budget -= seg * frac
-            if budget <= 1e-9:
-                break
         return moved, False
 
     def result(self) -> EpisodeResult:
@@ -358,15 +394,24 @@ class EpisodeRunner:
 # -------------------------------------------------------------------------------------------- evaluate
 def evaluate(policy, *, scene: int = 0, levels=("easy", "medium", "hard"), episodes: int = 50, seed: int = 0,
              max_steps: int = MAX_STEPS, image_size: int = 96, plots_dir: str | None = None,
-             progress: bool = True, world: World | None = None) -> dict:
-    """Run the benchmark; returns ``{"levels": summarize(...), "episodes": [...], "config": {...}}``."""
+             progress: bool = True, world: World | None = None, mode: str = "direct", guard: bool | None = None,
+             map_dir: str | None = None, model_name: str = "") -> dict:
+    """Run the benchmark; returns ``{"levels": summarize(...), "episodes": [...], "config": {...}}``.
+
+    ``mode`` / ``guard`` / ``map_dir``: the navigation stack around the policy (see
+    :func:`pignav_demo.navstack.build_navstack`); ``config`` records them.
+    """
+    from .navstack import build_navstack
+
     for lv in levels:
         _check_level(lv)
     own = world is None
     world = world or World(scene, image_size=image_size)
     try:
         planner = Planner(world.grid)
-        runner = EpisodeRunner(world, policy, planner=planner, max_steps=max_steps)
+        policy, motion, stack = build_navstack(policy, world, mode=mode, guard=guard, map_dir=map_dir,
+                                               model_name=model_name, planner=planner, progress=progress)
+        runner = EpisodeRunner(world, policy, planner=planner, max_steps=max_steps, motion=motion)
         eps = [e for lv in levels for e in sample_episodes(planner, scene, lv, episodes, seed)]
         from tqdm import tqdm
 
@@ -385,7 +430,7 @@ def evaluate(policy, *, scene: int = 0, levels=("easy", "medium", "hard"), episo
     return {"levels": summarize(results), "episodes": [r.to_dict() for r in results],
             "config": {"scene": scene, "seed": seed, "episodes_per_level": episodes, "max_steps": max_steps,
                        "step_m": STEP_M, "success_radius_m": SUCCESS_RADIUS, "image_size": image_size,
-                       "levels": {k: list(LEVELS[k]) for k in levels}}}
+                       "levels": {k: list(LEVELS[k]) for k in levels}, **stack}}
 
 
 def format_table(levels: dict[str, dict]) -> str:
@@ -404,12 +449,18 @@ def run_eval_cli(args) -> int:
         raise BenchmarkError(f"--episodes must be >= 1, got {args.episodes}")
     policy = load_policy(args.model)
     size = args.image_size or CameraConfig().image_size  # the robot's camera; the SDK resizes
+    mode = getattr(args, "mode", "direct")
     try:
         res = evaluate(policy, scene=args.scene, levels=levels, episodes=args.episodes, seed=args.seed,
-                       max_steps=args.max_steps, image_size=size, plots_dir=args.plots, progress=not args.quiet)
+                       max_steps=args.max_steps, image_size=size, plots_dir=args.plots, progress=not args.quiet,
+                       mode=mode, guard=getattr(args, "guard", None), map_dir=getattr(args, "map_dir", None),
+                       model_name=args.model or DEFAULT_MODEL)
     except PlanningError as exc:
         raise BenchmarkError(str(exc)) from None
     res["config"]["model"] = args.model or DEFAULT_MODEL
+    from .navstack import describe
+
+    print(describe(res["config"]))
     print(format_table(res["levels"]))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

@@ -61,6 +61,14 @@ def _add_eval(sub) -> None:
                         "frames to the model's input)")
     p.add_argument("--json", default=None, metavar="OUT", help="write results (levels + episodes) to this JSON file")
     p.add_argument("--plots", default=None, metavar="DIR", help="write a top-down map per episode to this folder")
+    p.add_argument("--mode", default="direct", choices=["direct", "topomap"],
+                   help="direct: the policy alone (default); topomap: through the topological map of the scene's "
+                        "exploration tour (built once per checkpoint and cached, see --map-dir)")
+    p.add_argument("--guard", action=argparse.BooleanOptionalAction, default=None,
+                   help="put the depth/range guard (stop/slow-down zones, recoveries) between policy and motion "
+                        "(default: on in topomap mode, off in direct mode)")
+    p.add_argument("--map-dir", default=None, metavar="DIR",
+                   help="topomap cache folder (default $PIGNAV_MAP_DIR or ~/.cache/pignav/topomaps)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -68,6 +76,22 @@ def _cmd_eval(args) -> int:
     from .benchmark import run_eval_cli
 
     return run_eval_cli(args)
+
+
+def _add_explore(sub) -> None:
+    from .explore import add_arguments
+
+    p = sub.add_parser("explore", help="drive a scene's exploration tour and build (or load) its topological map",
+                       description="Plan and render the scene's exploration tour (the expert's coverage route), "
+                                   "build its topological map with a checkpoint (cached per scene and checkpoint) "
+                                   "and optionally draw the graph over the floor plan.")
+    add_arguments(p)
+
+
+def _cmd_explore(args) -> int:
+    from .explore import run_cli
+
+    return run_cli(args)
 
 
 def _add_serve(sub) -> None:
@@ -145,7 +169,7 @@ def _cmd_onpolicy(args) -> int:
 
 SUBCOMMANDS = {"datagen": (_add_datagen, _cmd_datagen), "eval": (_add_eval, _cmd_eval),
                "serve": (_add_serve, _cmd_serve), "record": (_add_record, _cmd_record),
-               "onpolicy": (_add_onpolicy, _cmd_onpolicy)}
+               "onpolicy": (_add_onpolicy, _cmd_onpolicy), "explore": (_add_explore, _cmd_explore)}
 
 
 def build_parser() -> argparse.ArgumentParser:
