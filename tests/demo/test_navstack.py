@@ -1,0 +1,196 @@
+"""The navigation stack in the simulator: the exploration tour, the map cache, eval --mode topomap end to end,
+and the guard stopping a straight-ahead policy before a wall."""
+
+from __future__ import annotations
+
+import json
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from pignav_demo import explore
+from pignav_demo.benchmark import (
+    BenchmarkError,
+    Episode,
+    EpisodeRunner,
+    Move,
+    OraclePolicy,
+    sample_episodes,
+    step_targets,
+)
+from pignav_demo.cli import main as cli_main
+from pignav_demo.expert import Planner
+from pignav_demo.navstack import GuardedMotion, build_navstack, policy_fingerprint
+from pignav_demo.robot import World
+
+from pignav_sdk import PigNavConfig, Policy, TopoMap, TopoNavigator
+
+
+@pytest.fixture(scope="module")
+def world():
+    w = World(0, image_size=32)
+    yield w
+    w.close()
+
+
+@pytest.fixture(scope="module")
+def planner(world):
+    return Planner(world.grid)
+
+
+@pytest.fixture(scope="module")
+def tour(world, planner):
+    return explore.plan_tour(world, planner)
+
+
+@pytest.fixture(scope="module")
+def tiny_ckpt(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ckpt") / "tiny"
+    Policy.from_config(PigNavConfig(size="tiny", image_size=32, patch_size=8, depth=1), seed=0).save_pretrained(d)
+    return d
+
+
+def test_tour_is_deterministic_free_and_covers_every_room(world, planner, tour):
+    again = explore.plan_tour(world, Planner(world.grid))
+    np.testing.assert_array_equal(tour.poses, again.poses)
+    assert tour.names == again.names
+    desc = world.scene.description
+    visited = {desc.room_at(x, y).name for x, y, _ in tour.poses}
+    assert visited == {r.name for r in desc.rooms}
+    assert set(tour.names) == {r.name for r in desc.rooms}  # a waypoint in every room
+    assert all(world.is_free(x, y) for x, y, _ in tour.poses)
+    # frames every <= 0.25 m of driving and <= 15 degrees of turning; back where it started
+    steps = np.hypot(*np.diff(tour.poses[:, :2], axis=0).T)
+    turns = np.abs((np.diff(tour.poses[:, 2]) + np.pi) % (2 * np.pi) - np.pi)
+    assert steps.max() <= explore.SPACING + 1e-9 and turns.max() <= explore.TURN_STEP + 1e-9
+    np.testing.assert_allclose(tour.poses[-1, :2], tour.poses[0, :2])
+    assert tour.look_around.sum() >= explore.LOOK_AROUND * (len(desc.rooms) - 1)
+    assert 30.0 < tour.length < 150.0
+
+
+def test_tour_never_depends_on_episodes(world, planner, tour):
+    # a pure function of the scene: sampling episodes (which fills the planner's caches) changes nothing
+    sample_episodes(planner, 0, "hard", 2)
+    np.testing.assert_array_equal(explore.plan_tour(world, planner).poses, tour.poses)
+
+
+def _small_map(world, tour, policy, every: int = 8) -> TopoMap:
+    keep = explore.keyframes(tour.poses)[::every]
+    frames = [world.render(p) for p in tour.poses[keep]]
+    return TopoMap.build(frames, tour.poses[keep], policy=policy, config=explore.build_config())
+
+
+def test_map_cache_is_keyed_by_scene_and_checkpoint(world, tour, tiny_ckpt, tmp_path):
+    policy = Policy.from_pretrained(tiny_ckpt)
+    fp = policy_fingerprint(policy)
+    assert fp == policy.provenance["sha256"]
+    other = Policy.from_config(PigNavConfig(size="tiny", image_size=32, patch_size=8, depth=1), seed=1)
+    assert policy_fingerprint(other) != fp and len(policy_fingerprint(other)) == 64
+    path = explore.map_cache_path(world, fp, tmp_path)
+    assert path.parent == tmp_path and "scene0-" in path.name and fp[:16] in path.name
+    small = _small_map(world, tour, policy)
+    small.save(path)
+    loaded, where, built = explore.load_or_build_map(world, policy, map_dir=tmp_path)
+    assert (where, built, len(loaded)) == (path, False, len(small))
+
+
+def test_eval_topomap_end_to_end_writes_mode_and_guard(world, tour, tiny_ckpt, tmp_path, capsys):
+    policy = Policy.from_pretrained(tiny_ckpt)
+    _small_map(world, tour, policy).save(explore.map_cache_path(world, policy_fingerprint(policy), tmp_path))
+    out = tmp_path / "res.json"
+    rc = cli_main(["eval", "--model", str(tiny_ckpt), "--level", "easy", "--episodes", "1", "--max-steps", "3",
+                   "--mode", "topomap", "--map-dir", str(tmp_path), "--image-size", "32", "--json", str(out),
+                   "--quiet"])
+    assert rc == 0
+    printed = capsys.readouterr().out
+    assert "mode: topomap (topological map + guard" in printed and "(cached)" in printed
+    res = json.loads(out.read_text())
+    assert res["config"]["mode"] == "topomap" and res["config"]["guard"] is True
+    assert res["config"]["map"]["built"] is False and res["config"]["map"]["nodes"] > 10
+    assert res["episodes"][0]["steps"] == 3
+
+    out2 = tmp_path / "direct.json"
+    assert cli_main(["eval", "--model", "oracle", "--level", "easy", "--episodes", "1", "--guard",
+                     "--image-size", "32", "--json", str(out2), "--quiet"]) == 0
+    res2 = json.loads(out2.read_text())
+    assert (res2["config"]["mode"], res2["config"]["guard"]) == ("direct", True)
+    assert res2["levels"]["easy"]["sr"] == 1.0  # the guard does not stop the expert
+    assert "mode: direct (policy alone + guard)" in capsys.readouterr().out
+
+
+def test_topomap_mode_user_mistakes(world, tmp_path, capsys):
+    with pytest.raises(BenchmarkError, match="topomap mode needs a PIG-Nav checkpoint"):
+        build_navstack(OraclePolicy(), world, mode="topomap", map_dir=tmp_path)
+    with pytest.raises(BenchmarkError, match="unknown mode"):
+        build_navstack(OraclePolicy(), world, mode="graph")
+    assert cli_main(["eval", "--model", "oracle", "--mode", "topomap", "--episodes", "1", "--map-dir",
+                     str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "topomap mode needs a PIG-Nav checkpoint" in err[0]
+
+
+def test_navigator_plugs_into_the_runner(world, tour, tiny_ckpt, planner):
+    policy = Policy.from_pretrained(tiny_ckpt)
+    nav = TopoNavigator(policy, _small_map(world, tour, policy))
+    runner = EpisodeRunner(world, nav, planner=planner, max_steps=2, motion=GuardedMotion())
+    ep = sample_episodes(planner, 0, "easy", 1)[0]
+    res = runner.run(ep)
+    assert res.steps == 2 and nav.state is not None and nav.state.goal_node is not None
+    assert runner.last_output.state.path[-1] == nav.state.goal_node
+
+
+class StraightAhead:
+    """A policy that always says 'straight ahead' (10 waypoints 0.25 m apart along x)."""
+
+    def step(self, obs, goal):
+        k = np.arange(1, 11, dtype=np.float32)[:, None]
+        return SimpleNamespace(waypoints=np.concatenate([0.25 * k, np.zeros((10, 2), np.float32)], 1),
+                               distance=5.0)
+
+
+def _wall_episode(world, planner):
+    # corridor, facing its east end wall ~3 m ahead
+    desc = world.scene.description
+    corridor = next(r for r in desc.rooms if r.kind == "corridor")
+    x, y = corridor.rect[2] - 3.2, (corridor.rect[1] + corridor.rect[3]) / 2
+    return Episode(0, "easy", 0, (x, y, 0.0), (x - 2.0, y, 0.0), 2.0, np.array([[x, y], [x - 2, y]]))
+
+
+def test_guard_stops_a_straight_ahead_policy_before_a_wall(world, planner):
+    ep = _wall_episode(world, planner)
+    direct = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=16).run(ep)
+    assert direct.collisions > 0
+
+    motion = GuardedMotion()
+    runner = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=14, motion=motion)
+    res = runner.run(ep)
+    assert res.collisions == 0
+    assert motion.last.mode == "stop" and motion.last.move.relative is not None
+    assert world.clearance(*world.pose[:2]) > world.robot_radius + 0.1
+    assert res.path_length > 2.0  # it did drive up to the wall
+
+
+def test_guard_recovers_without_collisions(world, planner):
+    ep = _wall_episode(world, planner)
+    motion = GuardedMotion()
+    runner = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=30, motion=motion)
+    runner.reset(ep)
+    modes = []
+    while not runner.done:
+        runner.step()
+        modes.append(motion.last.mode)
+    assert "backup" in modes and "rotate" in modes
+    assert runner.collisions == 0
+    i = modes.index("backup")
+    assert modes[i - 1] == "stop"  # stuck in front of the wall for stuck_time, then the recovery
+
+
+def test_step_targets_and_move_semantics():
+    wps = np.array([[0.1, 0.0, 0.0], [0.3, 0.0, math.pi / 2]])
+    t = step_targets(wps, 0.25)
+    assert t.shape == (2, 3)
+    np.testing.assert_allclose(t[-1, :2], [0.25, 0.0])
+    np.testing.assert_allclose(t[-1, 2], 0.75 * math.pi / 2)
+    assert step_targets(wps, 0.0).shape == (1, 3)
+    assert Move(0.1).relative is None
