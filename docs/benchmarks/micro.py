@@ -1,9 +1,11 @@
 """Micro-benchmarks behind the "What was done" notes of docs/benchmarks.md (one thread, interleaved timing).
 
 python docs/benchmarks/micro.py > docs/benchmarks/micro-t1.txt
+python docs/benchmarks/micro.py heads CHECKPOINT_DIR FRAMES_DIR > docs/benchmarks/micro-heads-t1.txt
 """
 
 import os
+import sys
 
 import cv2
 import numpy as np
@@ -11,7 +13,7 @@ import torch
 import torch.nn.functional as F
 
 from pignav_sdk import PigNavConfig, Policy
-from pignav_sdk.bench import time_interleaved
+from pignav_sdk.bench import deviation, load_frame_pairs, time_interleaved
 from pignav_sdk.precision import bfloat16_copy
 
 
@@ -63,10 +65,36 @@ def main() -> None:
     report(time_interleaved(fns, seconds=3, rounds=4))
 
 
+def heads(checkpoint: str, frames: str) -> None:
+    """Deviation from float32 and model-call time of the bf16 copy with bf16 (default) or float32 heads."""
+    torch.set_num_threads(1)
+    print(f"load {os.getloadavg()[0]:.2f}, {checkpoint}, 32 pairs from {frames}, 1 thread")
+    p32 = Policy.from_pretrained(checkpoint)
+    obs, goals = load_frame_pairs(frames, 32)
+    o, _ = p32.preprocess(obs[:1])
+    g, _ = p32.preprocess(goals[:1])
+    ref = p32.step_batch(obs, goals)
+    fns = {}
+    for name, fp32_heads in (("bf16 heads (Policy)", False), ("float32 heads", True)):
+        p16 = Policy(p32.model, dtype="bfloat16")
+        p16._fast = (None, bfloat16_copy(p32.model, heads_in_float32=fp32_heads))
+        p16._inference_model = lambda p16=p16: p16._fast[1]  # pin the variant
+        d = deviation(ref, p16.step_batch(obs, goals))
+        print(
+            f"{name:20s} waypoints max {d['waypoints_cm_max']:.3f} cm, mean {d['waypoints_cm_mean']:.3f} cm, "
+            f"yaw max {d['waypoints_yaw_deg_max']:.3f} deg, distance max {d['distance_m_max']:.4f} m"
+        )
+        fns[f"model call, {name}"] = lambda p16=p16: p16.predict_normalized(o, g)
+    report(time_interleaved(fns, seconds=6, rounds=4))
+
+
 def report(timings: dict) -> None:
     for name, t in timings.items():
         print(f"{t['p50_ms']:9.3f} ({t['p90_ms']:8.3f})  {name}")
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:2] == ["heads"]:
+        heads(*sys.argv[2:4])
+    else:
+        main()
