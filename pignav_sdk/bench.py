@@ -449,10 +449,10 @@ def _onnx_setup(
 ) -> tuple[dict[str, Any], dict[str, Callable[[], Any]]]:
     from .export import export_onnx, onnx_session
 
-    directory = tempfile.mkdtemp(prefix="pignav-bench-onnx-")
-    path = Path(directory) / "model.onnx"
-    report = export_onnx(policy, path)
-    session = onnx_session(path, threads=threads)
+    with tempfile.TemporaryDirectory(prefix="pignav-bench-onnx-") as directory:  # ViT-B: a 350 MB file
+        path = Path(directory) / "model.onnx"
+        report = export_onnx(policy, path)
+        session = onnx_session(path, threads=threads)  # holds the graph in memory; the file can go
     feeds = {"obs": obs_t.numpy(), "goal": goal_t.numpy()}
 
     def onnx_step() -> Any:
@@ -460,7 +460,7 @@ def _onnx_setup(
         g, _ = policy.preprocess(goal)
         return session.run(None, {"obs": o.numpy(), "goal": g.numpy()})
 
-    info = {"max_abs_diff": report.max_abs_diff, "onnxruntime": report.onnxruntime_version, "path": str(path)}
+    info = {"max_abs_diff": report.max_abs_diff, "onnxruntime": report.onnxruntime_version, "opset": report.opset}
     return info, {"onnx_model": lambda: session.run(None, feeds), "onnx_step": onnx_step}
 
 
