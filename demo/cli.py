@@ -108,6 +108,8 @@ def _add_serve(sub) -> None:
     p.add_argument("--image-size", type=int, default=None, metavar="PX",
                    help="camera resolution (default 96, as in datagen; the SDK resizes frames to the model)")
     p.add_argument("--stats", action="store_true", help="print the policy and pose-update rates every 5 s")
+    p.add_argument("--map-dir", default=None, metavar="DIR",
+                   help="topomap cache folder for Explore (default $PIGNAV_MAP_DIR or ~/.cache/pignav/topomaps)")
 
 
 def _cmd_serve(args) -> int:

@@ -5,7 +5,9 @@
 The page (viser) shows the apartment in 3D with the simulator's geometry and textures, the Husky, its camera
 frustum with the onboard image, the goal, the policy's 10 predicted waypoints and its global path, the driven
 trail, and a side panel with the live camera, the goal image, predicted-vs-true readouts, the status, and the
-controls (random goal, reset, pause, speed, model).
+controls (random goal, reset, pause, speed, model, mode direct / topomap, guard on/off, explore). After
+"Explore", the topological map is drawn over the floor: nodes at their poses, consecutive edges and loop
+closures in two colours, and in topomap mode the current plan highlighted.
 
 Threads: see :mod:`pignav_demo.sim_loop`; this module is the view (it turns each
 :class:`~pignav_demo.sim_loop.FrameState` into one batch of viser updates) and the command line.
@@ -35,12 +37,17 @@ STATUS_WORDS = {
     "gave_up": "gave up",
     "stuck": "stuck",
     "error": "error (robot stopped)",
+    "exploring": "exploring (driving the tour)",
+    "building_map": "building the map",
 }
 CAM_WXYZ = matrix_wxyz(R_ROBOT_CV)
 WAYPOINT_COLOR = (255, 120, 0)
 GLOBAL_COLOR = (0, 150, 255)
 TRAIL_COLOR = (40, 200, 80)
 GOAL_COLOR = (230, 30, 30)
+NODE_COLOR = (40, 40, 160)
+EDGE_COLORS = {"consecutive": (90, 110, 230), "closure": (230, 0, 200)}
+PLAN_COLOR = (255, 200, 0)
 
 
 def is_loopback(host: str) -> bool:
@@ -70,7 +77,7 @@ class DemoView:
     def __init__(self, server, world: World, *, models: list[str], model: str) -> None:
         self.server = server
         self.sim: Simulation | None = None
-        self._seen = {"text": -1, "obs": -1, "goal": -1, "pred": -1, "trail": -1}
+        self._seen = {"text": -1, "obs": -1, "goal": -1, "pred": -1, "trail": -1, "graph": -1, "plan": -1}
         self._rates_t = 0.0
         self._scene = server.scene
         cam = world.camera
@@ -118,6 +125,11 @@ class DemoView:
             self.chk_pause = gui.add_checkbox("Pause", initial_value=False)
             self.sld_speed = gui.add_slider("Max policy steps/s", min=1, max=30, step=1, initial_value=10)
             self.dd_model = gui.add_dropdown("Model", options=models, initial_value=model)
+        with gui.add_folder("Navigation stack"):
+            self.dd_mode = gui.add_dropdown("Mode", options=["direct", "topomap"], initial_value="direct")
+            self.chk_guard = gui.add_checkbox("Guard", initial_value=False)
+            self.btn_explore = gui.add_button("Explore (build the map)")
+            self.nav = gui.add_markdown("")
         self.rates = gui.add_markdown("")
         # callbacks run in viser's threads: they only enqueue commands for the simulation thread
         self.btn_random.on_click(lambda _: self._submit("random_goal"))
@@ -125,6 +137,9 @@ class DemoView:
         self.chk_pause.on_update(lambda _: self._submit("pause", paused=self.chk_pause.value))
         self.sld_speed.on_update(lambda _: self._submit("speed", step_hz=float(self.sld_speed.value)))
         self.dd_model.on_update(lambda _: self._submit("model", name=self.dd_model.value))
+        self.dd_mode.on_update(lambda _: self._submit("mode", mode=self.dd_mode.value))
+        self.chk_guard.on_update(lambda _: self._submit("guard", on=self.chk_guard.value))
+        self.btn_explore.on_click(lambda _: self._submit("explore"))
 
     def _on_click(self, event) -> None:
         """A click in the 3D view (viser gives the camera ray): enqueue it; the simulation thread intersects it
@@ -165,6 +180,12 @@ class DemoView:
             if f.pred_version != seen["pred"]:
                 seen["pred"] = f.pred_version
                 self._draw_prediction(f)
+            if f.graph_version != seen["graph"]:
+                seen["graph"] = f.graph_version
+                self._draw_graph(f)
+            if f.plan_version != seen["plan"]:
+                seen["plan"] = f.plan_version
+                self._draw_plan(f)
             if f.trail_version != seen["trail"]:
                 seen["trail"] = f.trail_version
                 self._draw_trail(f.trail)
@@ -198,6 +219,41 @@ class DemoView:
         else:
             scene.remove_by_name("/pred/global_path")
 
+    def _draw_graph(self, f: FrameState) -> None:
+        scene = self._scene
+        if f.graph_nodes is None:
+            for name in ("/map/nodes", "/map/consecutive", "/map/closure"):
+                scene.remove_by_name(name)
+            return
+        scene.add_point_cloud("/map/nodes", points=f.graph_nodes, colors=NODE_COLOR, point_size=0.09,
+                              point_shape="circle")
+        for kind, color in EDGE_COLORS.items():
+            segs = f.graph_edges.get(kind)
+            if segs is None or len(segs) == 0:
+                scene.remove_by_name(f"/map/{kind}")
+            else:
+                scene.add_line_segments(f"/map/{kind}", segs, color, thickness=0.025 if kind == "consecutive"
+                                        else 0.045)
+
+    def _draw_plan(self, f: FrameState) -> None:
+        scene = self._scene
+        if f.plan_points is None or len(f.plan_points) == 0:
+            for name in ("/map/plan", "/map/current", "/map/subgoal"):
+                scene.remove_by_name(name)
+            return
+        pts = f.plan_points + np.array([0.0, 0.0, 0.04], np.float32)
+        if len(pts) > 1:
+            scene.add_line_segments("/map/plan", np.stack([pts[:-1], pts[1:]], 1), PLAN_COLOR, thickness=0.09)
+        else:
+            scene.remove_by_name("/map/plan")
+        scene.add_icosphere("/map/current", radius=0.12, color=NODE_COLOR, position=tuple(float(v) for v in
+                                                                                         f.plan_current))
+        if f.plan_subgoal is not None:
+            scene.add_icosphere("/map/subgoal", radius=0.14, color=PLAN_COLOR,
+                                position=tuple(float(v) for v in f.plan_subgoal))
+        else:
+            scene.remove_by_name("/map/subgoal")
+
     def _draw_trail(self, trail: np.ndarray) -> None:
         if len(trail) < 2:
             self._scene.remove_by_name("/trail")
@@ -209,7 +265,7 @@ class DemoView:
         self.banner.content = f"**Notice:** {f.notice}" if f.notice else ""
         self.banner.visible = bool(f.notice)
         word = STATUS_WORDS.get(f.status, f.status) + (" (paused)" if f.paused else "")
-        line = f"**Status: {word}** · model `{f.model}`"
+        line = f"**Status: {word}** · model `{f.model}` · mode {f.mode}{' + guard' if f.guard else ''}"
         if f.status != "idle":
             line += f"  \nstep {f.steps}/{MAX_STEPS} · driven {f.path_length:.2f} m · shortest {_fmt_m(f.geodesic)}"
             line += f" · collisions {f.collisions}"
@@ -217,6 +273,7 @@ class DemoView:
                 line += f" · **SPL {f.spl:.2f}**"
         self.status.content = line
         self.message.content = f.message or "Click on the floor to set a goal."
+        self.nav.content = f.nav_text
         r = f.readouts
         if r:
             self.readouts.content = (
@@ -241,7 +298,7 @@ class DemoServer:
     """A running demo: the viser server, the simulation and its view. ``close()`` stops everything."""
 
     def __init__(self, *, model: str | None = None, scene: int | str = 0, host: str = "127.0.0.1",
-                 port: int = 8080, image_size: int | None = None, step_hz: float = 10.0) -> None:
+                 port: int = 8080, image_size: int | None = None, step_hz: float = 10.0, map_dir=None) -> None:
         import viser
 
         try:
@@ -273,7 +330,7 @@ class DemoServer:
                 models = [spec.name, *models]
             self.view = DemoView(self.server, self.world, models=models, model=spec.name)
             self.sim = Simulation(self.world, policy, model=spec.name, view=self.view, step_hz=step_hz,
-                                  notice=spec.notice, seed=seed)
+                                  notice=spec.notice, seed=seed, map_dir=map_dir)
             self.view.sim = self.sim
             self.sim.start()
         except Exception:
@@ -301,7 +358,7 @@ def run(args) -> int:
     t0 = time.monotonic()
     try:
         demo = DemoServer(model=args.model, scene=args.scene, host=args.host, port=args.port,
-                          image_size=args.image_size)
+                          image_size=args.image_size, map_dir=getattr(args, "map_dir", None))
     except ServeError as e:
         print(f"pignav-demo serve: error: {e}", file=sys.stderr)
         return 2

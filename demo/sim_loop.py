@@ -13,6 +13,13 @@ Threads and who owns what:
   the robot and reports the error; both threads keep running;
 - viser's callbacks (in viser's threads) only call :meth:`Simulation.submit`.
 
+Navigation stack (:mod:`pignav_demo.navstack`): in **topomap** mode the worker steps a
+:class:`~pignav_sdk.TopoNavigator` over the scene's map instead of the bare policy. "Explore" drives the
+exploration tour live in the simulation thread (a frame per tick or two), then the worker builds the map
+(batched policy calls) or loads it from the cache (:func:`pignav_demo.explore.load_or_build_map`'s folder).
+The **guard** is the benchmark runner's motion hook (:class:`~pignav_demo.navstack.GuardedMotion`), so it runs
+in the simulation thread, which owns the lidar rays.
+
 World frame: x east, y north, z up, metres; poses ``(x, y, yaw)``, yaw counter-clockwise radians.
 """
 
@@ -32,10 +39,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from pignav_sdk import list_pretrained
+from pignav_sdk import TopoMap, TopoNavigator, list_pretrained
 
 from .benchmark import MAX_STEPS, STEP_M, Episode, EpisodeRunner, load_policy, spl
 from .expert import Planner, robot_to_world, world_to_robot
+from .explore import build_map, map_cache_path, plan_tour
+from .navstack import MODES, GuardedMotion, navigator_config, policy_fingerprint
 from .robot import World, wrap_angle
 from .serve_goal import GoalPick, goal_from_click
 
@@ -46,6 +55,7 @@ REFERENCE_MODELS = ("oracle", "random")
 STUCK_WINDOW = 15  # steps
 STUCK_DISTANCE = 0.3  # metres: less net displacement than this over STUCK_WINDOW steps is "stuck"
 TICK_HZ = 60.0
+EXPLORE_FRAMES_PER_TICK = 2
 
 
 class ModelSpecError(ValueError):
@@ -138,6 +148,7 @@ class StepRequest:
     obs: np.ndarray
     goal_image: np.ndarray
     pose: np.ndarray  # where the observation was taken (world frame)
+    mode: str = "direct"  # "topomap": step the navigator over the map instead of the bare policy
 
 
 @dataclass
@@ -158,6 +169,10 @@ class PolicyWorker:
         self._request: StepRequest | None = None
         self._load: ModelSpec | None = None
         self._results: queue.Queue = queue.Queue()
+        self._map_job: tuple | None = None
+        self.topomap = None
+        self._navigator = None
+        self._nav_episode = -1
         self._stop = False
         self._thread = threading.Thread(target=self._run, name="pignav-policy", daemon=True)
 
@@ -182,8 +197,43 @@ class PolicyWorker:
             self._load = spec
             self._cond.notify_all()
 
+    def build_map(self, path, frames=None, poses=None) -> None:
+        """Load the map cached at ``path`` (``frames=None``), or build it from a tour's frames and poses with
+        the current policy and save it there; in the worker thread. Posts ``("map", topomap, message)`` or
+        ``("map_failed", None, message)``."""
+        with self._cond:
+            self._map_job = (path, frames, poses)
+            self._cond.notify_all()
+
+    @property
+    def has_navigator(self) -> bool:
+        """A map is loaded and the current policy can navigate through it."""
+        return self._navigator is not None
+
+    def _wrap(self) -> None:
+        ok = self.topomap is not None and callable(getattr(self.policy, "step_batch", None))
+        self._navigator = TopoNavigator(self.policy, self.topomap, navigator_config()) if ok else None
+        self._nav_episode = -1
+
+    def _run_map_job(self, job) -> None:
+        path, frames, poses = job
+        t0 = time.perf_counter()
+        try:
+            if frames is None:
+                topomap, how = TopoMap.load(path), f"loaded from the cache {path}"
+            else:
+                topomap = build_map(frames, poses, self.policy)
+                topomap.save(path, overwrite=True)
+                how = f"built in {time.perf_counter() - t0:.1f} s with {topomap.info['policy_calls']} batched calls"
+            self.topomap = topomap
+            self._wrap()
+            self._results.put(("map", topomap, how))
+        except Exception as e:  # a failed build must not take the demo down
+            log.error("map build failed:\n%s", traceback.format_exc())
+            self._results.put(("map_failed", None, f"{type(e).__name__}: {e}"))
+
     def poll(self):
-        """The next finished item (a :class:`StepResult`, or ``("loaded"|"load_failed", name, message)``)."""
+        """The next finished item (a :class:`StepResult`, or ``("loaded"|"load_failed"|"map"|"map_failed", ...)``)."""
         try:
             return self._results.get_nowait()
         except queue.Empty:
@@ -192,25 +242,40 @@ class PolicyWorker:
     def _run(self) -> None:
         while True:
             with self._cond:
-                while not self._stop and self._request is None and self._load is None:
+                while not self._stop and self._request is None and self._load is None and self._map_job is None:
                     self._cond.wait()
                 if self._stop:
                     return
                 spec, self._load = self._load, None
-                req = None
+                job, req = None, None
                 if spec is None:
+                    job, self._map_job = self._map_job, None
+                if spec is None and job is None:
                     req, self._request = self._request, None
+            if job is not None:
+                self._run_map_job(job)
+                continue
             if spec is not None:
                 try:
                     policy = make_policy(spec)
                     self.policy, self.name = policy, spec.name
+                    self._wrap()
                     self._results.put(("loaded", spec.name, ""))
                 except Exception as e:  # a broken checkpoint must not take the demo down
                     self._results.put(("load_failed", spec.name, f"{type(e).__name__}: {e}"))
                 continue
             t0 = time.perf_counter()
             try:
-                out = self.policy.step(req.obs, req.goal_image)
+                actor = self.policy
+                if req.mode == "topomap":
+                    if self._navigator is None:
+                        raise RuntimeError("topomap mode: no map for this model (press Explore; the oracle and "
+                                           "random policies cannot use a map)")
+                    if req.episode_id != self._nav_episode:  # a new goal: the navigator starts afresh
+                        self._navigator.reset()
+                        self._nav_episode = req.episode_id
+                    actor = self._navigator
+                out = actor.step(req.obs, req.goal_image)
                 _check_output(out)
                 res = StepResult(req.episode_id, req.pose, out, None, time.perf_counter() - t0)
             except Exception as e:
@@ -238,7 +303,10 @@ class FrameState:
 
     t: float = 0.0
     robot_pose: np.ndarray = field(default_factory=lambda: np.zeros(3))  # displayed (interpolated)
-    status: str = "idle"  # idle / navigating / reached / gave_up / stuck / error
+    status: str = "idle"  # idle / navigating / reached / gave_up / stuck / error / exploring / building_map
+    mode: str = "direct"  # direct / topomap
+    guard: bool = False
+    nav_text: str = ""  # the navigator's plan and the guard's last decision, one line each
     paused: bool = False
     model: str = ""
     notice: str = ""  # banner: no trained model bundled, model switch results
@@ -255,6 +323,13 @@ class FrameState:
     trail: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     trail_version: int = 0
     readouts: dict = field(default_factory=dict)
+    graph_nodes: np.ndarray | None = None  # (N, 3) world xyz of the map's nodes
+    graph_edges: dict = field(default_factory=dict)  # kind -> (M, 2, 3) segments
+    graph_version: int = 0
+    plan_points: np.ndarray | None = None  # (K, 3) world xyz of the planned node path
+    plan_current: np.ndarray | None = None  # (3,) the node the robot is localised at
+    plan_subgoal: np.ndarray | None = None  # (3,) the node the policy drives toward (None: the goal image)
+    plan_version: int = 0
     steps: int = 0
     path_length: float = 0.0
     collisions: int = 0
@@ -303,10 +378,15 @@ class Simulation:
     """
 
     def __init__(self, world: World, policy, *, model: str = "", view: View | None = None, step_hz: float = 10.0,
-                 start_pose=None, notice: str = "", seed: int = 0, tick_hz: float = TICK_HZ) -> None:
+                 start_pose=None, notice: str = "", seed: int = 0, tick_hz: float = TICK_HZ,
+                 map_dir=None) -> None:
         self.world = world
         self.planner = Planner(world.grid)
         self.worker = PolicyWorker(policy, model)
+        self.mode = "direct"
+        self.map_dir = map_dir
+        self.guarded = GuardedMotion()
+        self._explore: dict | None = None  # the tour being driven: tour, next index, frames, cache path
         self._stand_in = _Precomputed()
         self.runner = EpisodeRunner(world, self._stand_in, planner=self.planner, max_steps=MAX_STEPS, step_m=STEP_M)
         self.view = view
@@ -347,7 +427,7 @@ class Simulation:
     def submit(self, kind: str, **args) -> None:
         """Enqueue a command (thread-safe; the only thing viser callbacks do). Kinds: ``click`` (origin,
         direction[, reply]), ``goal`` (pose), ``random_goal``, ``reset``, ``pause`` (paused), ``speed``
-        (step_hz), ``model`` (name)."""
+        (step_hz), ``model`` (name), ``mode`` (mode: direct / topomap), ``guard`` (on), ``explore``."""
         self._commands.put((kind, args))
 
     def stats(self) -> dict:
@@ -408,9 +488,11 @@ class Simulation:
             pose = self.world.pose
             obs = self.world.render()
             self.frame.obs_image, self.frame.obs_version = obs, self.frame.obs_version + 1
-            self.worker.submit(StepRequest(self._episode_id, obs, self.runner.goal_image, pose))
+            self.worker.submit(StepRequest(self._episode_id, obs, self.runner.goal_image, pose, self.mode))
             self._awaiting = True
             self._next_step_t = now + 1.0 / max(self.step_hz, 1e-3)
+        elif self.status == "exploring" and not self.frame.paused:
+            self._explore_tick()
         # the displayed pose glides between policy steps
         p_from, p_to, t_start, dur = self._seg
         a = min(1.0, max(0.0, (now - t_start) / dur))
@@ -450,6 +532,7 @@ class Simulation:
         elif kind == "random_goal":
             self._start_episode(self._random_goal())
         elif kind == "reset":
+            self._explore = None
             self._end_episode("idle")
             self.world.set_pose(self.start_pose)
             self._snap_display(self.start_pose)
@@ -463,6 +546,16 @@ class Simulation:
             self.frame.text_version += 1
         elif kind == "speed":
             self.step_hz = float(args["step_hz"])
+        elif kind == "mode":
+            self._set_mode(str(args["mode"]))
+        elif kind == "guard":
+            on = bool(args["on"])
+            self.guarded.begin_episode(self.world, self._episode)  # a fresh progress history
+            self.runner.motion = self.guarded if on else None
+            self.frame.guard = on
+            self._say(f"Guard {'on: stop / slow-down zones from the lidar, recoveries when stuck' if on else 'off'}.")
+        elif kind == "explore":
+            self._start_explore()
         elif kind == "model":
             try:
                 spec = resolve_model(args["name"])
@@ -485,7 +578,96 @@ class Simulation:
         d = path[-1] - path[-2] if len(path) > 1 else np.array([1.0, 0.0])
         return np.array([xy[0], xy[1], math.atan2(d[1], d[0])])  # facing the way a robot would arrive
 
+    # ------------------------------------------------------------------------------------------ map and mode
+    def _set_mode(self, mode: str) -> None:
+        if mode not in MODES:
+            self._say(f"Unknown mode {mode!r}; choose one of {', '.join(MODES)}.")
+            return
+        self.mode = self.frame.mode = mode
+        if self.status == "navigating":  # the new mode applies from the next goal
+            self._end_episode("idle")
+        if mode == "topomap" and self.worker.topomap is None and self._explore is None:
+            self._start_explore()
+        else:
+            self._say(f"Mode {mode}: click on the floor to set a goal.")
+        self._clear_plan()
+
+    def _start_explore(self) -> None:
+        if self.status in ("exploring", "building_map"):
+            self._say("Already exploring: the map is on its way.")
+            return
+        policy = self.worker.policy
+        if not callable(getattr(policy, "step_batch", None)):
+            self._say(f"Explore builds the map with a PIG-Nav checkpoint; model {self.frame.model!r} has none "
+                      "(choose a checkpoint in the Model selector).")
+            return
+        if self.status == "navigating":
+            self._end_episode("idle")
+        path = map_cache_path(self.world, policy_fingerprint(policy), self.map_dir)
+        self._clear_predictions()
+        if (path / "graph.json").is_file():
+            self.status = self.frame.status = "building_map"
+            self.worker.build_map(path)
+            self._say("Loading the cached map of this scene and model...")
+            return
+        tour = plan_tour(self.world, self.planner)
+        self._explore = {"tour": tour, "i": 0, "frames": [], "path": path}
+        self.status = self.frame.status = "exploring"
+        self.frame.trail, self.frame.trail_version = np.zeros((0, 2)), self.frame.trail_version + 1
+        self._say(f"Exploring: driving the tour ({len(tour.poses)} frames, {tour.length:.0f} m, every room), "
+                  "then building the map.")
+
+    def _explore_tick(self) -> None:
+        ex, f = self._explore, self.frame
+        poses = ex["tour"].poses
+        for _ in range(EXPLORE_FRAMES_PER_TICK):
+            if ex["i"] >= len(poses):
+                break
+            pose = poses[ex["i"]]
+            self.world.set_pose(pose, check=False)
+            ex["frames"].append(self.world.render())
+            ex["i"] += 1
+        f.obs_image, f.obs_version = ex["frames"][-1], f.obs_version + 1
+        self._snap_display(self.world.pose)
+        f.trail, f.trail_version = poses[: ex["i"], :2], f.trail_version + 1
+        if ex["i"] >= len(poses):
+            self._explore = None
+            self.status = self.frame.status = "building_map"
+            self.worker.build_map(ex["path"], ex["frames"], poses)
+            self._say(f"Tour done ({len(poses)} frames): building the map (batched policy calls)...")
+        elif ex["i"] % 40 < EXPLORE_FRAMES_PER_TICK:
+            self._say(f"Exploring: frame {ex['i']}/{len(poses)}.")
+
+    def _show_map(self, topomap, how: str) -> None:
+        f = self.frame
+        P = topomap.poses
+        f.graph_nodes = np.concatenate([P[:, :2], np.full((len(P), 1), 0.12)], 1).astype(np.float32)
+        f.graph_edges = {}
+        for kind in ("consecutive", "closure"):
+            segs = [(f.graph_nodes[e.a], f.graph_nodes[e.b]) for e in topomap.edges if e.kind == kind]
+            f.graph_edges[kind] = np.asarray(segs, np.float32).reshape(-1, 2, 3)
+        f.graph_version += 1
+        self.status = f.status = "idle"
+        f.text_version += 1
+        n_cl = len(f.graph_edges["closure"])
+        hint = "click on the floor to reach a goal through it." if self.mode == "topomap" else \
+            "choose Mode topomap to navigate through it."
+        self._say(f"Map ready: {len(topomap)} nodes, {n_cl} loop closures ({how}); {hint}")
+
+    def _clear_plan(self) -> None:
+        f = self.frame
+        f.plan_points = f.plan_current = f.plan_subgoal = None
+        f.nav_text = ""
+        f.plan_version += 1
+        f.text_version += 1
+
     def _start_episode(self, goal: np.ndarray) -> None:
+        if self.status in ("exploring", "building_map"):
+            self._say("Exploring: wait for the map, then set a goal.")
+            return
+        if self.mode == "topomap" and not self.worker.has_navigator:
+            self._say("Topomap mode needs a map for this model: press Explore (a PIG-Nav checkpoint builds it).")
+            return
         start = self.world.pose
         try:
             path = self.planner.shortest_path(start[:2], goal[:2])
@@ -506,6 +688,7 @@ class Simulation:
         f.goal_image, f.goal_pose, f.goal_version = goal_image, goal.copy(), f.goal_version + 1
         f.trail, f.trail_version = np.asarray([start[:2]]), f.trail_version + 1
         self._clear_predictions()
+        self._clear_plan()
         self._update_counters()
         self._say(f"Goal set at ({goal[0]:.2f}, {goal[1]:.2f}) m facing {math.degrees(goal[2]):.0f} deg; "
                   f"shortest path {self._episode.geodesic:.2f} m.")
@@ -549,6 +732,11 @@ class Simulation:
                 if self._episode is not None:
                     self._stand_in.real = self.worker.policy
                     self._stand_in.begin_episode(self.world, self._episode, self.planner)
+            elif what == "map":
+                self._show_map(name, msg)
+            elif what == "map_failed":
+                self.status = self.frame.status = "idle"
+                self._say(f"Could not build the map: {msg}")
             else:
                 self.frame.notice = f"Could not load model {name!r}: {msg}"
             self.frame.text_version += 1
@@ -567,6 +755,7 @@ class Simulation:
         rate = _rate(self._step_stamps, 20) or self.step_hz
         self._seg = (self.frame.robot_pose.copy(), after, now, float(np.clip(1.0 / rate, 1.0 / self.step_hz, 1.0)))
         self._show_prediction(item.output, item.pose)
+        self._show_stack(item.output)
         self.frame.trail = np.asarray(self.runner.trajectory)[:, :2]
         self.frame.trail_version += 1
         self._update_counters()
@@ -590,6 +779,25 @@ class Simulation:
         else:
             self._end_episode("gave_up")
             self._say(f"Gave up after {r.steps} steps ({MAX_STEPS} is the limit).")
+
+    def _show_stack(self, out) -> None:
+        """The navigator's plan (topomap mode) and the guard's decision of this step."""
+        f, lines = self.frame, []
+        state = getattr(out, "state", None)
+        topomap = self.worker.topomap
+        if state is not None and topomap is not None and f.graph_nodes is not None:
+            f.plan_points = f.graph_nodes[list(state.path)]
+            f.plan_current = f.graph_nodes[state.current_node]
+            f.plan_subgoal = None if state.subgoal_node is None else f.graph_nodes[state.subgoal_node]
+            f.plan_version += 1
+            target = "the goal image" if state.subgoal_node is None else f"node {state.subgoal_node}"
+            lines.append(f"map: at node {state.current_node} ({state.localisation}), driving to {target}; "
+                         f"{state.nodes_left} nodes ({state.path_length:.1f} m) left to goal node {state.goal_node}"
+                         + (f"; replanned: {state.replan_reason}" if state.replanned else ""))
+        last = self.guarded.last if self.runner.motion is self.guarded else None
+        if last is not None:
+            lines.append(f"guard: **{last.mode}**: {last.reason}")
+        f.nav_text = "  \n".join(lines)
 
     def _show_prediction(self, out, obs_pose: np.ndarray) -> None:
         f, goal = self.frame, np.asarray(self._episode.goal, float)
