@@ -8,6 +8,7 @@ User mistakes end with a one-line ``error: ...`` message and exit status 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 
@@ -196,6 +197,10 @@ def _user_errors() -> tuple[type[BaseException], ...]:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``pignav-demo`` console script."""
+    # The simulator and the policy share 2 cores here: OpenMP threads that spin while waiting for work
+    # starve PyBullet's renderer (a 10 ms policy step took 500 ms). Passive waiting must be set before
+    # torch is imported; a value the user exported wins.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     parser = build_parser()
     args = parser.parse_args(argv)
     _, run = SUBCOMMANDS[args.command]
