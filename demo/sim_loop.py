@@ -387,6 +387,7 @@ class Simulation:
         self.map_dir = map_dir
         self.guarded = GuardedMotion()
         self._explore: dict | None = None  # the tour being driven: tour, next index, frames, cache path
+        self._tour = None
         self._stand_in = _Precomputed()
         self.runner = EpisodeRunner(world, self._stand_in, planner=self.planner, max_steps=MAX_STEPS, step_m=STEP_M)
         self.view = view
@@ -610,7 +611,9 @@ class Simulation:
             self.worker.build_map(path)
             self._say("Loading the cached map of this scene and model...")
             return
-        tour = plan_tour(self.world, self.planner)
+        if self._tour is None:  # deterministic per scene: plan it once
+            self._tour = plan_tour(self.world, self.planner)
+        tour = self._tour
         self._explore = {"tour": tour, "i": 0, "frames": [], "path": path}
         self.status = self.frame.status = "exploring"
         self.frame.trail, self.frame.trail_version = np.zeros((0, 2)), self.frame.trail_version + 1
@@ -729,6 +732,8 @@ class Simulation:
             what, name, msg = item
             if what == "loaded":
                 self.frame.model, self.frame.notice = name, f"Model {name!r} loaded."
+                if self.worker.topomap is not None:
+                    self.frame.notice += " The map was built with the previous model: press Explore for this one's."
                 if self._episode is not None:
                     self._stand_in.real = self.worker.policy
                     self._stand_in.begin_episode(self.world, self._episode, self.planner)
