@@ -2,12 +2,15 @@
 
 The tour is the A* expert's coverage route: from the west end of the corridor it visits a few free-space
 waypoints in every room (one per ~3.5 m of the room's long side) and along the corridor, nearest first by
-path length, looks around at each room waypoint (eight headings, 45 degrees apart), and comes back to where
-it started, so that the corridor is seen in both directions. A frame is rendered every 0.25 m of driving
-and every 15 degrees of turning in place. The tour is a pure function of the scene: it never sees an
-episode's goal.
+path length, and comes back to where it started, so that the corridor is seen in both directions (rooms are
+seen going in and coming out). A frame is rendered every 0.25 m of driving and every 15 degrees of turning
+in place. The tour is a pure function of the scene: it never sees an episode's goal.
 
-The map (:func:`load_or_build_map`) keeps a frame every 0.5 m or 30 degrees
+It does not stop to look around in place: many nodes at one position (a chain of edges of ~0 m) stall
+`TopoNavigator`, whose subgoal advances over nodes it is predicted to have reached only as far as the
+nodes it scored this step, and whose hysteresis keeps it localised at the first of them.
+
+The map (:func:`load_or_build_map`) keeps a frame every 0.5 m or 90 degrees of turning
 (:func:`pignav_sdk.topomap.select_keyframes`) and is built by :meth:`pignav_sdk.TopoMap.build` with the
 tour's poses (ground truth in the simulator, so no odometry drift). Building costs batched policy calls, so
 maps are cached on disk per (scene, checkpoint sha256, camera size): in ``$PIGNAV_MAP_DIR`` or
@@ -38,14 +41,13 @@ from .expert import Planner, path_length
 from .robot import World, wrap_angle
 from .scene import SceneDescription
 
-TOUR_VERSION = 1  # part of the cache key: bump when the tour changes
+TOUR_VERSION = 2  # part of the cache key: bump when the tour changes
 SPACING = 0.25  # m between rendered frames while driving
 TURN_STEP = math.radians(15)  # rad between rendered frames while turning in place
-LOOK_AROUND = 8  # headings looked at, at each room waypoint
 ROOM_CELL = 3.5  # m of a room's long side per waypoint
 CORRIDOR_CELL = 4.0  # m of corridor per waypoint
 KEYFRAME_DISTANCE = 0.5  # m between map nodes
-KEYFRAME_ROTATION = math.radians(30)
+KEYFRAME_ROTATION = math.radians(90)  # at most 3 nodes at one place (a U-turn): see the module docstring
 MAP_DIR_ENV = "PIGNAV_MAP_DIR"
 
 
@@ -57,13 +59,11 @@ class Tour:
         poses: (T, 3) world-frame ``(x, y, yaw)`` of every frame, in driving order.
         waypoints: (K, 2) metres, the visited waypoints in order (the start first and last).
         names: the room (or ``"corridor"``) of each waypoint.
-        look_around: (T,) bool, the frame was taken while looking around at a waypoint.
     """
 
     poses: np.ndarray
     waypoints: np.ndarray
     names: tuple[str, ...]
-    look_around: np.ndarray
 
     @property
     def length(self) -> float:
@@ -149,20 +149,17 @@ def plan_tour(world: World, planner: Planner | None = None) -> Tour:
     planner = planner or Planner(world.grid)
     start, targets = tour_targets(world.scene.description, planner)
     order = _order(planner, start, targets)
-    stops = [(start, "corridor", False)] + [(targets[k][0], targets[k][1], targets[k][1] != "corridor")
-                                            for k in order] + [(start, "corridor", False)]
+    stops = [(start, "corridor")] + [targets[k] for k in order] + [(start, "corridor")]
     poses: list[tuple[float, float, float]] = [(float(start[0]), float(start[1]), 0.0)]
-    looking: list[bool] = [False]
 
-    def turn_to(yaw: float, look: bool = False) -> None:
+    def turn_to(yaw: float) -> None:
         x, y, cur = poses[-1]
         d = float(wrap_angle(yaw - cur))
         n = int(math.ceil(abs(d) / TURN_STEP - 1e-9))
         for i in range(1, n + 1):
             poses.append((x, y, float(wrap_angle(cur + d * i / n))))
-            looking.append(look)
 
-    for (a, _, _), (b, _, look) in zip(stops[:-1], stops[1:], strict=True):
+    for (a, _), (b, _) in zip(stops[:-1], stops[1:], strict=True):
         path = planner.shortest_path(np.asarray(poses[-1][:2]), b) if np.hypot(*(b - a)) > 1e-6 else [b]
         for p, q in zip(path[:-1], path[1:], strict=True):
             seg = float(np.hypot(*(q - p)))
@@ -174,13 +171,8 @@ def plan_tour(world: World, planner: Planner | None = None) -> Tour:
             for i in range(1, n + 1):
                 xy = p + (q - p) * i / n
                 poses.append((float(xy[0]), float(xy[1]), yaw))
-                looking.append(False)
-        if look:
-            yaw0 = poses[-1][2]
-            for k in range(1, LOOK_AROUND + 1):
-                turn_to(float(wrap_angle(yaw0 + k * 2 * math.pi / LOOK_AROUND)), look=True)
     return Tour(np.asarray(poses, np.float64), np.asarray([s[0] for s in stops], np.float64),
-                tuple(s[1] for s in stops), np.asarray(looking, bool))
+                tuple(s[1] for s in stops))
 
 
 def render_tour(world: World, tour: Tour) -> list[np.ndarray]:
@@ -193,7 +185,7 @@ def render_tour(world: World, tour: Tour) -> list[np.ndarray]:
 
 
 def keyframes(tour_poses: np.ndarray) -> np.ndarray:
-    """Indices of the tour frames that become map nodes (every 0.5 m or 30 degrees)."""
+    """Indices of the tour frames that become map nodes (every 0.5 m or 90 degrees)."""
     return select_keyframes(tour_poses, min_distance=KEYFRAME_DISTANCE, min_rotation=KEYFRAME_ROTATION)
 
 
@@ -232,13 +224,19 @@ def load_or_build_map(world: World, policy: Any, *, map_dir: str | os.PathLike |
     from .navstack import policy_fingerprint
 
     path = map_cache_path(world, policy_fingerprint(policy), map_dir)
+    register = getattr(policy, "register", None)  # the privileged map oracle learns where images were taken
     if (path / "graph.json").is_file():
-        return TopoMap.load(path), path, False
+        topomap = TopoMap.load(path)
+        if callable(register):
+            register(topomap.images, topomap.poses)
+        return topomap, path, False
     tour = plan_tour(world, planner)
     if progress:
         print(f"exploring scene {world.scene.seed}: {len(tour.poses)} frames, {tour.length:.1f} m ...",
               file=sys.stderr)
     frames = render_tour(world, tour)
+    if callable(register):
+        register(frames, tour.poses)
     topomap = build_map(frames, tour.poses, policy)
     topomap.save(path, overwrite=True)
     if progress:

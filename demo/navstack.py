@@ -22,14 +22,17 @@ from __future__ import annotations
 
 import hashlib
 import math
+import time
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
 from pignav_sdk import Guard, GuardConfig, NavigatorConfig, RangeScan, TopoNavigator, VelocityCommand
 
-from .benchmark import STEP_M, BenchmarkError, Move, step_targets
+from .benchmark import STEP_M, BenchmarkError, Move, OraclePolicy, step_targets
+from .expert import Expert, Planner, world_to_robot
 from .robot import World
 from .scene import ROBOT_RADIUS
 
@@ -116,6 +119,129 @@ class GuardedMotion:
         return move
 
 
+# ---------------------------------------------------------------------------------------------------------
+# The oracle through the map: a privileged stand-in for a checkpoint, to test the map machinery alone
+
+
+def _image_key(image: Any) -> bytes:
+    arr = np.ascontiguousarray(np.asarray(image))
+    return hashlib.blake2b(f"{arr.shape}{arr.dtype}".encode() + arr.tobytes(), digest_size=16).digest()
+
+
+class MapOracle:
+    """The A* expert behind the `Policy.step_batch` interface, so that `TopoMap.build` and `TopoNavigator` run
+    with perfect perception (``--model oracle --mode topomap``): it separates the map machinery's failures
+    from the model's.
+
+    It is privileged: it knows the pose each image was taken at (tour frames and map nodes are registered,
+    the goal image at ``begin_episode``; any other image is the current camera frame, at the robot's pose).
+    ``distance`` is the path length (straight when the line is free, else the planner's distance field),
+    ``relative_pose`` the exact relative pose, ``waypoints`` the expert's, computed for the outputs used.
+    """
+
+    provenance = {"sha256": "oracle"}  # the map cache key
+
+    def __init__(self, spacing: float = STEP_M, n_waypoints: int = 10) -> None:
+        self.spacing, self.n_waypoints = spacing, n_waypoints
+        self._poses: dict[bytes, np.ndarray] = {}
+        self.world: World | None = None
+        self.planner: Planner | None = None
+        self.expert: Expert | None = None
+
+    def attach(self, world: World, planner: Planner | None = None) -> None:
+        self.world = world
+        self.planner = planner or self.planner or Planner(world.grid)
+        self.expert = Expert(self.planner, spacing=self.spacing, n_waypoints=self.n_waypoints)
+
+    def register(self, images, poses) -> None:
+        """Remember where each image was taken (world-frame ``(x, y, yaw)``)."""
+        for img, pose in zip(images, np.asarray(poses, np.float64), strict=True):
+            self._poses[_image_key(img)] = pose.copy()
+
+    def begin_episode(self, world: World, episode, planner: Planner | None = None) -> None:
+        self.attach(world, planner)
+        self.register([world.render_goal(episode.goal)], [episode.goal])
+
+    def reset(self) -> None:
+        pass
+
+    def _pose(self, image) -> np.ndarray:
+        pose = self._poses.get(_image_key(image))
+        return self.world.pose if pose is None else pose
+
+    def _distance(self, a: np.ndarray, b: np.ndarray, from_a: bool) -> float:
+        if self.planner._los(a[:2], b[:2], self.planner.robot_free):
+            return float(math.hypot(*(b[:2] - a[:2])))
+        src, dst = (a, b) if from_a else (b, a)  # the side shared by the batch: one distance field
+        try:
+            return float(self.planner.distance_field(src[:2])[self.planner.snap(*dst[:2])])
+        except ValueError:
+            return math.inf
+
+    def step(self, obs, goal):
+        return self.step_batch(obs, [goal])[0]
+
+    def step_batch(self, obs, goals):
+        if self.world is None:
+            raise BenchmarkError("the map oracle needs attach(world) or begin_episode(world, episode) first")
+        obs_list = list(obs) if isinstance(obs, list | tuple) else [obs]
+        goal_list = list(goals) if isinstance(goals, list | tuple) else [goals]
+        from_obs = len(obs_list) == 1
+        if len(obs_list) == 1:
+            obs_list = obs_list * len(goal_list)
+        if len(goal_list) == 1:
+            goal_list = goal_list * len(obs_list)
+        a = [self._pose(o) for o in obs_list]
+        b = [self._pose(g) for g in goal_list]
+        dist = np.array([self._distance(p, q, from_obs) for p, q in zip(a, b, strict=True)])
+        dist = np.where(np.isfinite(dist), dist, 100.0)
+        rel = np.stack([world_to_robot(p, q[None])[0] for p, q in zip(a, b, strict=True)])
+        return _OracleBatch(self, a, b, dist, rel)
+
+
+class _OracleBatch:
+    """`step_batch`'s result: distances and relative poses now, waypoints only for the items indexed."""
+
+    def __init__(self, oracle: MapOracle, a, b, dist, rel) -> None:
+        self.oracle, self.a, self.b = oracle, a, b
+        self.distance, self.relative_pose = dist, rel
+
+    def __len__(self) -> int:
+        return len(self.distance)
+
+    def __getitem__(self, i: int) -> SimpleNamespace:
+        try:
+            wps = self.oracle.expert.waypoints(self.a[i], self.b[i][:2])
+        except ValueError:  # an image taken off the plannable space: stand still
+            wps = np.zeros((self.oracle.n_waypoints, 3), np.float32)
+        return SimpleNamespace(waypoints=wps, relative_pose=self.relative_pose[i].astype(np.float32),
+                               distance=float(self.distance[i]), global_path=wps,
+                               metric_waypoint_spacing=self.oracle.spacing, stamp=time.monotonic())
+
+
+class NavigatorPolicy:
+    """A `TopoNavigator` where the benchmark runner expects a policy: ``reset``, ``step`` and
+    ``begin_episode`` (passed to the navigator's policy, for the map oracle)."""
+
+    def __init__(self, navigator: TopoNavigator) -> None:
+        self.navigator = navigator
+
+    def reset(self) -> None:
+        self.navigator.reset()
+
+    def begin_episode(self, world: World, episode, planner: Planner | None = None) -> None:
+        inner = self.navigator.policy
+        if callable(getattr(inner, "begin_episode", None)):
+            inner.begin_episode(world, episode, planner)
+
+    def step(self, obs, goal):
+        return self.navigator.step(obs, goal)
+
+    @property
+    def state(self):
+        return self.navigator.state
+
+
 def policy_fingerprint(policy: Any) -> str:
     """sha256 of the checkpoint's weights (from the policy's provenance), or of its parameters for a policy
     made in memory (a random init): the key under which its maps are cached."""
@@ -137,8 +263,8 @@ def check_topomap_policy(policy: Any, name: str = "") -> None:
     """Raise `BenchmarkError` unless ``policy`` can drive a `TopoNavigator` (a checkpoint with batched steps)."""
     if not callable(getattr(policy, "step_batch", None)):
         what = f"--model {name}" if name else type(policy).__name__
-        raise BenchmarkError(f"topomap mode needs a PIG-Nav checkpoint (step_batch + distance head); {what} has "
-                             "none: use --mode direct for the oracle / random reference policies")
+        raise BenchmarkError(f"topomap mode needs a PIG-Nav checkpoint (step_batch + distance head) or the oracle; "
+                             f"{what} has none: use --mode direct")
 
 
 def navigator_config() -> NavigatorConfig:
@@ -166,9 +292,13 @@ def build_navstack(policy: Any, world: World, *, mode: str = "direct", guard: bo
     if mode == "topomap":
         from .explore import load_or_build_map
 
+        if isinstance(policy, OraclePolicy):
+            policy = MapOracle()
+            policy.attach(world, planner)
+            info["oracle"] = "privileged map oracle: exact distances and poses, A* waypoints"
         check_topomap_policy(policy, model_name)
         topomap, path, built = load_or_build_map(world, policy, map_dir=map_dir, planner=planner, progress=progress)
-        wrapped = TopoNavigator(policy, topomap, navigator_config())
+        wrapped = NavigatorPolicy(TopoNavigator(policy, topomap, navigator_config()))
         kinds = [e.kind for e in topomap.edges]
         info["map"] = {"path": str(path) if path is not None else None, "built": built, "nodes": len(topomap),
                        "consecutive": kinds.count("consecutive"), "closures": kinds.count("closure"),
@@ -187,5 +317,5 @@ def describe(info: dict) -> str:
     return f"mode: {info['mode']} ({line})"
 
 
-__all__ = ["GuardedMotion", "GuardStep", "MODES", "STEP_M", "build_navstack", "describe", "policy_fingerprint",
-           "sim_guard_config", "sim_scan", "check_topomap_policy"]
+__all__ = ["GuardedMotion", "GuardStep", "MODES", "MapOracle", "NavigatorPolicy", "STEP_M", "build_navstack",
+           "describe", "policy_fingerprint", "sim_guard_config", "sim_scan", "check_topomap_policy"]

@@ -16,12 +16,14 @@ from pignav_demo.benchmark import (
     EpisodeRunner,
     Move,
     OraclePolicy,
+    RandomPolicy,
+    evaluate,
     sample_episodes,
     step_targets,
 )
 from pignav_demo.cli import main as cli_main
 from pignav_demo.expert import Planner
-from pignav_demo.navstack import GuardedMotion, build_navstack, policy_fingerprint
+from pignav_demo.navstack import GuardedMotion, MapOracle, build_navstack, policy_fingerprint
 from pignav_demo.robot import World
 
 from pignav_sdk import PigNavConfig, Policy, TopoMap, TopoNavigator
@@ -65,7 +67,11 @@ def test_tour_is_deterministic_free_and_covers_every_room(world, planner, tour):
     turns = np.abs((np.diff(tour.poses[:, 2]) + np.pi) % (2 * np.pi) - np.pi)
     assert steps.max() <= explore.SPACING + 1e-9 and turns.max() <= explore.TURN_STEP + 1e-9
     np.testing.assert_allclose(tour.poses[-1, :2], tour.poses[0, :2])
-    assert tour.look_around.sum() >= explore.LOOK_AROUND * (len(desc.rooms) - 1)
+    # map nodes: never more than 3 at one place (co-located chains stall the navigator)
+    kp = tour.poses[explore.keyframes(tour.poses)]
+    same = np.hypot(*np.diff(kp[:, :2], axis=0).T) < 1e-6
+    runs = np.diff(np.flatnonzero(np.concatenate([[True], ~same, [True]])))
+    assert runs.max() <= 3
     assert 30.0 < tour.length < 150.0
 
 
@@ -121,10 +127,10 @@ def test_eval_topomap_end_to_end_writes_mode_and_guard(world, tour, tiny_ckpt, t
 
 def test_topomap_mode_user_mistakes(world, tmp_path, capsys):
     with pytest.raises(BenchmarkError, match="topomap mode needs a PIG-Nav checkpoint"):
-        build_navstack(OraclePolicy(), world, mode="topomap", map_dir=tmp_path)
+        build_navstack(RandomPolicy(), world, mode="topomap", map_dir=tmp_path)
     with pytest.raises(BenchmarkError, match="unknown mode"):
         build_navstack(OraclePolicy(), world, mode="graph")
-    assert cli_main(["eval", "--model", "oracle", "--mode", "topomap", "--episodes", "1", "--map-dir",
+    assert cli_main(["eval", "--model", "random", "--mode", "topomap", "--episodes", "1", "--map-dir",
                      str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "topomap mode needs a PIG-Nav checkpoint" in err[0]
@@ -194,3 +200,20 @@ def test_step_targets_and_move_semantics():
     np.testing.assert_allclose(t[-1, 2], 0.75 * math.pi / 2)
     assert step_targets(wps, 0.0).shape == (1, 3)
     assert Move(0.1).relative is None
+
+
+def test_oracle_through_the_map_reaches_the_goal(world, tour, planner, tmp_path):
+    """With perfect perception (the privileged map oracle) the map machinery alone succeeds: topomap mode's
+    failures with a checkpoint are the model's."""
+    oracle = MapOracle()
+    oracle.attach(world, planner)
+    keep = explore.keyframes(tour.poses)[::2]
+    frames = [world.render(p) for p in tour.poses[keep]]
+    oracle.register(frames, tour.poses[keep])
+    topomap = TopoMap.build(frames, tour.poses[keep], policy=oracle, config=explore.build_config())
+    assert topomap.info["num_closures"] > 0 and len(topomap.components()) == 1
+    topomap.save(explore.map_cache_path(world, "oracle", tmp_path))
+    res = evaluate(OraclePolicy(), scene=0, levels=("easy",), episodes=1, max_steps=40, world=world, progress=False,
+                   mode="topomap", map_dir=str(tmp_path))
+    assert res["config"]["mode"] == "topomap" and "oracle" in res["config"]
+    assert res["levels"]["easy"]["sr"] == 1.0 and res["levels"]["easy"]["collisions"] == 0

@@ -42,7 +42,7 @@ def _until(sim: Simulation, cond, timeout: float = 30.0):
 def _short_tour(world, planner):
     tour = explore.plan_tour(world, planner)
     n = 70  # the corridor and the first room: enough for a graph, seconds to drive
-    return explore.Tour(tour.poses[:n], tour.waypoints, tour.names, tour.look_around[:n])
+    return explore.Tour(tour.poses[:n], tour.waypoints, tour.names)
 
 
 def test_explore_builds_the_map_and_topomap_mode_plans_through_it(world, tiny_ckpt, tmp_path, monkeypatch):
