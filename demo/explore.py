@@ -313,10 +313,9 @@ def run_cli(args) -> int:
                 _plot_tour(world.scene, tour, args.plot)
                 print(f"wrote {args.plot}")
             return 0
-        from .navstack import check_topomap_policy
+        from .navstack import map_policy
 
-        policy = load_policy(args.model)
-        check_topomap_policy(policy, args.model or "")
+        policy = map_policy(load_policy(args.model), world, planner, args.model or "")
         topomap, path, built = load_or_build_map(world, policy, map_dir=args.map_dir, planner=planner)
         print(f"{topomap} {'built and saved to' if built else 'loaded from'} {path}")
         rej = topomap.info.get("rejected")

@@ -259,12 +259,18 @@ def policy_fingerprint(policy: Any) -> str:
     return h.hexdigest()
 
 
-def check_topomap_policy(policy: Any, name: str = "") -> None:
-    """Raise `BenchmarkError` unless ``policy`` can drive a `TopoNavigator` (a checkpoint with batched steps)."""
+def map_policy(policy: Any, world: World, planner: Planner | None = None, name: str = "") -> Any:
+    """The policy that builds and navigates maps in place of ``policy``: a checkpoint itself, the oracle as
+    :class:`MapOracle`; raises `BenchmarkError` for anything without batched steps (the random policy)."""
+    if isinstance(policy, OraclePolicy):
+        oracle = MapOracle(policy.spacing, policy.n_waypoints)
+        oracle.attach(world, planner)
+        return oracle
     if not callable(getattr(policy, "step_batch", None)):
         what = f"--model {name}" if name else type(policy).__name__
-        raise BenchmarkError(f"topomap mode needs a PIG-Nav checkpoint (step_batch + distance head) or the oracle; "
-                             f"{what} has none: use --mode direct")
+        raise BenchmarkError(f"maps need a PIG-Nav checkpoint (step_batch + distance head) or the oracle; {what} "
+                             "has neither (it drives in --mode direct only)")
+    return policy
 
 
 def navigator_config() -> NavigatorConfig:
@@ -293,10 +299,8 @@ def build_navstack(policy: Any, world: World, *, mode: str = "direct", guard: bo
         from .explore import load_or_build_map
 
         if isinstance(policy, OraclePolicy):
-            policy = MapOracle()
-            policy.attach(world, planner)
             info["oracle"] = "privileged map oracle: exact distances and poses, A* waypoints"
-        check_topomap_policy(policy, model_name)
+        policy = map_policy(policy, world, planner, model_name)
         topomap, path, built = load_or_build_map(world, policy, map_dir=map_dir, planner=planner, progress=progress)
         wrapped = NavigatorPolicy(TopoNavigator(policy, topomap, navigator_config()))
         kinds = [e.kind for e in topomap.edges]
@@ -318,4 +322,4 @@ def describe(info: dict) -> str:
 
 
 __all__ = ["GuardedMotion", "GuardStep", "MODES", "MapOracle", "NavigatorPolicy", "STEP_M", "build_navstack",
-           "describe", "policy_fingerprint", "sim_guard_config", "sim_scan", "check_topomap_policy"]
+           "describe", "map_policy", "policy_fingerprint", "sim_guard_config", "sim_scan"]

@@ -126,14 +126,14 @@ def test_eval_topomap_end_to_end_writes_mode_and_guard(world, tour, tiny_ckpt, t
 
 
 def test_topomap_mode_user_mistakes(world, tmp_path, capsys):
-    with pytest.raises(BenchmarkError, match="topomap mode needs a PIG-Nav checkpoint"):
+    with pytest.raises(BenchmarkError, match="maps need a PIG-Nav checkpoint"):
         build_navstack(RandomPolicy(), world, mode="topomap", map_dir=tmp_path)
     with pytest.raises(BenchmarkError, match="unknown mode"):
         build_navstack(OraclePolicy(), world, mode="graph")
     assert cli_main(["eval", "--model", "random", "--mode", "topomap", "--episodes", "1", "--map-dir",
                      str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "topomap mode needs a PIG-Nav checkpoint" in err[0]
+    assert len(err) == 1 and "maps need a PIG-Nav checkpoint" in err[0]
 
 
 def test_navigator_plugs_into_the_runner(world, tour, tiny_ckpt, planner):
