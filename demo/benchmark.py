@@ -401,7 +401,7 @@ def evaluate(policy, *, scene: int = 0, levels=("easy", "medium", "hard"), episo
     ``mode`` / ``guard`` / ``map_dir``: the navigation stack around the policy (see
     :func:`pignav_demo.navstack.build_navstack`); ``config`` records them.
     """
-    from .navstack import build_navstack
+    from .navstack import build_navstack, episode_stats
 
     for lv in levels:
         _check_level(lv)
@@ -415,10 +415,11 @@ def evaluate(policy, *, scene: int = 0, levels=("easy", "medium", "hard"), episo
         eps = [e for lv in levels for e in sample_episodes(planner, scene, lv, episodes, seed)]
         from tqdm import tqdm
 
-        results = []
+        results, extras = [], []
         for e in tqdm(eps, desc="eval", unit="ep", disable=not progress):
             r = runner.run(e)
             results.append(r)
+            extras.append(episode_stats(policy, motion))
             if plots_dir:
                 from .plots import plot_episode
 
@@ -427,7 +428,8 @@ def evaluate(policy, *, scene: int = 0, levels=("easy", "medium", "hard"), episo
     finally:
         if own:
             world.close()
-    return {"levels": summarize(results), "episodes": [r.to_dict() for r in results],
+    rows = [{**r.to_dict(), **x} for r, x in zip(results, extras, strict=True)]
+    return {"levels": summarize(results), "episodes": rows,
             "config": {"scene": scene, "seed": seed, "episodes_per_level": episodes, "max_steps": max_steps,
                        "step_m": STEP_M, "success_radius_m": SUCCESS_RADIUS, "image_size": image_size,
                        "levels": {k: list(LEVELS[k]) for k in levels}, **stack}}

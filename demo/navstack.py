@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import math
 import time
+from collections import Counter
 from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any
@@ -91,10 +92,12 @@ class GuardedMotion:
         self.guard = Guard(config if config is not None else sim_guard_config())
         self.dt = float(dt)
         self.last: GuardStep | None = None
+        self.modes: Counter = Counter()  # steps per guard mode this episode
 
     def begin_episode(self, world: World, episode: Any) -> None:
         self.guard.reset()
         self.last = None
+        self.modes = Counter()
 
     def move(self, world: World, wps: np.ndarray, step_m: float, step: int) -> Move:
         targets = step_targets(wps, step_m)
@@ -116,6 +119,7 @@ class GuardedMotion:
             d = out.linear * self.dt
             move = Move(0.0, (d * math.cos(heading), d * math.sin(heading), out.angular * self.dt))
         self.last = GuardStep(state.mode, state.reason, scale, heading, move)
+        self.modes[state.mode] += 1
         return move
 
 
@@ -225,9 +229,12 @@ class NavigatorPolicy:
 
     def __init__(self, navigator: TopoNavigator) -> None:
         self.navigator = navigator
+        self.replans = 0
+        self.relocalisations = 0
 
     def reset(self) -> None:
         self.navigator.reset()
+        self.replans = self.relocalisations = 0
 
     def begin_episode(self, world: World, episode, planner: Planner | None = None) -> None:
         inner = self.navigator.policy
@@ -235,11 +242,29 @@ class NavigatorPolicy:
             inner.begin_episode(world, episode, planner)
 
     def step(self, obs, goal):
-        return self.navigator.step(obs, goal)
+        out = self.navigator.step(obs, goal)
+        state = out.state
+        self.replans += int(state.replanned and state.step > 1)
+        self.relocalisations += int(state.localisation == "global" and state.step > 1)
+        return out
 
     @property
     def state(self):
         return self.navigator.state
+
+
+def episode_stats(policy: Any, motion: GuardedMotion | None) -> dict:
+    """Per-episode record of the stack for the benchmark's JSON: the navigator's replans and global
+    relocalisations after the first step, its last plan state, and the guard's steps per mode."""
+    out: dict = {}
+    if isinstance(policy, NavigatorPolicy) and policy.state is not None:
+        s = policy.state
+        out["navigator"] = {"replans": policy.replans, "relocalisations": policy.relocalisations,
+                            "goal_node": s.goal_node, "last_node": s.current_node, "nodes_left": s.nodes_left,
+                            "reached": bool(s.reached)}
+    if motion is not None:
+        out["guard"] = dict(sorted(motion.modes.items()))
+    return out
 
 
 def policy_fingerprint(policy: Any) -> str:

@@ -115,6 +115,7 @@ def test_eval_topomap_end_to_end_writes_mode_and_guard(world, tour, tiny_ckpt, t
     assert res["config"]["mode"] == "topomap" and res["config"]["guard"] is True
     assert res["config"]["map"]["built"] is False and res["config"]["map"]["nodes"] > 10
     assert res["episodes"][0]["steps"] == 3
+    assert sum(res["episodes"][0]["guard"].values()) == 3 and "replans" in res["episodes"][0]["navigator"]
 
     out2 = tmp_path / "direct.json"
     assert cli_main(["eval", "--model", "oracle", "--level", "easy", "--episodes", "1", "--guard",
