@@ -2,9 +2,12 @@
 
 The tour is the A* expert's coverage route: from the west end of the corridor it visits a few free-space
 waypoints in every room (one per ~3.5 m of the room's long side) and along the corridor, nearest first by
-path length, and comes back to where it started, so that the corridor is seen in both directions (rooms are
-seen going in and coming out). A frame is rendered every 0.25 m of driving and every 15 degrees of turning
-in place. The tour is a pure function of the scene: it never sees an episode's goal.
+path length, comes back to where it started, turns around and drives the corridor once more to its east
+end. Rooms are seen going in and coming out, the corridor in both directions, and the last lap passes the
+corridor again in the direction the room visits mostly drove it: a view model can only join places seen
+facing the same way, so these revisits are where loop closures can come from. A frame is rendered every
+0.25 m of driving and every 15 degrees of turning in place. The tour is a pure function of the scene: it
+never sees an episode's goal.
 
 It does not stop to look around in place: many nodes at one position (a chain of edges of ~0 m) stall
 `TopoNavigator`, whose subgoal advances over nodes it is predicted to have reached only as far as the
@@ -41,7 +44,7 @@ from .expert import Planner, path_length
 from .robot import World, wrap_angle
 from .scene import SceneDescription
 
-TOUR_VERSION = 2  # part of the cache key: bump when the tour changes
+TOUR_VERSION = 3  # part of the cache key: bump when the tour changes
 SPACING = 0.25  # m between rendered frames while driving
 TURN_STEP = math.radians(15)  # rad between rendered frames while turning in place
 ROOM_CELL = 3.5  # m of a room's long side per waypoint
@@ -57,7 +60,8 @@ class Tour:
 
     Attributes:
         poses: (T, 3) world-frame ``(x, y, yaw)`` of every frame, in driving order.
-        waypoints: (K, 2) metres, the visited waypoints in order (the start first and last).
+        waypoints: (K, 2) metres, the visited waypoints in order (the start first, then again before the last
+            lap to the corridor's east end).
         names: the room (or ``"corridor"``) of each waypoint.
     """
 
@@ -149,7 +153,10 @@ def plan_tour(world: World, planner: Planner | None = None) -> Tour:
     planner = planner or Planner(world.grid)
     start, targets = tour_targets(world.scene.description, planner)
     order = _order(planner, start, targets)
+    east_end = max((xy for xy, name in targets if name == "corridor"), key=lambda xy: xy[0], default=None)
     stops = [(start, "corridor")] + [targets[k] for k in order] + [(start, "corridor")]
+    if east_end is not None:  # the last lap
+        stops.append((east_end, "corridor"))
     poses: list[tuple[float, float, float]] = [(float(start[0]), float(start[1]), 0.0)]
 
     def turn_to(yaw: float) -> None:

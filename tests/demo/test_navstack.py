@@ -66,7 +66,9 @@ def test_tour_is_deterministic_free_and_covers_every_room(world, planner, tour):
     steps = np.hypot(*np.diff(tour.poses[:, :2], axis=0).T)
     turns = np.abs((np.diff(tour.poses[:, 2]) + np.pi) % (2 * np.pi) - np.pi)
     assert steps.max() <= explore.SPACING + 1e-9 and turns.max() <= explore.TURN_STEP + 1e-9
-    np.testing.assert_allclose(tour.poses[-1, :2], tour.poses[0, :2])
+    back = np.flatnonzero(np.hypot(*(tour.poses[1:, :2] - tour.poses[0, :2]).T) < 1e-9)
+    assert len(back) > 0 and back[-1] > len(tour.poses) // 2  # back at the start, then the last lap east
+    assert tour.poses[-1, 0] > tour.poses[0, 0] + 5.0 and abs(tour.poses[-1, 2]) < 0.3
     # map nodes: never more than 3 at one place (co-located chains stall the navigator)
     kp = tour.poses[explore.keyframes(tour.poses)]
     same = np.hypot(*np.diff(kp[:, :2], axis=0).T) < 1e-6
