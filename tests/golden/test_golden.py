@@ -1,6 +1,7 @@
 """Bundled checkpoints load by name and reproduce their recorded outputs (editable and wheel installs)."""
 
 import json
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -38,8 +39,14 @@ def test_bundled_checkpoints_from_a_wheel_install(tmp_path):
     """Build a wheel, install it (no deps) into a fresh venv and load every bundled checkpoint by name there."""
     if not NAMES:
         pytest.skip("no bundled checkpoint")
+    # build from a copy of the tracked files only: a stale build/ or data/ folder must not leak in
+    src = tmp_path / "src"
+    files = subprocess.run(["git", "ls-files", "-z"], cwd=REPO, capture_output=True, check=True).stdout
+    for rel in filter(None, files.decode().split("\0")):
+        (src / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(REPO / rel, src / rel)
     wheels = tmp_path / "wheels"
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(REPO)],
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(src)],
                    check=True)
     env_dir = tmp_path / "venv"
     venv.create(env_dir, system_site_packages=True, with_pip=True)
