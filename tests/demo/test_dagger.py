@@ -2,9 +2,9 @@ import json
 
 import numpy as np
 import pytest
-
 from pignav_demo.dagger import DaggerConfig, generate_onpolicy
 from pignav_demo.datagen import DatagenError
+
 from pignav_sdk.train import load_trajectories
 
 
