@@ -1,0 +1,13 @@
+from pignav_demo.diagnose import goal_sensitivity
+from pignav_sdk import PigNavConfig, Policy
+
+
+def test_goal_sensitivity_reports_every_output():
+    policy = Policy.from_config(PigNavConfig(size="custom", width=32, depth=1, num_heads=2, image_size=32,
+                                             patch_size=8, head_hidden=32), seed=0)
+    res = goal_sensitivity(policy, scene=0, n=4, image_size=32)
+    for key in ("goal_varies", "obs_varies"):
+        assert set(res[key]) == {"relative_pose_x_m", "relative_pose_y_m", "waypoint5_y_m", "distance_m"}
+        assert all(v >= 0 for v in res[key].values())
+    # a random-init model still reacts to its inputs a little: the spread is not exactly zero
+    assert res["obs_varies"]["relative_pose_x_m"] > 0
