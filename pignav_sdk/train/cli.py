@@ -57,6 +57,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='JSON weights per head, e.g. \'{"distance": 0.1}\' (0 switches a term off)')
     o.add_argument("--max-goal-frames", type=int, default=40, help="goals are at most this many frames ahead")
     o.add_argument("--no-augment", action="store_true", help="disable crop and colour augmentation")
+    o.add_argument("--flip-prob", type=float, default=0.0,
+                   help="share of samples mirrored left-right, images and labels together (needs a camera on the "
+                        "robot's centre line)")
     o.add_argument("--val-fraction", type=float, default=0.05, help="share of trajectories held out")
     o.add_argument("--save-every", type=int, default=500, help="also save OUT/last every N steps")
     o.add_argument("--seed", type=int, default=0, help="random seed (weights, batches, augmentation)")
@@ -86,7 +89,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         data=args.data, out=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         weight_decay=args.weight_decay, warmup_steps=args.warmup_steps, clip_grad=args.clip_grad, bf16=args.bf16,
         seed=args.seed, val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames,
-        augment=not args.no_augment, loss_weights=weights, steps_per_epoch=args.steps_per_epoch,
+        augment=not args.no_augment, flip_prob=args.flip_prob, loss_weights=weights,
+        steps_per_epoch=args.steps_per_epoch,
         max_steps=args.max_steps, save_every=args.save_every, init=args.init, threads=args.threads,
     )  # fmt: skip
     out = train(cfg, model_config)

@@ -291,8 +291,14 @@ class NavDataset:
         g = int(rng.integers(t, min(t + self.max_goal_frames, T - 1) + 1))
         return traj_id, t, g
 
-    def batch(self, indices: np.ndarray, rng: np.random.Generator, augment: bool = False) -> Batch:
-        """Assemble a batch for sample `indices`; goals (and augmentation) drawn from `rng`."""
+    def batch(
+        self, indices: np.ndarray, rng: np.random.Generator, augment: bool = False, flip_prob: float = 0.0
+    ) -> Batch:
+        """Assemble a batch for sample `indices`; goals (and augmentation) drawn from `rng`.
+
+        With `flip_prob` > 0, that share of the samples is mirrored left-right: both images flipped and every
+        target pose mirrored (y -> -y, yaw -> -yaw; see `mirror_targets`), a valid sample of a mirrored world.
+        """
         obs, goal, targets = [], [], []
         for i in indices:
             traj_id, t, g = self.pick_goal(int(i), rng)
@@ -301,6 +307,10 @@ class NavDataset:
             goal.append(self.frames[off + g])
             targets.append(sample_targets(self.trajectories[traj_id], t, g, self.num_waypoints))
         obs_arr, goal_arr = np.stack(obs), np.stack(goal)
+        if flip_prob > 0:
+            for b in np.flatnonzero(rng.uniform(size=len(targets)) < flip_prob):
+                obs_arr[b], goal_arr[b] = obs_arr[b, :, ::-1], goal_arr[b, :, ::-1]
+                targets[b] = mirror_targets(targets[b])
         if augment:
             obs_arr, goal_arr = augment_images(obs_arr, rng), augment_images(goal_arr, rng)
         obs_t, _ = preprocess_images(obs_arr, self.image_size, self.preprocess)
@@ -309,10 +319,27 @@ class NavDataset:
         return Batch(obs_t, goal_t, stacked)
 
 
+def mirror_targets(targets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Targets of the left-right mirrored sample: y and sin(yaw) change sign; x, cos(yaw), distance do not.
+
+    Exact for a camera on the robot's centre line (the simulator's is) looking along x.
+    """
+    out = {}
+    for name, value in targets.items():
+        if name == "distance":
+            out[name] = value
+        else:
+            value = np.array(value, copy=True)
+            value[..., 1] *= -1
+            value[..., 3] *= -1
+            out[name] = value
+    return out
+
+
 def augment_images(images: np.ndarray, rng: np.random.Generator, max_crop: float = 0.1) -> np.ndarray:
     """Navigation-safe augmentation of (B, S, S, 3) uint8: small random crops and colour jitter.
 
-    No flips: a mirrored image would need mirrored labels.
+    No flips here: a mirrored image needs mirrored labels (`NavDataset.batch(flip_prob=...)` does both).
     """
     B, S = images.shape[:2]
     out = np.empty_like(images)

@@ -55,6 +55,7 @@ class TrainConfig:
     val_samples: int = 1024
     max_goal_frames: int = 40
     augment: bool = True
+    flip_prob: float = 0.0  # share of samples mirrored left-right, images and labels together
     loss_weights: dict[str, float] = field(default_factory=dict)
     steps_per_epoch: int | None = None  # None: one pass over the training frames
     max_steps: int | None = None  # stop (and save) after this many optimizer steps in total
@@ -71,6 +72,8 @@ class TrainConfig:
                 raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.bf16 not in ("auto", "on", "off"):
             raise ConfigError(f"bf16 must be 'auto', 'on' or 'off', got {self.bf16!r}")
+        if not 0 <= self.flip_prob <= 1:
+            raise ConfigError(f"flip_prob must be in [0, 1], got {self.flip_prob}")
         if not 0 <= self.val_fraction < 1:
             raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
 
@@ -265,7 +268,8 @@ class Trainer:
                 per_pass = len(order) // cfg.batch_size or 1
                 k = b % per_pass
                 idx = order[k * cfg.batch_size : (k + 1) * cfg.batch_size]
-                batch = self.train_set.batch(idx, np.random.default_rng([cfg.seed, epoch, b]), augment=cfg.augment)
+                rng = np.random.default_rng([cfg.seed, epoch, b])
+                batch = self.train_set.batch(idx, rng, augment=cfg.augment, flip_prob=cfg.flip_prob)
                 stats = self.train_step(batch)
                 seen += len(idx)
                 elapsed = time.perf_counter() - t0

@@ -1,4 +1,5 @@
 from pignav_demo.diagnose import goal_sensitivity
+
 from pignav_sdk import PigNavConfig, Policy
 
 

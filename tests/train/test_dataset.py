@@ -3,6 +3,7 @@ import pickle
 
 import numpy as np
 import pytest
+import torch
 
 from pignav_sdk import InvalidInputError
 from pignav_sdk.train.dataset import (
@@ -127,3 +128,26 @@ def test_augment_keeps_shape_and_changes_pixels():
     out = augment_images(imgs, np.random.default_rng(1))
     assert out.shape == imgs.shape and out.dtype == np.uint8
     assert not np.array_equal(out, imgs)
+
+
+def test_mirrored_samples():
+    from pignav_sdk.train.dataset import mirror_targets
+
+    traj = straight_then_left(spacing=0.5)
+    tg = sample_targets(traj, t=3, g=6, num_waypoints=3)
+    m = mirror_targets(tg)
+    # the left turn becomes a right turn: y and sin(yaw) flip, x and cos(yaw) stay, distance stays
+    np.testing.assert_allclose(m["waypoints"], [[1, 0, 1, 0], [1, 0, 0, -1], [1, -1, 0, -1]], atol=1e-6)
+    assert m["distance"] == tg["distance"]
+    np.testing.assert_allclose(mirror_targets(m)["global_path"], tg["global_path"])
+
+
+def test_batch_flip_mirrors_images_and_labels(gnm_dataset):
+    ds = NavDataset([gnm_dataset], image_size=32, split="all", progress=False)
+    idx = np.arange(6)
+    plain = ds.batch(idx, np.random.default_rng(3))
+    flipped = ds.batch(idx, np.random.default_rng(3), flip_prob=1.0)
+    # same goals (the rng draws goals first), every sample mirrored
+    np.testing.assert_allclose(flipped.targets["waypoints"][..., 1], -plain.targets["waypoints"][..., 1])
+    np.testing.assert_allclose(flipped.targets["distance"], plain.targets["distance"])
+    assert torch.equal(flipped.obs, plain.obs.flip(-1))
