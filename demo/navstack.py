@@ -48,11 +48,13 @@ def sim_guard_config() -> GuardConfig:
     """The guard for the simulated Husky (a circle of radius ROBOT_RADIUS) at the benchmark's step rule.
 
     The stop zone reaches 0.3 m beyond the footprint, more than one 0.25 m step, so that a step that starts
-    outside it cannot reach a wall; progress is judged over 10 steps (5 s at 0.5 s per step), and a recovery
-    backs up 0.3 m in about 3 steps and rotates 90 degrees in about 3 steps.
+    outside it cannot reach a wall; the zones are 0.1 m wider than the footprint on each side (the simulator's
+    5 cm occupancy grid makes its clearance up to ~4 cm smaller than the geometric one, so a door jamb just
+    outside a narrower zone still blocked moves); progress is judged over 10 steps (5 s at 0.5 s per step),
+    and a recovery backs up 0.3 m in about 3 steps and rotates 90 degrees in about 3 steps.
     """
     r = ROBOT_RADIUS
-    return GuardConfig(front=r, rear=r, half_width=r, side_margin=0.05, stop_margin=0.3, slowdown_margin=0.45,
+    return GuardConfig(front=r, rear=r, half_width=r, side_margin=0.1, stop_margin=0.3, slowdown_margin=0.45,
                        slowdown_ratio=0.5, min_points=3, stuck_time=5.0, min_progress=0.2, backup_distance=0.3,
                        backup_speed=0.25, rotate_speed=1.0, max_recoveries=3)
 
