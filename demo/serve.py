@@ -369,10 +369,10 @@ def run(args) -> int:
     if not is_loopback(args.host):
         print(f"WARNING: bound to {args.host}: anyone who can reach this machine on port {demo.port} can open "
               "and control the demo. Use --host 127.0.0.1 to keep it local.", flush=True)
-    print(f"PIG-Nav demo (model {demo.spec.name!r}, scene {args.scene}) ready in {time.monotonic() - t0:.1f} s, "
-          f"bound to {args.host}:{demo.port}: open {demo.url}", flush=True)
-    print("Open the URL in a browser and click on the floor to set a goal. Ctrl-C stops.", flush=True)
-    try:
+    try:  # from here on, Ctrl-C (even between two prints) stops the server cleanly
+        print(f"PIG-Nav demo (model {demo.spec.name!r}, scene {args.scene}) ready in {time.monotonic() - t0:.1f} s, "
+              f"bound to {args.host}:{demo.port}: open {demo.url}", flush=True)
+        print("Open the URL in a browser and click on the floor to set a goal. Ctrl-C stops.", flush=True)
         while True:
             time.sleep(5.0)
             if args.stats:
