@@ -99,20 +99,25 @@ def _as_pose(pose, name: str = "pose") -> np.ndarray:
     return arr
 
 
+#: The six faces of a box as (outward normal, t1, t2) with t1 x t2 = normal (counter-clockwise seen from
+#: outside); shared by the simulator's meshes and the web demo's, so both texture a box the same way.
+BOX_FACES = (
+    ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
+    ((-1, 0, 0), (0, -1, 0), (0, 0, 1)),
+    ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
+    ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
+    ((0, 0, 1), (1, 0, 0), (0, 1, 0)),
+    ((0, 0, -1), (0, 1, 0), (1, 0, 0)),
+)
+
+
 def _box_mesh(boxes: list[Box], tile: float, cell: float = 0.5):
     """Merged triangle mesh (vertices, indices, uvs, normals) for boxes sharing one texture.
 
     Faces are cut into quads of at most ``cell`` metres: TinyRenderer drops a triangle with a vertex behind
     the camera, so big triangles (a room's floor) would vanish when the camera stands on them.
     """
-    faces = (  # normal, t1, t2 with t1 x t2 = normal (counter-clockwise seen from outside)
-        ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
-        ((-1, 0, 0), (0, -1, 0), (0, 0, 1)),
-        ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
-        ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
-        ((0, 0, 1), (1, 0, 0), (0, 1, 0)),
-        ((0, 0, -1), (0, 1, 0), (1, 0, 0)),
-    )
+    faces = BOX_FACES
     verts, idx, uvs, normals = [], [], [], []
     for b in boxes:
         c = np.asarray(b.center, float)

@@ -21,6 +21,7 @@ import numpy as np
 import trimesh
 from PIL import Image
 
+from .robot import BOX_FACES
 from .scene import Box, Scene
 
 HUSKY_URDF = "assets/husky/husky.urdf"
@@ -28,14 +29,7 @@ HUSKY_URDF = "assets/husky/husky.urdf"
 # Robot camera (x forward, y left, z up) -> viser/OpenCV camera (+z forward, +x right, +y down).
 R_ROBOT_CV = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 
-_FACES = (  # outward normal, t1, t2 with t1 x t2 = normal (quads counter-clockwise seen from outside)
-    ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
-    ((-1, 0, 0), (0, -1, 0), (0, 0, 1)),
-    ((0, 1, 0), (-1, 0, 0), (0, 0, 1)),
-    ((0, -1, 0), (1, 0, 0), (0, 0, 1)),
-    ((0, 0, 1), (1, 0, 0), (0, 1, 0)),
-    ((0, 0, -1), (0, 1, 0), (1, 0, 0)),
-)
+_FACES = BOX_FACES
 _QUAD = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
 
 
