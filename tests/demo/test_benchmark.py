@@ -21,20 +21,6 @@ from pignav_demo.benchmark import (
     spl,
     summarize,
 )
-from pignav_demo.expert import Planner
-from pignav_demo.robot import World
-
-
-@pytest.fixture(scope="module")
-def world():
-    w = World(0, image_size=32)
-    yield w
-    w.close()
-
-
-@pytest.fixture(scope="module")
-def planner(world):
-    return Planner(world.grid)
 
 
 def _ep(level, d, idx=0):

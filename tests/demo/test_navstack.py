@@ -24,21 +24,8 @@ from pignav_demo.benchmark import (
 from pignav_demo.cli import main as cli_main
 from pignav_demo.expert import Planner
 from pignav_demo.navstack import GuardedMotion, MapOracle, build_navstack, policy_fingerprint
-from pignav_demo.robot import World
 
 from pignav_sdk import PigNavConfig, Policy, TopoMap, TopoNavigator
-
-
-@pytest.fixture(scope="module")
-def world():
-    w = World(0, image_size=32)
-    yield w
-    w.close()
-
-
-@pytest.fixture(scope="module")
-def planner(world):
-    return Planner(world.grid)
 
 
 @pytest.fixture(scope="module")

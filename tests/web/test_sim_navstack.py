@@ -8,17 +8,9 @@ import time
 
 import pytest
 from pignav_demo import explore, sim_loop
-from pignav_demo.robot import World
 from pignav_demo.sim_loop import Simulation, make_policy, resolve_model
 
 from pignav_sdk import PigNavConfig, Policy
-
-
-@pytest.fixture(scope="module")
-def world():
-    w = World(0, image_size=32)
-    yield w
-    w.close()
 
 
 @pytest.fixture(scope="module")
