@@ -28,6 +28,11 @@ def _add_datagen(sub) -> None:
                    help="metres between frames, the metric_waypoint_spacing (default 0.25)")
     p.add_argument("--max-length", type=float, default=20.0, metavar="M",
                    help="longest geodesic start-goal distance in metres (default 20)")
+    p.add_argument("--branches", type=int, default=1, metavar="K",
+                   help="trajectories per task: the task's route plus K-1 that leave it at a random frame for "
+                        "another goal, so one observation has several goal-dependent futures (default 1: none)")
+    p.add_argument("--branch-prefix", type=int, default=8, metavar="F",
+                   help="frames of the shared route a branch keeps before it turns off (default 8)")
     p.add_argument("--no-npy", action="store_true",
                    help="do not write the pre-decoded <traj>/frames.npy arrays (JPEGs only)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -38,7 +43,8 @@ def _cmd_datagen(args) -> int:
 
     cfg = DatagenConfig(scenes=args.scene, trajectories=args.trajectories, out=args.out, workers=args.workers,
                         image_size=args.image_size, seed=args.seed, spacing=args.spacing,
-                        max_length_m=args.max_length, write_npy=not args.no_npy)
+                        max_length_m=args.max_length, write_npy=not args.no_npy, branches=args.branches,
+                        branch_prefix=args.branch_prefix)
     meta = generate_dataset(cfg, progress=not args.quiet)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0

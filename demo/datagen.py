@@ -21,6 +21,17 @@ Frames are ``spacing`` metres apart (the last may be closer). Not only perfect d
 small noise (``heading_noise_deg``), turns are rate-limited so a start that faces away recovers over a few
 frames, about ``recovery_prob`` of the trajectories start perturbed (off the path, rotated, maybe near a
 wall) and some drift off the path for a few frames at a random time and then recover.
+
+Branches (``branches`` > 1, ``--branches K``): each of the ``trajectories`` tasks becomes a group of K
+trajectories. The first is the task above; each further one leaves it at a random frame ``j`` and drives to a
+*different* random goal, keeping up to ``branch_prefix`` frames of the shared route before ``j`` (the same
+poses and the same rendered images). The same observation then appears with several futures, one per goal
+image, so the waypoint head cannot learn "follow the route I am on" from the observation alone: only the goal
+image says which way to turn. Without branches every frame of the data has exactly one future, and a model can
+fit the waypoints while ignoring the goal (what `python -m pignav_demo.diagnose` measured on the first
+checkpoints: lateral waypoint spread across goals of a few centimetres).
+Group g's trajectories are named ``t<g*K>`` .. ``t<g*K + K-1>``; the first is generated exactly as without
+branches from task index ``g``, branch b from ``SeedSequence([seed, scene, g, b])``.
 """
 
 from __future__ import annotations
@@ -82,6 +93,8 @@ class DatagenConfig:
     write_npy: bool = True
     workers: int = 1
     jpeg_quality: int = 95
+    branches: int = 1
+    branch_prefix: int = 8
 
     def validate(self) -> None:
         for s in self.scenes:
@@ -97,6 +110,10 @@ class DatagenConfig:
             raise DatagenError(f"spacing must be in (0, 1] metres, got {self.spacing}")
         if not 0 < self.min_length_m < self.max_length_m:
             raise DatagenError("need 0 < min_length_m < max_length_m")
+        if isinstance(self.branches, bool) or not isinstance(self.branches, int) or self.branches < 1:
+            raise DatagenError(f"branches must be an integer >= 1 (1: no branching), got {self.branches!r}")
+        if isinstance(self.branch_prefix, bool) or not isinstance(self.branch_prefix, int) or self.branch_prefix < 0:
+            raise DatagenError(f"branch_prefix must be an integer >= 0 (frames), got {self.branch_prefix!r}")
 
 
 @dataclass
@@ -151,6 +168,41 @@ def generate_trajectory(world: World, planner: Planner, cfg: DatagenConfig, scen
     drift_at = int(rng.integers(3, 30)) if rng.uniform() < cfg.recovery_prob else -1
     positions, yaws, frames, drifted = drive_expert(world, planner, cfg, rng, goal, drift_at=drift_at)
     return Trajectory(traj_name(scene, index), scene, positions, yaws, frames, goal, perturbed, drifted)
+
+
+def _sample_goal_from(planner: Planner, rng: np.random.Generator, start, lo: float, hi: float,
+                      avoid=None, min_sep: float = 1.5) -> np.ndarray:
+    """A free goal whose geodesic distance from ``start`` is in [lo, hi), at least ``min_sep`` from ``avoid``."""
+    field_ = planner.distance_field(start)  # octile path lengths are symmetric: distance *from* start
+    ok = np.isfinite(field_) & (field_ >= lo) & (field_ < hi) & planner.free
+    cells = np.argwhere(ok)
+    for _ in range(50):
+        if len(cells) == 0:
+            break
+        r, c = cells[int(rng.integers(len(cells)))]
+        x, y = planner.grid.cell_to_world(r, c)
+        goal = np.array([float(x), float(y)])
+        if avoid is None or np.hypot(*(goal - np.asarray(avoid)[:2])) >= min_sep:
+            return goal
+    raise PlanningError("could not sample a branch goal in the requested distance range")
+
+
+def generate_branch(world: World, planner: Planner, cfg: DatagenConfig, base: Trajectory, scene: int, group: int,
+                    branch: int) -> Trajectory:
+    """Leave ``base`` at a random frame and drive to another goal (see "Branches" in the module docstring)."""
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, scene, group, branch]))
+    n = len(base.positions)
+    j = int(rng.integers(0, max(1, n - 1)))
+    p0 = max(0, j - cfg.branch_prefix)
+    x, y = base.positions[j]
+    goal = _sample_goal_from(planner, rng, (x, y), cfg.min_length_m, cfg.max_length_m, avoid=base.goal)
+    world.set_pose((float(x), float(y), float(base.yaws[j])), check=False)
+    positions, yaws, frames, drifted = drive_expert(world, planner, cfg, rng, goal, drift_at=-1)
+    # frame 0 of the new drive is the base's frame j (same pose, same render): keep the base's copy
+    name = traj_name(scene, group * cfg.branches + branch)
+    return Trajectory(name, scene, np.concatenate([base.positions[p0:j], positions]),
+                      np.concatenate([base.yaws[p0:j], yaws]), np.concatenate([base.frames[p0:j], frames]),
+                      goal, False, drifted)
 
 
 def drive_expert(world: World, planner: Planner, cfg: DatagenConfig, rng: np.random.Generator, goal,
@@ -232,15 +284,26 @@ def _world_for(scene: int, image_size: int) -> tuple[World, Planner]:
     return _WORLDS[key]
 
 
-def _job(args: tuple[dict, int, int]) -> dict:
+def _job(args: tuple[dict, int, int]) -> list[dict]:
     cfg_d, scene, index = args
     cfg = DatagenConfig(**cfg_d)
     world, planner = _world_for(scene, cfg.image_size)
-    traj = generate_trajectory(world, planner, cfg, scene, index)
-    write_trajectory(traj, Path(cfg.out), write_npy=cfg.write_npy, jpeg_quality=cfg.jpeg_quality)
-    return {"name": traj.name, "scene": scene, "index": index, "frames": len(traj.positions),
-            "length_m": round(path_length(traj.positions), 4), "perturbed_start": traj.perturbed_start,
-            "drift": traj.drift}
+    base = generate_trajectory(world, planner, cfg, scene, index)
+    if cfg.branches > 1:
+        base.name = traj_name(scene, index * cfg.branches)
+    trajs = [base]
+    for b in range(1, cfg.branches):
+        try:
+            trajs.append(generate_branch(world, planner, cfg, base, scene, index, b))
+        except PlanningError:
+            continue  # a branch point with no goal in range: that group just has fewer branches
+    out = []
+    for k, traj in enumerate(trajs):
+        write_trajectory(traj, Path(cfg.out), write_npy=cfg.write_npy, jpeg_quality=cfg.jpeg_quality)
+        out.append({"name": traj.name, "scene": scene, "index": index, "frames": len(traj.positions),
+                    "length_m": round(path_length(traj.positions), 4), "perturbed_start": traj.perturbed_start,
+                    "drift": traj.drift, **({"branch": k} if cfg.branches > 1 else {})})
+    return out
 
 
 def generate_dataset(cfg: DatagenConfig, *, progress: bool = True) -> dict:
@@ -259,13 +322,13 @@ def generate_dataset(cfg: DatagenConfig, *, progress: bool = True) -> dict:
     results = []
     if cfg.workers == 1:
         for j in jobs:
-            results.append(_job(j))
+            results.extend(_job(j))
             bar.update(1)
     else:
         with ProcessPoolExecutor(max_workers=cfg.workers) as pool:
             # chunks keep a worker on one scene (one World per process)
             for r in pool.map(_job, jobs, chunksize=max(1, len(jobs) // (4 * cfg.workers))):
-                results.append(r)
+                results.extend(r)
                 bar.update(1)
     bar.close()
     results.sort(key=lambda r: r["name"])

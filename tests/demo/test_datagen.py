@@ -70,3 +70,38 @@ def test_cli_error_is_one_line(dataset):
     assert r.returncode == 2
     err = [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")]
     assert len(err) == 1 and "not empty" in err[0]
+
+
+def test_branches_share_a_prefix_and_diverge(dataset, tmp_path):
+    """--branches: the group's first trajectory is the unbranched one; each branch keeps frames of the shared
+    route (same poses, same images) and then drives to a different goal."""
+    base_out, _ = dataset
+    out = tmp_path / "br"
+    meta = generate_dataset(DatagenConfig(scenes=[0], trajectories=2, out=str(out), image_size=48, seed=5,
+                                          max_length_m=6.0, branches=3, branch_prefix=4), progress=False)
+    names = [t["name"] for t in meta["trajectories"]]
+    assert names[0] == "s0000_t00000" and all(t["branch"] in (0, 1, 2) for t in meta["trajectories"])
+    # branch 0 of group g is exactly task g of the unbranched dataset (same seed)
+    unbranched = {t["index"]: t["name"] for t in json.loads((base_out / "dataset.json").read_text())["trajectories"]}
+    pos_u, _, _ = read_gnm_trajectory(base_out / unbranched[1])
+    group1 = [t for t in meta["trajectories"] if t["index"] == 1]
+    pos_b0, _, _ = read_gnm_trajectory(out / group1[0]["name"])
+    np.testing.assert_array_equal(pos_u, pos_b0)
+    base_pos, _, _ = read_gnm_trajectory(out / group1[0]["name"])
+    base_raw = np.load(out / group1[0]["name"] / "frames.npy")
+    for t in group1[1:]:
+        pos, _, _ = read_gnm_trajectory(out / t["name"])
+        raw = np.load(out / t["name"] / "frames.npy")
+        # the branch starts on the base route: its first pose is a base pose with the identical render
+        k = int(np.argmin(np.linalg.norm(base_pos - pos[0], axis=1)))
+        assert np.linalg.norm(base_pos[k] - pos[0]) < 1e-9
+        np.testing.assert_array_equal(raw[0], base_raw[k])
+        # ...and ends somewhere else: a different goal
+        assert np.linalg.norm(pos[-1] - base_pos[-1]) > 1.0
+
+
+def test_branch_options_are_validated(tmp_path):
+    with pytest.raises(DatagenError, match="branches"):
+        DatagenConfig(out=str(tmp_path / "x"), branches=0).validate()
+    with pytest.raises(DatagenError, match="branch_prefix"):
+        DatagenConfig(out=str(tmp_path / "x"), branch_prefix=-1).validate()
