@@ -9,9 +9,8 @@ facing the same way, so these revisits are where loop closures can come from. A 
 0.25 m of driving and every 15 degrees of turning in place. The tour is a pure function of the scene: it
 never sees an episode's goal.
 
-It does not stop to look around in place: many nodes at one position (a chain of edges of ~0 m) stall
-`TopoNavigator`, whose subgoal advances over nodes it is predicted to have reached only as far as the
-nodes it scored this step, and whose hysteresis keeps it localised at the first of them.
+It does not stop to look around in place (at most 3 nodes share a place, at a U-turn); `TopoNavigator`
+would pass such a chain of ~0 m edges anyway (it scores the plan ahead up to `max_subgoal_distance`).
 
 The map (:func:`load_or_build_map`) keeps a frame every 0.5 m or 90 degrees of turning
 (:func:`pignav_sdk.topomap.select_keyframes`) and is built by :meth:`pignav_sdk.TopoMap.build` with the

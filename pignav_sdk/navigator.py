@@ -295,8 +295,8 @@ class TopoNavigator:
         else:
             candidates, mode = self.topomap.within_hops(previous, cfg.window_hops), "window"
             if self.plan is not None and previous in self.plan:
-                i = self.plan.index(previous)
-                candidates += [n for n in self.plan[i : i + cfg.lookahead + 2] if n not in candidates]
+                ahead = self._plan_ahead(self.plan[self.plan.index(previous) :])
+                candidates += [n for n in ahead if n not in candidates]
         scored = self._score(obs, [images[n] for n in candidates] + [self.goal_image])
         goal_distance = float(scored.distances[-1])
         scores = {n: float(d) for n, d in zip(candidates, scored.distances[:-1], strict=True)}
@@ -370,6 +370,21 @@ class TopoNavigator:
         )  # fmt: skip
 
     # -- scoring --------------------------------------------------------------------------------
+
+    def _plan_ahead(self, path: list[int]) -> list[int]:
+        """The nodes of `path` the subgoal may reach this step: `lookahead` + 2 nodes, and further while they
+        are within `max_subgoal_distance` along the map, so that a run of nodes at one place (a robot that
+        looked around in place during the tour: edges of ~0 m) is scored, and passed, in one step."""
+        cfg = self.config
+        k, length = min(len(path), cfg.lookahead + 2), 0.0
+        for a, b in zip(path[: k - 1], path[1:k], strict=True):
+            length += self.topomap.path_length([a, b])
+        while k < len(path) and k < cfg.batch_size:
+            length += self.topomap.path_length([path[k - 1], path[k]])
+            if length > cfg.max_subgoal_distance:
+                break
+            k += 1
+        return path[:k]
 
     def _distances(self, out: StepOutput, n: int) -> np.ndarray:
         if out.distance is None:

@@ -209,3 +209,28 @@ def test_real_policy_smoke(tiny_config, random_image):
     out = nav.step(random_image(10), random_image(11))
     assert out.waypoints.shape == (10, 3) and np.isfinite(out.distance)
     assert set(out.state.scores) == set(range(5))
+
+
+def test_a_look_around_in_place_does_not_stall_the_subgoal():
+    """Ten nodes at one place (the tour turned on the spot: edges of ~0 m) are passed in one step: the subgoal
+    goes to the first node ahead that is not already reached, and the robot arrives."""
+    world = World()
+    before = [(0.5 * i, 0.0, 0.0) for i in range(6)]
+    spin = [(3.0, 0.0, 2 * math.pi * k / 10) for k in range(10)]
+    after = [(3.5 + 0.5 * i, 0.0, 0.0) for i in range(6)]
+    poses = before + spin + after
+    images = [world.image(p) for p in poses]
+    edges = [Edge(i, i + 1, 0.01 if 6 <= i < 15 else 0.5, "consecutive") for i in range(len(poses) - 1)]
+    topomap = TopoMap(images, [Node(i, 0, i, p) for i, p in enumerate(poses)], edges)
+    nav = TopoNavigator(FakePolicy(world, noise=0.0), topomap)
+    nav.set_goal(images[-1])
+    pose, states = (0.0, 0.0, 0.0), []
+    for _ in range(60):
+        out = nav.step(world.image(pose))
+        states.append(out.state)
+        if out.state.reached:
+            break
+        pose = drive(pose, out)
+    assert states[-1].reached and math.hypot(pose[0] - 6.0, pose[1]) < 0.45
+    at_spin = [s for s in states if 6 <= s.current_node <= 15]
+    assert at_spin and all(s.subgoal_node is None or s.subgoal_node >= 16 for s in at_spin)
