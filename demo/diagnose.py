@@ -6,6 +6,12 @@ Renders N random free poses, then scores (a) one observation against the N goal 
 observations against one goal, each in a single ``step_batch`` call, and prints how much each output varies
 (standard deviation over the batch). A policy that steers toward its goal must vary its *lateral* outputs with
 the goal; one that learned only the average action ("straight ahead") varies the distance but not the sides.
+
+It also measures **steering agreement** (``--pairs N``): from N random poses (random heading) toward goals
+1.5-8 m away by the shortest path (the goal image faces along the path's last leg, as in the benchmark), the
+angle between the model's first 0.5 m of waypoints and the A* expert's. Reported: the median angle error and
+the share of pairs within 30 degrees, beside the same numbers for "always straight ahead", the baseline a
+policy that ignores its goal gets. This is the open-loop number that predicts closed-loop success best.
 """
 
 from __future__ import annotations
@@ -42,17 +48,68 @@ def goal_sensitivity(policy, scene: int = 0, n: int = 24, seed: int = 0, image_s
             "obs_varies": stats(policy.step_batch(obs, goals[0]))}
 
 
+def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image_size: int = 96,
+                       lo: float = 1.5, hi: float = 8.0) -> dict:
+    """Model vs expert heading of the first 0.5 m, from random poses to random goals (see the module doc)."""
+    import math
+
+    from .expert import Expert, Planner
+    from .robot import World
+
+    rng = np.random.default_rng(np.random.SeedSequence([seed, scene, 7]))
+    with World(scene, image_size=image_size) as world:
+        planner = Planner(world.grid)
+        expert = Expert(planner, spacing=0.25)
+        obs, goals, want = [], [], []
+        tries = 0
+        while len(obs) < n:
+            tries += 1
+            if tries > 50 * n:
+                raise RuntimeError(f"could not sample {n} start/goal pairs {lo}-{hi} m apart in scene {scene}")
+            start, goal = planner.sample_free(rng), planner.sample_free(rng)
+            d = planner.geodesic_distance(start, goal)
+            if not (lo <= d < hi):
+                continue
+            path = planner.shortest_path(start, goal)
+            pose = (float(start[0]), float(start[1]), float(rng.uniform(-math.pi, math.pi)))
+            last = path[-1] - path[-2]
+            goal_pose = (float(goal[0]), float(goal[1]), math.atan2(last[1], last[0]))
+            wp = expert.waypoints(pose, goal, n=2)
+            want.append(math.atan2(wp[1, 1], wp[1, 0]))
+            obs.append(world.render(pose))
+            goals.append(world.render_goal(goal_pose))
+    out = policy.step_batch(obs, goals)
+    got = np.arctan2(out.waypoints[:, 1, 1], out.waypoints[:, 1, 0])
+    want = np.asarray(want)
+    err = np.degrees(np.abs((got - want + np.pi) % (2 * np.pi) - np.pi))
+    straight = np.degrees(np.abs(want))
+    return {"scene": scene, "pairs": n, "seed": seed, "goal_range_m": [lo, hi],
+            "median_error_deg": float(np.median(err)), "within_30deg": float(np.mean(err < 30)),
+            "straight_ahead_median_error_deg": float(np.median(straight)),
+            "straight_ahead_within_30deg": float(np.mean(straight < 30))}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default="pignav-sim-apt0", help="bundled checkpoint name or directory")
     ap.add_argument("--scene", type=int, default=0, help="scene seed (default 0)")
     ap.add_argument("--n", type=int, default=24, help="number of random poses (default 24)")
     ap.add_argument("--seed", type=int, default=0, help="pose sampling seed (default 0)")
+    ap.add_argument("--pairs", type=int, default=64,
+                    help="start/goal pairs for the steering-agreement check (default 64; 0: skip it)")
+    ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
     from pignav_sdk import Policy
 
-    res = goal_sensitivity(Policy.from_pretrained(args.model), args.scene, args.n, args.seed)
-    print(json.dumps(res, indent=1))
+    policy = Policy.from_pretrained(args.model)
+    res = goal_sensitivity(policy, args.scene, args.n, args.seed)
+    if args.pairs > 0:
+        res["steering"] = steering_agreement(policy, args.scene, args.pairs, args.seed)
+    text = json.dumps(res, indent=1)
+    print(text)
+    if args.json:
+        with open(args.json, "w") as f:
+            f.write(text + "\n")
     return 0
 
 

@@ -12,3 +12,15 @@ def test_goal_sensitivity_reports_every_output():
         assert all(v >= 0 for v in res[key].values())
     # a random-init model still reacts to its inputs a little: the spread is not exactly zero
     assert res["obs_varies"]["relative_pose_x_m"] > 0
+
+
+def test_steering_agreement_compares_with_the_expert():
+    from pignav_demo.diagnose import steering_agreement
+
+    policy = Policy.from_config(PigNavConfig(size="custom", width=32, depth=1, num_heads=2, image_size=32,
+                                             patch_size=8, head_hidden=32), seed=0)
+    res = steering_agreement(policy, scene=0, n=6, image_size=32)
+    assert res["pairs"] == 6 and 0 <= res["within_30deg"] <= 1
+    assert 0 <= res["median_error_deg"] <= 180 and 0 <= res["straight_ahead_median_error_deg"] <= 180
+    # random headings: the expert must turn by a wide margin for most pairs, so "straight" is a weak baseline
+    assert res["straight_ahead_median_error_deg"] > 20
