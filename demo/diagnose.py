@@ -7,8 +7,9 @@ observations against one goal, each in a single ``step_batch`` call, and prints 
 (standard deviation over the batch). A policy that steers toward its goal must vary its *lateral* outputs with
 the goal; one that learned only the average action ("straight ahead") varies the distance but not the sides.
 
-It also measures **steering agreement** (``--pairs N``): from N random poses (random heading) toward goals
-1.5-8 m away by the shortest path (the goal image faces along the path's last leg, as in the benchmark), the
+It also measures **steering agreement** (``--pairs N``): from N random positions toward goals 1.5-8 m away by
+the shortest path, posed as the benchmark poses its episodes (the start faces the path's first leg within
++-90 deg, the goal image faces along its last leg), the
 angle between the model's first 0.5 m of waypoints and the A* expert's. Reported: the median angle error and
 the share of pairs within 30 degrees, beside the same numbers for "always straight ahead", the baseline a
 policy that ignores its goal gets. This is the open-loop number that predicts closed-loop success best.
@@ -71,7 +72,9 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
             if not (lo <= d < hi):
                 continue
             path = planner.shortest_path(start, goal)
-            pose = (float(start[0]), float(start[1]), float(rng.uniform(-math.pi, math.pi)))
+            first = path[1] - path[0]  # the benchmark's start: facing the first leg within +-90 deg
+            yaw = math.atan2(first[1], first[0]) + float(rng.uniform(-math.pi / 2, math.pi / 2))
+            pose = (float(start[0]), float(start[1]), yaw)
             last = path[-1] - path[-2]
             goal_pose = (float(goal[0]), float(goal[1]), math.atan2(last[1], last[0]))
             wp = expert.waypoints(pose, goal, n=2)

@@ -22,5 +22,5 @@ def test_steering_agreement_compares_with_the_expert():
     res = steering_agreement(policy, scene=0, n=6, image_size=32)
     assert res["pairs"] == 6 and 0 <= res["within_30deg"] <= 1
     assert 0 <= res["median_error_deg"] <= 180 and 0 <= res["straight_ahead_median_error_deg"] <= 180
-    # random headings: the expert must turn by a wide margin for most pairs, so "straight" is a weak baseline
-    assert res["straight_ahead_median_error_deg"] > 20
+    # starts face the first leg within +-90 deg: the expert must turn for most pairs
+    assert res["straight_ahead_median_error_deg"] > 10
