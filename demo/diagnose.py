@@ -100,6 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="pose sampling seed (default 0)")
     ap.add_argument("--pairs", type=int, default=64,
                     help="start/goal pairs for the steering-agreement check (default 64; 0: skip it)")
+    ap.add_argument("--goal-range", type=float, nargs=2, default=(1.5, 8.0), metavar=("LO", "HI"),
+                    help="geodesic start-goal distance of the steering pairs, metres (default 1.5 8)")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
     from pignav_sdk import Policy
@@ -107,7 +109,10 @@ def main(argv: list[str] | None = None) -> int:
     policy = Policy.from_pretrained(args.model)
     res = goal_sensitivity(policy, args.scene, args.n, args.seed)
     if args.pairs > 0:
-        res["steering"] = steering_agreement(policy, args.scene, args.pairs, args.seed)
+        lo, hi = args.goal_range
+        if not 0 <= lo < hi:
+            ap.error(f"--goal-range needs 0 <= LO < HI, got {lo} {hi}")
+        res["steering"] = steering_agreement(policy, args.scene, args.pairs, args.seed, lo=lo, hi=hi)
     text = json.dumps(res, indent=1)
     print(text)
     if args.json:
