@@ -237,8 +237,11 @@ class Policy:
             with self._lock:
                 fast = self._fast
                 if fast is None or fast[0].changed():
-                    convert = int8_copy if self.dtype == torch.qint8 else bfloat16_copy
-                    fast = self._fast = (WeightsWatch(self.model), convert(self.model))
+                    if self.dtype == torch.qint8:
+                        copy_ = int8_copy(self.model)
+                    else:  # the heads' one-row matmuls: faster and ~50x closer to float32 in float32
+                        copy_ = bfloat16_copy(self.model, heads_in_float32=True)
+                    fast = self._fast = (WeightsWatch(self.model), copy_)
         return fast[1]
 
     def step(self, obs: Any, goal: Any, *, color_order: str = "rgb") -> StepOutput:

@@ -113,7 +113,7 @@ def bfloat16_copy(model: nn.Module, *, pack: bool = True, heads_in_float32: bool
     With `pack`, where oneDNN supports it, Linear layers become `PackedLinear`s (a following exact GELU folded
     in): faster, and the same numbers as autocast on the float32 model up to the GELU's rounding. With
     ``pack=False`` the copy computes exactly what autocast on the float32 model does.
-    `heads_in_float32` (not used by `Policy`: see docs/benchmarks.md) keeps the heads float32.
+    `heads_in_float32` keeps the heads float32 (what `Policy` does: see docs/benchmarks.md).
     """
     fast = copy.deepcopy(model)
     device = next(model.parameters()).device
