@@ -28,6 +28,12 @@ def _add_datagen(sub) -> None:
                    help="metres between frames, the metric_waypoint_spacing (default 0.25)")
     p.add_argument("--max-length", type=float, default=20.0, metavar="M",
                    help="longest geodesic start-goal distance in metres (default 20)")
+    p.add_argument("--max-frames", type=int, default=160, metavar="F",
+                   help="cap on frames per trajectory (default 160); a small cap with --recovery-prob 1 gives "
+                        "short recoveries from poses facing away from the route")
+    p.add_argument("--recovery-prob", type=float, default=0.3, metavar="P",
+                   help="share of trajectories that start perturbed (off the route, rotated 35-90 deg), and "
+                        "independently of drift-and-recover segments (default 0.3)")
     p.add_argument("--branches", type=int, default=1, metavar="K",
                    help="trajectories per task: the task's route plus K-1 that leave it at a random frame for "
                         "another goal, so one observation has several goal-dependent futures (default 1: none)")
@@ -44,6 +50,7 @@ def _cmd_datagen(args) -> int:
     cfg = DatagenConfig(scenes=args.scene, trajectories=args.trajectories, out=args.out, workers=args.workers,
                         image_size=args.image_size, seed=args.seed, spacing=args.spacing,
                         max_length_m=args.max_length, write_npy=not args.no_npy, branches=args.branches,
+                        max_frames=args.max_frames, recovery_prob=args.recovery_prob,
                         branch_prefix=args.branch_prefix)
     meta = generate_dataset(cfg, progress=not args.quiet)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")

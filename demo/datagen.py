@@ -110,6 +110,10 @@ class DatagenConfig:
             raise DatagenError(f"spacing must be in (0, 1] metres, got {self.spacing}")
         if not 0 < self.min_length_m < self.max_length_m:
             raise DatagenError("need 0 < min_length_m < max_length_m")
+        if isinstance(self.max_frames, bool) or not isinstance(self.max_frames, int) or self.max_frames < 2:
+            raise DatagenError(f"max_frames must be an integer >= 2, got {self.max_frames!r}")
+        if not 0 <= self.recovery_prob <= 1:
+            raise DatagenError(f"recovery_prob must be in [0, 1], got {self.recovery_prob!r}")
         if isinstance(self.branches, bool) or not isinstance(self.branches, int) or self.branches < 1:
             raise DatagenError(f"branches must be an integer >= 1 (1: no branching), got {self.branches!r}")
         if isinstance(self.branch_prefix, bool) or not isinstance(self.branch_prefix, int) or self.branch_prefix < 0:

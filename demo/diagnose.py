@@ -61,7 +61,7 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
     with World(scene, image_size=image_size) as world:
         planner = Planner(world.grid)
         expert = Expert(planner, spacing=0.25)
-        obs, goals, want = [], [], []
+        obs, goals, want, bearing = [], [], [], []
         tries = 0
         while len(obs) < n:
             tries += 1
@@ -79,6 +79,9 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
             goal_pose = (float(goal[0]), float(goal[1]), math.atan2(last[1], last[0]))
             wp = expert.waypoints(pose, goal, n=2)
             want.append(math.atan2(wp[1, 1], wp[1, 0]))
+            c, s_ = math.cos(yaw), math.sin(yaw)
+            dx, dy = goal[0] - start[0], goal[1] - start[1]
+            bearing.append(math.atan2(-s_ * dx + c * dy, c * dx + s_ * dy))
             obs.append(world.render(pose))
             goals.append(world.render_goal(goal_pose))
     out = policy.step_batch(obs, goals)
@@ -86,10 +89,15 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
     want = np.asarray(want)
     err = np.degrees(np.abs((got - want + np.pi) % (2 * np.pi) - np.pi))
     straight = np.degrees(np.abs(want))
+    # does the model know where the goal is? its relative pose's bearing vs the true (straight-line) bearing
+    got_b = np.arctan2(out.relative_pose[:, 1], out.relative_pose[:, 0])
+    err_b = np.degrees(np.abs((got_b - np.asarray(bearing) + np.pi) % (2 * np.pi) - np.pi))
     return {"scene": scene, "pairs": n, "seed": seed, "goal_range_m": [lo, hi],
             "median_error_deg": float(np.median(err)), "within_30deg": float(np.mean(err < 30)),
             "straight_ahead_median_error_deg": float(np.median(straight)),
-            "straight_ahead_within_30deg": float(np.mean(straight < 30))}
+            "straight_ahead_within_30deg": float(np.mean(straight < 30)),
+            "relative_pose_bearing_median_error_deg": float(np.median(err_b)),
+            "goal_bearing_median_deg": float(np.median(np.degrees(np.abs(bearing))))}
 
 
 def main(argv: list[str] | None = None) -> int:
