@@ -38,11 +38,14 @@ def goal_sensitivity(policy, scene: int = 0, n: int = 24, seed: int = 0, image_s
         obs = [world.render(p) for p in poses]
         goals = [world.render_goal(p) for p in poses]
 
-    def stats(out) -> dict:
-        return {"relative_pose_x_m": float(out.relative_pose[:, 0].std()),
-                "relative_pose_y_m": float(out.relative_pose[:, 1].std()),
-                "waypoint5_y_m": float(out.waypoints[:, 4, 1].std()),
-                "distance_m": float(np.std(out.distance))}
+    def stats(out) -> dict:  # a checkpoint without some head (e.g. waypoints only) reports what it has
+        res = {"waypoint5_y_m": float(out.waypoints[:, 4, 1].std())}
+        if out.relative_pose is not None:
+            res["relative_pose_x_m"] = float(out.relative_pose[:, 0].std())
+            res["relative_pose_y_m"] = float(out.relative_pose[:, 1].std())
+        if out.distance is not None:
+            res["distance_m"] = float(np.std(out.distance))
+        return res
 
     return {"scene": scene, "n": n, "seed": seed,
             "goal_varies": stats(policy.step_batch(obs[0], goals)),
@@ -90,13 +93,15 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
     err = np.degrees(np.abs((got - want + np.pi) % (2 * np.pi) - np.pi))
     straight = np.degrees(np.abs(want))
     # does the model know where the goal is? its relative pose's bearing vs the true (straight-line) bearing
-    got_b = np.arctan2(out.relative_pose[:, 1], out.relative_pose[:, 0])
-    err_b = np.degrees(np.abs((got_b - np.asarray(bearing) + np.pi) % (2 * np.pi) - np.pi))
+    err_b = np.full(len(bearing), np.nan)
+    if out.relative_pose is not None:
+        got_b = np.arctan2(out.relative_pose[:, 1], out.relative_pose[:, 0])
+        err_b = np.degrees(np.abs((got_b - np.asarray(bearing) + np.pi) % (2 * np.pi) - np.pi))
     return {"scene": scene, "pairs": n, "seed": seed, "goal_range_m": [lo, hi],
             "median_error_deg": float(np.median(err)), "within_30deg": float(np.mean(err < 30)),
             "straight_ahead_median_error_deg": float(np.median(straight)),
             "straight_ahead_within_30deg": float(np.mean(straight < 30)),
-            "relative_pose_bearing_median_error_deg": float(np.median(err_b)),
+            "relative_pose_bearing_median_error_deg": None if np.isnan(err_b).all() else float(np.median(err_b)),
             "goal_bearing_median_deg": float(np.median(np.degrees(np.abs(bearing))))}
 
 
