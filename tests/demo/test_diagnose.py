@@ -24,3 +24,13 @@ def test_steering_agreement_compares_with_the_expert():
     assert 0 <= res["median_error_deg"] <= 180 and 0 <= res["straight_ahead_median_error_deg"] <= 180
     # starts face the first leg within +-90 deg: the expert must turn for most pairs
     assert res["straight_ahead_median_error_deg"] > 10
+
+
+def test_a_waypoints_only_checkpoint_is_diagnosed_too():
+    from pignav_demo.diagnose import steering_agreement
+
+    policy = Policy.from_config(PigNavConfig(size="custom", width=32, depth=1, num_heads=2, image_size=32,
+                                             patch_size=8, head_hidden=32, heads=("waypoints",)), seed=0)
+    assert set(goal_sensitivity(policy, scene=0, n=3, image_size=32)["goal_varies"]) == {"waypoint5_y_m"}
+    res = steering_agreement(policy, scene=0, n=3, image_size=32)
+    assert res["relative_pose_bearing_median_error_deg"] is None and 0 <= res["median_error_deg"] <= 180
