@@ -4,7 +4,8 @@ import json
 import sys
 from pathlib import Path
 
-RUNS = [("early_all", "early", "all four"), ("late_all", "late", "all four"), ("early_waypoints", "early", "waypoints only")]
+RUNS = [("early_all", "early", "all four"), ("late_all", "late", "all four"),
+        ("early_waypoints", "early", "waypoints only")]
 
 
 def main(root: str) -> None:
