@@ -139,17 +139,25 @@ def traj_name(scene: int, index: int) -> str:
     return f"s{scene:04d}_t{index:05d}"
 
 
+def _cells_at_distance(planner: Planner, origin, lo: float, hi: float) -> np.ndarray:
+    """(K, 2) free grid cells whose path length from ``origin`` is in [lo, hi) (path lengths are symmetric)."""
+    field_ = planner.distance_field(origin)
+    return np.argwhere(np.isfinite(field_) & (field_ >= lo) & (field_ < hi) & planner.free)
+
+
+def _random_point(planner: Planner, rng: np.random.Generator, cells: np.ndarray) -> np.ndarray:
+    r, c = cells[int(rng.integers(len(cells)))]
+    x, y = planner.grid.cell_to_world(r, c)
+    return np.array([float(x), float(y)])
+
+
 def _sample_task(planner: Planner, rng: np.random.Generator, lo: float, hi: float):
     for _ in range(200):
         goal = planner.sample_free(rng)
-        field_ = planner.distance_field(goal)
-        ok = np.isfinite(field_) & (field_ >= lo) & (field_ < hi) & planner.free
-        cells = np.argwhere(ok)
+        cells = _cells_at_distance(planner, goal, lo, hi)
         if len(cells) == 0:
             continue
-        r, c = cells[int(rng.integers(len(cells)))]
-        x, y = planner.grid.cell_to_world(r, c)
-        return np.array([float(x), float(y)]), goal
+        return _random_point(planner, rng, cells), goal
     raise PlanningError("could not sample a start/goal pair in the requested distance range")
 
 
@@ -177,15 +185,9 @@ def generate_trajectory(world: World, planner: Planner, cfg: DatagenConfig, scen
 def _sample_goal_from(planner: Planner, rng: np.random.Generator, start, lo: float, hi: float,
                       avoid=None, min_sep: float = 1.5) -> np.ndarray:
     """A free goal whose geodesic distance from ``start`` is in [lo, hi), at least ``min_sep`` from ``avoid``."""
-    field_ = planner.distance_field(start)  # octile path lengths are symmetric: distance *from* start
-    ok = np.isfinite(field_) & (field_ >= lo) & (field_ < hi) & planner.free
-    cells = np.argwhere(ok)
-    for _ in range(50):
-        if len(cells) == 0:
-            break
-        r, c = cells[int(rng.integers(len(cells)))]
-        x, y = planner.grid.cell_to_world(r, c)
-        goal = np.array([float(x), float(y)])
+    cells = _cells_at_distance(planner, start, lo, hi)
+    for _ in range(50 if len(cells) else 0):
+        goal = _random_point(planner, rng, cells)
         if avoid is None or np.hypot(*(goal - np.asarray(avoid)[:2])) >= min_sep:
             return goal
     raise PlanningError("could not sample a branch goal in the requested distance range")

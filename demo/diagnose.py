@@ -57,8 +57,8 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
     """Model vs expert heading of the first 0.5 m, from random poses to random goals (see the module doc)."""
     import math
 
-    from .expert import Expert, Planner
-    from .robot import World
+    from .expert import Expert, Planner, world_to_robot
+    from .robot import World, wrap_angle
 
     rng = np.random.default_rng(np.random.SeedSequence([seed, scene, 7]))
     with World(scene, image_size=image_size) as world:
@@ -82,21 +82,20 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
             goal_pose = (float(goal[0]), float(goal[1]), math.atan2(last[1], last[0]))
             wp = expert.waypoints(pose, goal, n=2)
             want.append(math.atan2(wp[1, 1], wp[1, 0]))
-            c, s_ = math.cos(yaw), math.sin(yaw)
-            dx, dy = goal[0] - start[0], goal[1] - start[1]
-            bearing.append(math.atan2(-s_ * dx + c * dy, c * dx + s_ * dy))
+            gx, gy = world_to_robot(pose, np.asarray(goal)[None, :2])[0]
+            bearing.append(math.atan2(gy, gx))
             obs.append(world.render(pose))
             goals.append(world.render_goal(goal_pose))
     out = policy.step_batch(obs, goals)
     got = np.arctan2(out.waypoints[:, 1, 1], out.waypoints[:, 1, 0])
     want = np.asarray(want)
-    err = np.degrees(np.abs((got - want + np.pi) % (2 * np.pi) - np.pi))
+    err = np.degrees(np.abs(wrap_angle(got - want)))
     straight = np.degrees(np.abs(want))
     # does the model know where the goal is? its relative pose's bearing vs the true (straight-line) bearing
     err_b = np.full(len(bearing), np.nan)
     if out.relative_pose is not None:
         got_b = np.arctan2(out.relative_pose[:, 1], out.relative_pose[:, 0])
-        err_b = np.degrees(np.abs((got_b - np.asarray(bearing) + np.pi) % (2 * np.pi) - np.pi))
+        err_b = np.degrees(np.abs(wrap_angle(got_b - np.asarray(bearing))))
     return {"scene": scene, "pairs": n, "seed": seed, "goal_range_m": [lo, hi],
             "median_error_deg": float(np.median(err)), "within_30deg": float(np.mean(err < 30)),
             "straight_ahead_median_error_deg": float(np.median(straight)),

@@ -376,10 +376,9 @@ class TopoNavigator:
         are within `max_subgoal_distance` along the map, so that a run of nodes at one place (a robot that
         looked around in place during the tour: edges of ~0 m) is scored, and passed, in one step."""
         cfg = self.config
-        k, length = min(len(path), cfg.lookahead + 2), 0.0
-        for a, b in zip(path[: k - 1], path[1:k], strict=True):
-            length += self.topomap.path_length([a, b])
-        while k < len(path) and k < cfg.batch_size:
+        k = min(len(path), cfg.lookahead + 2)
+        length = self.topomap.path_length(path[:k])
+        while k < len(path) and k < cfg.batch_size:  # at most one batch of candidates
             length += self.topomap.path_length([path[k - 1], path[k]])
             if length > cfg.max_subgoal_distance:
                 break

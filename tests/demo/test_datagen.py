@@ -85,9 +85,8 @@ def test_branches_share_a_prefix_and_diverge(dataset, tmp_path):
     unbranched = {t["index"]: t["name"] for t in json.loads((base_out / "dataset.json").read_text())["trajectories"]}
     pos_u, _, _ = read_gnm_trajectory(base_out / unbranched[1])
     group1 = [t for t in meta["trajectories"] if t["index"] == 1]
-    pos_b0, _, _ = read_gnm_trajectory(out / group1[0]["name"])
-    np.testing.assert_array_equal(pos_u, pos_b0)
     base_pos, _, _ = read_gnm_trajectory(out / group1[0]["name"])
+    np.testing.assert_array_equal(pos_u, base_pos)
     base_raw = np.load(out / group1[0]["name"] / "frames.npy")
     for t in group1[1:]:
         pos, _, _ = read_gnm_trajectory(out / t["name"])

@@ -75,6 +75,18 @@ def drive(pose, out, step=0.3):
     return (pose[0] + dist * math.cos(heading), pose[1] + dist * math.sin(heading), heading)
 
 
+def drive_until_reached(nav, world, pose, max_steps):
+    """Step `nav` from `pose` (driving with `drive`) until it declares arrival; (final pose, plan states)."""
+    states = []
+    for _ in range(max_steps):
+        out = nav.step(world.image(pose))
+        states.append(out.state)
+        if out.state.reached:
+            break
+        pose = drive(pose, out)
+    return pose, states
+
+
 @pytest.fixture
 def corridor():
     world = World()
@@ -102,13 +114,7 @@ def test_drives_the_plan_and_declares_arrival(corridor):
     goal_pose = (9.6, 0.1, 0.0)
     nav = TopoNavigator(FakePolicy(world), topomap)
     assert nav.set_goal(world.image(goal_pose)) == 19
-    pose, states = (0.0, 0.0, 0.0), []
-    for _ in range(80):
-        out = nav.step(world.image(pose))
-        states.append(out.state)
-        if out.state.reached:
-            break
-        pose = drive(pose, out)
+    pose, states = drive_until_reached(nav, world, (0.0, 0.0, 0.0), max_steps=80)
     assert states[-1].reached and math.hypot(pose[0] - 9.6, pose[1] - 0.1) < 0.45
     nodes = [s.current_node for s in states]
     assert nodes[0] == 0 and nodes == sorted(nodes)  # steady progress, no flicker back
@@ -224,13 +230,7 @@ def test_a_look_around_in_place_does_not_stall_the_subgoal():
     topomap = TopoMap(images, [Node(i, 0, i, p) for i, p in enumerate(poses)], edges)
     nav = TopoNavigator(FakePolicy(world, noise=0.0), topomap)
     nav.set_goal(images[-1])
-    pose, states = (0.0, 0.0, 0.0), []
-    for _ in range(60):
-        out = nav.step(world.image(pose))
-        states.append(out.state)
-        if out.state.reached:
-            break
-        pose = drive(pose, out)
+    pose, states = drive_until_reached(nav, world, (0.0, 0.0, 0.0), max_steps=60)
     assert states[-1].reached and math.hypot(pose[0] - 6.0, pose[1]) < 0.45
     at_spin = [s for s in states if 6 <= s.current_node <= 15]
     assert at_spin and all(s.subgoal_node is None or s.subgoal_node >= 16 for s in at_spin)
