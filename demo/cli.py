@@ -164,8 +164,17 @@ def _add_onpolicy(sub) -> None:
     p.add_argument("--rollouts", type=int, required=True, metavar="N", help="rollouts per scene")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (must not exist or be empty)")
     p.add_argument("--handovers", type=int, default=2, metavar="K", help="expert hand-overs per rollout (default 2)")
+    p.add_argument("--min-steps", type=int, default=3, metavar="N",
+                   help="earliest policy step of a hand-over (default 3)")
     p.add_argument("--max-steps", type=int, default=60, metavar="N",
-                   help="hand-over points are drawn from policy steps 3..N (default 60)")
+                   help="hand-over points are drawn from policy steps MIN_STEPS..N (default 60)")
+    p.add_argument("--max-frames", type=int, default=160, metavar="N",
+                   help="cap on the frames of each recorded expert drive (default 160: to the goal); a short cap "
+                        "(e.g. 16) spends the data on the states the policy drove into")
+    p.add_argument("--min-length", type=float, default=2.0, metavar="M",
+                   help="shortest geodesic start-goal distance of a task, metres (default 2)")
+    p.add_argument("--max-length", type=float, default=16.0, metavar="M",
+                   help="longest geodesic start-goal distance of a task, metres (default 16)")
     p.add_argument("--workers", type=int, default=1, metavar="W", help="parallel processes (default 1)")
     p.add_argument("--image-size", type=int, default=96, metavar="PX", help="square camera resolution (default 96)")
     p.add_argument("--seed", type=int, default=0, help="base random seed (default 0)")
@@ -176,8 +185,9 @@ def _cmd_onpolicy(args) -> int:
     from .dagger import DaggerConfig, generate_onpolicy
 
     cfg = DaggerConfig(model=args.model, scenes=args.scene, rollouts=args.rollouts, out=args.out,
-                       handovers=args.handovers, max_steps=args.max_steps, workers=args.workers,
-                       image_size=args.image_size, seed=args.seed)
+                       handovers=args.handovers, min_steps=args.min_steps, max_steps=args.max_steps,
+                       max_frames=args.max_frames, min_length_m=args.min_length, max_length_m=args.max_length,
+                       workers=args.workers, image_size=args.image_size, seed=args.seed)
     meta = generate_onpolicy(cfg, progress=not args.quiet)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0

@@ -40,6 +40,9 @@ class DaggerConfig:
         scenes: scene seeds; rollouts: rollouts *per scene*; out: output folder (new or empty).
         handovers: hand-over points per rollout, at policy steps drawn from [min_steps, max_steps].
         min_length_m, max_length_m: geodesic start-goal distance range of the tasks.
+        max_frames: cap on the frames of each recorded expert drive; a short cap spends the data on the
+            states the policy reached (and the expert's first moves out of them) rather than on long
+            expert drives that look like ordinary expert data.
     """
 
     model: str
@@ -51,6 +54,7 @@ class DaggerConfig:
     max_steps: int = 60
     min_length_m: float = 2.0
     max_length_m: float = 16.0
+    max_frames: int = 160
     image_size: int = 96
     seed: int = 0
     spacing: float = 0.25
@@ -62,6 +66,10 @@ class DaggerConfig:
             raise DatagenError(f"scenes must be non-negative integers, got {self.scenes!r}")
         if self.rollouts < 1 or self.handovers < 1 or self.workers < 1:
             raise DatagenError("rollouts, handovers and workers must be >= 1")
+        if isinstance(self.max_frames, bool) or not isinstance(self.max_frames, int) or self.max_frames < 2:
+            raise DatagenError(f"max_frames must be an integer >= 2, got {self.max_frames!r}")
+        if not 0 < self.min_length_m < self.max_length_m:
+            raise DatagenError(f"need 0 < min_length_m < max_length_m, got {self.min_length_m}, {self.max_length_m}")
         if not 0 <= self.min_steps <= self.max_steps:
             raise DatagenError(f"need 0 <= min_steps <= max_steps, got {self.min_steps}, {self.max_steps}")
 
@@ -98,7 +106,7 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
     runner = EpisodeRunner(world, policy, planner=planner, max_steps=cfg.max_steps + 1)
     runner.reset(episode)
     stops = sorted(int(s) for s in rng.integers(cfg.min_steps, cfg.max_steps + 1, size=cfg.handovers))
-    dg = DatagenConfig(scenes=[scene], image_size=cfg.image_size, spacing=cfg.spacing)
+    dg = DatagenConfig(scenes=[scene], image_size=cfg.image_size, spacing=cfg.spacing, max_frames=cfg.max_frames)
     out = []
     for k, stop in enumerate(stops):
         while runner.steps < stop and not runner.done:

@@ -27,3 +27,28 @@ def test_onpolicy_refuses_bad_input(tmp_path):
         generate_onpolicy(DaggerConfig(model="random", rollouts=0, out=str(tmp_path / "x")), progress=False)
     with pytest.raises(Exception, match="available"):
         generate_onpolicy(DaggerConfig(model="no-such-model", out=str(tmp_path / "y")), progress=False)
+
+
+def test_onpolicy_max_frames_caps_each_expert_drive(tmp_path):
+    cfg = dict(model="random", scenes=[0], rollouts=3, handovers=2, max_steps=6, image_size=32)
+    full = generate_onpolicy(DaggerConfig(out=str(tmp_path / "full"), **cfg), progress=False)
+    short = generate_onpolicy(DaggerConfig(out=str(tmp_path / "short"), max_frames=4, **cfg), progress=False)
+    assert max(r["frames"] for r in full["trajectories"]) > 4  # the cap has something to cut
+    assert all(2 <= r["frames"] <= 4 for r in short["trajectories"])
+    assert short["options"]["max_frames"] == 4
+    # the same first hand-over state (later ones differ: a shorter drive draws fewer random numbers), and the
+    # short drive is the start of the full one
+    by_name = {r["name"]: r for r in full["trajectories"]}
+    for r in (r for r in short["trajectories"] if r["name"].endswith("_h0")):
+        a = np.load(tmp_path / "short" / r["name"] / "frames.npy")
+        b = np.load(tmp_path / "full" / r["name"] / "frames.npy")
+        assert by_name[r["name"]]["frames"] >= r["frames"]
+        np.testing.assert_array_equal(a, b[: len(a)])
+
+
+def test_onpolicy_refuses_bad_ranges(tmp_path):
+    with pytest.raises(DatagenError, match="max_frames"):
+        generate_onpolicy(DaggerConfig(model="random", max_frames=1, out=str(tmp_path / "x")), progress=False)
+    with pytest.raises(DatagenError, match="min_length_m"):
+        generate_onpolicy(DaggerConfig(model="random", min_length_m=5.0, max_length_m=3.0, out=str(tmp_path / "y")),
+                          progress=False)
