@@ -23,6 +23,7 @@ from .guard import Guard, GuardConfig, GuardState, RangeScan
 from .modeling import PigNavModel
 from .navigator import NavigatorConfig, NavStepOutput, PlanState, TopoNavigator
 from .policy import Policy, StepOutput
+from .preprocess import PreparedImages
 from .topomap import Edge, Node, TopoMap, TopoMapBuildConfig
 from .vit_import import ImportReport, load_vit_weights
 
@@ -31,6 +32,7 @@ __version__ = "0.1.0"
 __all__ = [
     "Policy",
     "StepOutput",
+    "PreparedImages",
     "PigNavConfig",
     "PreprocessConfig",
     "PigNavModel",

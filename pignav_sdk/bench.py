@@ -5,7 +5,9 @@ turn), so that a shared or throttled machine slows all of them alike and the rat
 
 * ``step``: `Policy.step` on two uint8 camera frames (480 x 640 by default), preprocessing included;
   with ``batch > 1`` also ``batch``: one `Policy.step_batch` of one observation against B goal frames
-  (what topological-map localisation does);
+  (what topological-map localisation does), and ``batch_prepared``: the same call with the B goals prepared
+  beforehand (`Policy.prepare`, as `TopoNavigator` keeps a map's nodes), so the observation alone is
+  preprocessed in the call;
 * ``preprocess``: `Policy.preprocess` of the two frames alone, and ``model``: `Policy.predict_normalized`
   on the preprocessed tensors alone;
 * ``reference``: the same network and weights written the naive way (`NaiveReference`: float32,
@@ -351,6 +353,8 @@ def run_benchmark(
         }
         if goals is not None:
             fns["batch"] = lambda: policy.step_batch(obs, goals)
+            prepared_goals = policy.prepare(goals)
+            fns["batch_prepared"] = lambda: policy.step_batch(obs, prepared_goals)
         if reference:
             naive = NaiveReference(net)
 
@@ -393,6 +397,7 @@ def run_benchmark(
         if goals is not None:
             result["batch_over_single"] = timings["batch"]["p50_ms"] / timings["step"]["p50_ms"]
             result["batch_goals_per_s"] = batch / (timings["batch"]["p50_ms"] / 1000.0)
+            result["batch_prepared_over_single"] = timings["batch_prepared"]["p50_ms"] / timings["step"]["p50_ms"]
         if onnx_result is not None:
             onnx_result["speedup_vs_reference"] = (
                 timings["reference"]["p50_ms"] / timings["onnx_model"]["p50_ms"] if reference else None
@@ -487,6 +492,11 @@ def format_result(r: dict[str, Any]) -> str:
     lines.append(row("model", "model"))
     if "batch" in t:
         lines.append(row(f"batch {r['batch']}", "batch") + f"   = {r['batch_over_single']:.1f}x one step")
+        if "batch_prepared" in t:
+            lines.append(
+                row("  prepared", "batch_prepared")
+                + f"   = {r['batch_prepared_over_single']:.1f}x one step (goals prepared beforehand)"
+            )
     if "reference" in t:
         lines.append(row("reference", "reference") + "   (naive float32 eager)")
     if "onnx_model" in t:
@@ -541,6 +551,14 @@ def markdown_table(results: list[dict[str, Any]]) -> str:
                 f"| {t['batch']['p50_ms']:.2f} / {t['batch']['p90_ms']:.2f} | - | - "
                 f"| {r['batch_goals_per_s']:.0f} goals/s | - | - | - | - | - "
                 f"| {r['batch_over_single']:.1f}x one step | - | - |"
+            )
+        if "batch_prepared" in t:
+            bp = t["batch_prepared"]
+            lines.append(
+                f"| {name} | {r['model']['weights']} | {r['dtype']} | {r['batch']} (1 obs, goals prepared) "
+                f"| {load[0]}-{load[-1]} | {bp['p50_ms']:.2f} / {bp['p90_ms']:.2f} | - | - "
+                f"| {r['batch'] / (bp['p50_ms'] / 1000.0):.0f} goals/s | - | - | - | - | - "
+                f"| {r['batch_prepared_over_single']:.1f}x one step | - | - |"
             )
         if "onnx_model" in t:
             o = r["onnx"]

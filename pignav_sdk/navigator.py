@@ -31,7 +31,7 @@ import numpy as np
 
 from .errors import ConfigError, InvalidInputError, TopoMapError
 from .policy import StepOutput
-from .preprocess import load_images
+from .preprocess import PreparedImages, load_images
 from .topomap import TopoMap
 
 
@@ -195,6 +195,7 @@ class TopoNavigator:
         self.policy = policy
         self.topomap = topomap
         self.blocked: set[tuple[int, int]] = set()
+        self._node_cache: tuple | None = None  # (topomap, policy, PreparedImages of every node)
         self.reset()
 
     # -- goal and plan --------------------------------------------------------------------------
@@ -202,6 +203,7 @@ class TopoNavigator:
     def reset(self) -> None:
         """Start a new episode: forget the goal, the plan and where the robot is (the map stays)."""
         self.goal_image: np.ndarray | None = None
+        self._goal_input: Any = None  # the goal image, prepared once when the policy can (Policy.prepare)
         self.goal_node: int | None = None
         self.goal_scores: np.ndarray | None = None  # (N,) predicted distance from each node to the goal image
         self.current_node: int | None = None
@@ -220,12 +222,13 @@ class TopoNavigator:
         robot is localised, and the path computed, at the next `step`.
         """
         goal = _single(goal_image, "goal_image", color_order)
-        images = self.topomap.images
-        scores = np.empty(len(images))
+        goal_input = self._prepare(goal)
+        n = len(self.topomap.images)
+        scores = np.empty(n)
         bs = self.config.batch_size
-        for s in range(0, len(images), bs):
-            chunk = list(images[s : s + bs])
-            scores[s : s + len(chunk)] = self._distances(self.policy.step_batch(chunk, goal), len(chunk))
+        for s in range(0, n, bs):
+            chunk = self._nodes_input(range(s, min(s + bs, n)))
+            scores[s : s + len(chunk)] = self._distances(self.policy.step_batch(chunk, goal_input), len(chunk))
         best = int(np.argmin(scores))
         limit = self.config.goal_max_distance
         if limit is not None and scores[best] > limit:
@@ -234,6 +237,7 @@ class TopoNavigator:
                 f"away (goal_max_distance={limit} m); extend the map with a tour past the goal, or raise the limit"
             )
         self.goal_image, self.goal_scores, self.goal_node = goal, scores, best
+        self._goal_input = goal_input
         self._goal_key = _fingerprint(goal_image)
         self._route()
         self.plan = None
@@ -284,7 +288,7 @@ class TopoNavigator:
             self.set_goal(goal, color_order=color_order)
         if self.goal_image is None:
             raise TopoMapError("no goal: call set_goal(goal_image) first, or pass step(obs, goal_image)")
-        obs = _single(obs, "obs", color_order)
+        obs = self._prepare(_single(obs, "obs", color_order))
         cfg, images = self.config, self.topomap.images
         self._steps += 1
 
@@ -297,7 +301,7 @@ class TopoNavigator:
             if self.plan is not None and previous in self.plan:
                 ahead = self._plan_ahead(self.plan[self.plan.index(previous) :])
                 candidates += [n for n in ahead if n not in candidates]
-        scored = self._score(obs, [images[n] for n in candidates] + [self.goal_image])
+        scored = self._score(obs, self._nodes_input(candidates, with_goal=True))
         goal_distance = float(scored.distances[-1])
         scores = {n: float(d) for n, d in zip(candidates, scored.distances[:-1], strict=True)}
         best = min(scores, key=scores.get)
@@ -309,7 +313,7 @@ class TopoNavigator:
             )
             rest = [n for n in range(len(images)) if n not in scores]
             if rest:
-                more = self._score(obs, [images[n] for n in rest])
+                more = self._score(obs, self._nodes_input(rest))
                 scores.update({n: float(d) for n, d in zip(rest, more.distances, strict=True)})
                 scored.extend(rest, more)
             best, mode = min(scores, key=scores.get), "global"
@@ -347,7 +351,7 @@ class TopoNavigator:
             out = scored.output(len(candidates))
         else:
             subgoal, target_key = path[j], "node"
-            out = scored.output_for(candidates, path[j]) or self.policy.step_batch(obs, [images[path[j]]])[0]
+            out = scored.output_for(candidates, path[j]) or self.policy.step_batch(obs, self._nodes_input([path[j]]))[0]
         target_distance = float(out.distance)
         path_length = float(self._to_goal[current]) if math.isfinite(self._to_goal[current]) else math.inf
         if subgoal is None:
@@ -396,7 +400,27 @@ class TopoNavigator:
             raise TopoMapError(f"policy.step_batch returned {d.shape[0]} distances for {n} goals")
         return d
 
-    def _score(self, obs: np.ndarray, goals: list[np.ndarray]) -> _Scored:
+    # -- model inputs: node images are preprocessed once per (map, policy) when the policy can --------
+
+    def _prepare(self, image: np.ndarray) -> Any:
+        return self.policy.prepare(image) if callable(getattr(self.policy, "prepare", None)) else image
+
+    def _nodes_input(self, nodes: Any, *, with_goal: bool = False) -> Any:
+        """The images of `nodes` (then the goal image) as one `step_batch` argument: `PreparedImages` sliced
+        from a per-map cache for a `Policy`, else a list of the raw frames (any ``step_batch`` policy)."""
+        nodes = list(nodes)
+        if not callable(getattr(self.policy, "prepare", None)):
+            frames = [self.topomap.images[n] for n in nodes]
+            return frames + [self.goal_image] if with_goal else frames
+        cache = self._node_cache
+        if cache is None or cache[0] is not self.topomap or cache[1] is not self.policy:
+            cache = self._node_cache = (self.topomap, self.policy, self.policy.prepare(list(self.topomap.images)))
+        parts = [cache[2][nodes]] if nodes else []
+        if with_goal:
+            parts.append(self._goal_input)
+        return PreparedImages.concat(parts)
+
+    def _score(self, obs: Any, goals: Any) -> _Scored:
         scored = _Scored(self.config.batch_size)
         for s in range(0, len(goals), self.config.batch_size):
             chunk = goals[s : s + self.config.batch_size]

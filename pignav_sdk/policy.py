@@ -17,7 +17,7 @@ from .config import PigNavConfig
 from .errors import ConfigError, InvalidInputError
 from .modeling.pignav import PigNavModel
 from .precision import WeightsWatch, bfloat16_copy, int8_copy
-from .preprocess import preprocess_images
+from .preprocess import PreparedImages, preprocess_images
 from .units import distance_to_metric, pose4_to_metric
 
 #: Compute dtypes. ``int8`` is dynamic quantization of the Linear layers (CPU only; `pignav_sdk.precision`).
@@ -211,11 +211,35 @@ class Policy:
     def preprocess(
         self, images: Any, *, name: str = "image", color_order: str = "rgb"
     ) -> tuple[torch.Tensor, bool]:
-        """Images -> ((B, 3, S, S) model input on the policy's device, whether input was a batch)."""
+        """Images -> ((B, 3, S, S) model input on the policy's device, whether input was a batch).
+
+        `PreparedImages` (from `prepare`) pass through without being preprocessed again.
+        """
+        if isinstance(images, PreparedImages):
+            c = self.config
+            if images.image_size != c.image_size or images.preprocess != c.preprocess:
+                raise InvalidInputError(
+                    f"{name}: these PreparedImages were made for {images.image_size} px input with "
+                    f"{images.preprocess}, but this policy takes {c.image_size} px with {c.preprocess}; "
+                    "prepare them with this policy (policy.prepare(images))"
+                )
+            return images.tensor.to(self.device), images.batched
         x, batched = preprocess_images(
             images, self.config.image_size, self.config.preprocess, name=name, color_order=color_order
         )
         return x.to(self.device), batched
+
+    def prepare(self, images: Any, *, color_order: str = "rgb") -> PreparedImages:
+        """Preprocess images once for repeated use as ``obs`` or ``goal`` in `step` / `step_batch`.
+
+        For images scored many times (a topological map's nodes, a fixed goal): one observation
+        against 64 prepared goals skips 64 crops and resizes per call. A single image gives a
+        single-image `PreparedImages`, a list or batch a batched one (index it to pick some).
+        """
+        x, batched = preprocess_images(
+            images, self.config.image_size, self.config.preprocess, name="images", color_order=color_order
+        )
+        return PreparedImages(x, self.config.image_size, self.config.preprocess, batched)
 
     def predict_normalized(self, obs: torch.Tensor, goal: torch.Tensor) -> dict[str, torch.Tensor]:
         """Preprocessed (B, 3, S, S) tensors -> the model's raw outputs (normalised units, float32)."""

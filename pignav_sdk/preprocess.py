@@ -18,6 +18,7 @@ Non-contiguous arrays (``frame[:, :, ::-1]``, crops) are fine. Anything else rai
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import cv2
@@ -202,6 +203,62 @@ def preprocess_images(
     std = torch.tensor(config.std, dtype=torch.float32)
     batch = batch.sub_(mean).div_(std)  # (B, S, S, 3)
     return batch.permute(0, 3, 1, 2).contiguous(), batched  # (B, 3, S, S)
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedImages:
+    """Images already preprocessed for one model input size and preprocessing (see `Policy.prepare`).
+
+    Pass it wherever `Policy.step` / `Policy.step_batch` take images, as ``obs`` or ``goal``: the crop,
+    resize and normalisation are then skipped. Worth it for images used many times, such as the nodes
+    of a topological map scored at every step. Index it like a list: ``prepared[3]`` is one image,
+    ``prepared[2:10]`` or ``prepared[[0, 5, 7]]`` a batch.
+
+    Attributes:
+        tensor: (B, 3, S, S) float32 model input, normalised (B x 3 x S x S x 4 bytes of memory).
+        image_size: S, the side it was resized to.
+        preprocess: the preprocessing it went through.
+        batched: whether it stands for a batch (False: one image, B == 1).
+    """
+
+    tensor: torch.Tensor
+    image_size: int
+    preprocess: PreprocessConfig
+    batched: bool = True
+
+    def __len__(self) -> int:
+        return int(self.tensor.shape[0])
+
+    def __getitem__(self, index: Any) -> PreparedImages:
+        if isinstance(index, int | np.integer):
+            n = len(self)
+            if not -n <= int(index) < n:
+                raise IndexError(f"PreparedImages index {int(index)} out of range for {n} images")
+            return PreparedImages(self.tensor[int(index)][None], self.image_size, self.preprocess, False)
+        if isinstance(index, slice):
+            t = self.tensor[index]
+        else:
+            idx = np.asarray(index)
+            if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
+                raise IndexError(f"PreparedImages takes an int, a slice or a 1-D list of ints, got {index!r}")
+            t = self.tensor[torch.from_numpy(idx.astype(np.int64))]
+        if t.shape[0] == 0:
+            raise IndexError("PreparedImages: the selection is empty")
+        return PreparedImages(t, self.image_size, self.preprocess, True)
+
+    @classmethod
+    def concat(cls, parts: Sequence[PreparedImages]) -> PreparedImages:
+        """One batch of several `PreparedImages` (all made for the same input), in order."""
+        if not parts:
+            raise InvalidInputError("PreparedImages.concat: nothing to join")
+        first = parts[0]
+        for p in parts[1:]:
+            if p.image_size != first.image_size or p.preprocess != first.preprocess:
+                raise InvalidInputError("PreparedImages.concat: the parts were prepared for different model inputs")
+        return cls(torch.cat([p.tensor for p in parts]), first.image_size, first.preprocess, True)
+
+    def __repr__(self) -> str:
+        return f"PreparedImages({len(self)} x 3 x {self.image_size} x {self.image_size}, batched={self.batched})"
 
 
 def _to_unit_float(img: np.ndarray) -> np.ndarray:

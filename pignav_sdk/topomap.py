@@ -198,6 +198,10 @@ def _cycle_error(rel_ab: np.ndarray, rel_ba: np.ndarray) -> np.ndarray:
     return np.hypot(x, y)
 
 
+#: Largest float32 copy of a map's frames that `score_pairs` keeps preprocessed (bytes).
+_PREPARE_MAX_BYTES = 512 * 2**20
+
+
 def score_pairs(
     policy: Any, images: Sequence[np.ndarray], src: np.ndarray, dst: np.ndarray, batch_size: int = 64
 ) -> tuple[np.ndarray, np.ndarray | None, int]:
@@ -211,9 +215,18 @@ def score_pairs(
     dist = np.zeros(P, dtype=np.float64)
     rel: np.ndarray | None = np.zeros((P, 3), dtype=np.float64)
     calls = 0
+    # a Policy preprocesses each image once (not once per pair it is in), when they fit in a memory budget;
+    # any other step_batch policy gets the frames
+    prepared = None
+    size = getattr(getattr(policy, "config", None), "image_size", None)
+    if callable(getattr(policy, "prepare", None)) and P and size and len(images) * 12 * size**2 <= _PREPARE_MAX_BYTES:
+        prepared = policy.prepare(list(images))
     for s in range(0, P, batch_size):
         a, b = src[s : s + batch_size], dst[s : s + batch_size]
-        out = policy.step_batch([images[i] for i in a], [images[j] for j in b])
+        if prepared is not None:
+            out = policy.step_batch(prepared[a], prepared[b])
+        else:
+            out = policy.step_batch([images[i] for i in a], [images[j] for j in b])
         calls += 1
         if out.distance is None:
             raise TopoMapError(

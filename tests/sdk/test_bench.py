@@ -15,6 +15,7 @@ from pignav_sdk.bench import (
     deviation,
     format_result,
     load_frame_pairs,
+    markdown_table,
     run_benchmark,
     summarize,
     time_interleaved,
@@ -93,10 +94,12 @@ def test_run_benchmark_end_to_end(lively_policy, tmp_path):
     _check_result(r, dtype="bfloat16", batch=4)
     assert r["machine"]["threads"] == 1 and torch.get_num_threads() == threads  # restored
     assert r["batch_over_single"] > 0 and r["batch_goals_per_s"] > 0
+    assert r["timings"]["batch_prepared"]["n"] > 0 and r["batch_prepared_over_single"] > 0
     assert 0 < r["deviation"]["waypoints_cm_max"] < 5.0
     json.dumps(r)  # JSON-able
     text = format_result(r)
     assert "p50" in text and "peak" in text and "speed-up" in text and "deviation" in text
+    assert "goals prepared beforehand" in text and "goals prepared" in markdown_table([r])
 
 
 def test_cli_bench_json_and_table(lively_policy, tmp_path, capsys):
