@@ -71,10 +71,23 @@ def _check_level(level: str) -> None:
 def sample_episodes(planner: Planner, scene: int, level: str, n: int, seed: int = 0) -> list[Episode]:
     """``n`` episodes of ``level`` in the scene of ``planner``; a pure function of (scene, level, n, seed)."""
     _check_level(level)
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(scene), list(LEVELS).index(level)]))
+    return sample_range_episodes(planner, scene, *LEVELS[level], n, rng, level=level)
+
+
+def sample_range_episodes(planner: Planner, scene: int, lo: float, hi: float, n: int, rng: np.random.Generator,
+                          *, level: str = "range") -> list[Episode]:
+    """``n`` episodes whose geodesic start-goal distance is in [lo, hi), posed as the benchmark poses them.
+
+    A goal is drawn among the free cells, a start among the cells [lo, hi) from it by the shortest path; the
+    start faces the path's first leg within +-90 deg and the goal image faces along its last leg (+-17 deg).
+    ``level`` only names the episodes. Used by `sample_episodes` (the level bins) and by the open-loop checks
+    of `pignav_demo.diagnose` (any range).
+    """
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise BenchmarkError(f"episodes must be a positive integer, got {n!r}")
-    lo, hi = LEVELS[level]
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(scene), list(LEVELS).index(level)]))
+    if not 0 <= lo < hi:
+        raise BenchmarkError(f"need 0 <= lo < hi for the start-goal distance, got {lo}, {hi}")
     out: list[Episode] = []
     tries = 0
     while len(out) < n:

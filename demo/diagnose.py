@@ -57,6 +57,7 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
     """Model vs expert heading of the first 0.5 m, from random poses to random goals (see the module doc)."""
     import math
 
+    from .benchmark import sample_range_episodes
     from .expert import Expert, Planner, world_to_robot
     from .robot import World, wrap_angle
 
@@ -65,27 +66,13 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
         planner = Planner(world.grid)
         expert = Expert(planner, spacing=0.25)
         obs, goals, want, bearing = [], [], [], []
-        tries = 0
-        while len(obs) < n:
-            tries += 1
-            if tries > 50 * n:
-                raise RuntimeError(f"could not sample {n} start/goal pairs {lo}-{hi} m apart in scene {scene}")
-            start, goal = planner.sample_free(rng), planner.sample_free(rng)
-            d = planner.geodesic_distance(start, goal)
-            if not (lo <= d < hi):
-                continue
-            path = planner.shortest_path(start, goal)
-            first = path[1] - path[0]  # the benchmark's start: facing the first leg within +-90 deg
-            yaw = math.atan2(first[1], first[0]) + float(rng.uniform(-math.pi / 2, math.pi / 2))
-            pose = (float(start[0]), float(start[1]), yaw)
-            last = path[-1] - path[-2]
-            goal_pose = (float(goal[0]), float(goal[1]), math.atan2(last[1], last[0]))
-            wp = expert.waypoints(pose, goal, n=2)
+        for ep in sample_range_episodes(planner, scene, lo, hi, n, rng, level="steering"):
+            wp = expert.waypoints(ep.start, ep.goal[:2], n=2)
             want.append(math.atan2(wp[1, 1], wp[1, 0]))
-            gx, gy = world_to_robot(pose, np.asarray(goal)[None, :2])[0]
+            gx, gy = world_to_robot(ep.start, np.asarray(ep.goal)[None, :2])[0]
             bearing.append(math.atan2(gy, gx))
-            obs.append(world.render(pose))
-            goals.append(world.render_goal(goal_pose))
+            obs.append(world.render(ep.start))
+            goals.append(world.render_goal(ep.goal))
     out = policy.step_batch(obs, goals)
     got = np.arctan2(out.waypoints[:, 1, 1], out.waypoints[:, 1, 0])
     want = np.asarray(want)
