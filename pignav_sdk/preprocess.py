@@ -84,6 +84,11 @@ def _split(images: Any, name: str) -> tuple[list[np.ndarray], bool]:
             raise _fail(name, "got an empty list")
         out = []
         for i, item in enumerate(images):
+            if isinstance(item, PreparedImages):
+                raise InvalidInputError(
+                    f"{name}[{i}]: PreparedImages cannot be mixed into a list of images; pass them on their own, "
+                    "or join several with PreparedImages.concat([...])"
+                )
             arrays, batched = _split(item, f"{name}[{i}]")
             if batched:
                 raise _fail(f"{name}[{i}]", f"got a batch ({_describe(item)}) inside a list")

@@ -35,6 +35,8 @@ def test_prepared_inputs_refuse_misuse(policy, lively_policy, obs, random_image)
         prep[2]
     with pytest.raises(IndexError, match="empty"):
         prep[1:1]
+    with pytest.raises(InvalidInputError, match=r"goal\[1\].*PreparedImages.concat"):
+        policy.step_batch(obs, [random_image(5), prep[0]])
     with pytest.raises(InvalidInputError, match="different model inputs"):
         PreparedImages.concat([prep, other.prepare(obs)])
 
