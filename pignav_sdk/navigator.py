@@ -32,7 +32,7 @@ import numpy as np
 from .errors import ConfigError, InvalidInputError, TopoMapError
 from .policy import StepOutput
 from .preprocess import PreparedImages, load_images
-from .topomap import TopoMap
+from .topomap import TopoMap, model_inputs, take
 
 
 @dataclass(frozen=True)
@@ -195,7 +195,7 @@ class TopoNavigator:
         self.policy = policy
         self.topomap = topomap
         self.blocked: set[tuple[int, int]] = set()
-        self._node_cache: tuple | None = None  # (topomap, policy, PreparedImages of every node)
+        self._node_cache: tuple | None = None  # (topomap, policy, model_inputs of every node)
         self.reset()
 
     # -- goal and plan --------------------------------------------------------------------------
@@ -406,19 +406,16 @@ class TopoNavigator:
         return self.policy.prepare(image) if callable(getattr(self.policy, "prepare", None)) else image
 
     def _nodes_input(self, nodes: Any, *, with_goal: bool = False) -> Any:
-        """The images of `nodes` (then the goal image) as one `step_batch` argument: `PreparedImages` sliced
-        from a per-map cache for a `Policy`, else a list of the raw frames (any ``step_batch`` policy)."""
-        nodes = list(nodes)
-        if not callable(getattr(self.policy, "prepare", None)):
-            frames = [self.topomap.images[n] for n in nodes]
-            return frames + [self.goal_image] if with_goal else frames
+        """The images of `nodes` (then the goal image) as one `step_batch` argument, from the map's
+        `model_inputs` (prepared once per map and policy for a `Policy`, the raw frames otherwise)."""
         cache = self._node_cache
         if cache is None or cache[0] is not self.topomap or cache[1] is not self.policy:
-            cache = self._node_cache = (self.topomap, self.policy, self.policy.prepare(list(self.topomap.images)))
-        parts = [cache[2][nodes]] if nodes else []
-        if with_goal:
-            parts.append(self._goal_input)
-        return PreparedImages.concat(parts)
+            cache = self._node_cache = (self.topomap, self.policy, model_inputs(self.policy, self.topomap.images))
+        nodes = list(nodes)
+        if not isinstance(cache[2], PreparedImages):
+            return take(cache[2], nodes) + ([self.goal_image] if with_goal else [])
+        parts = [take(cache[2], nodes)] if nodes else []
+        return PreparedImages.concat(parts + [self._goal_input]) if with_goal else PreparedImages.concat(parts)
 
     def _score(self, obs: Any, goals: Any) -> _Scored:
         scored = _Scored(self.config.batch_size)

@@ -37,7 +37,7 @@ import cv2
 import numpy as np
 
 from .errors import ConfigError, InvalidInputError, TopoMapError
-from .preprocess import load_images
+from .preprocess import PreparedImages, load_images
 
 FORMAT = "pignav-topomap"
 FORMAT_VERSION = 1
@@ -198,14 +198,26 @@ def _cycle_error(rel_ab: np.ndarray, rel_ba: np.ndarray) -> np.ndarray:
     return np.hypot(x, y)
 
 
-#: Largest float32 copy of a map's frames that `score_pairs` keeps preprocessed (bytes).
-_PREPARE_MAX_BYTES = 512 * 2**20
+def model_inputs(policy: Any, frames: Sequence[Any]) -> PreparedImages | list[Any]:
+    """Frames as `take` indexes them: preprocessed once (`Policy.prepare`, N x 3 x S x S float32 in memory)
+    when the policy can, else the frames themselves (any object with ``step_batch``)."""
+    return policy.prepare(list(frames)) if callable(getattr(policy, "prepare", None)) else list(frames)
+
+
+def take(inputs: PreparedImages | Sequence[Any], idx: Sequence[int]) -> PreparedImages | list[Any]:
+    """The images ``idx`` of `model_inputs`' result, as one ``step_batch`` argument."""
+    if isinstance(inputs, PreparedImages):
+        return inputs[np.asarray(idx, dtype=np.int64)]
+    return [inputs[int(i)] for i in idx]
 
 
 def score_pairs(
-    policy: Any, images: Sequence[np.ndarray], src: np.ndarray, dst: np.ndarray, batch_size: int = 64
+    policy: Any, images: Sequence[np.ndarray] | PreparedImages, src: np.ndarray, dst: np.ndarray,
+    batch_size: int = 64,
 ) -> tuple[np.ndarray, np.ndarray | None, int]:
     """Predict from image ``src[k]`` (observation) to image ``dst[k]`` (goal) for every k, in batches.
+
+    ``images`` are frames, or `model_inputs` of them (preprocessed once, for several calls on one map).
 
     Returns ``(distance (P,) metres, relative_pose (P, 3) [x m, y m, yaw rad] in the src frame or None
     if the policy has no relative-pose head, number of step_batch calls)``.
@@ -215,18 +227,10 @@ def score_pairs(
     dist = np.zeros(P, dtype=np.float64)
     rel: np.ndarray | None = np.zeros((P, 3), dtype=np.float64)
     calls = 0
-    # a Policy preprocesses each image once (not once per pair it is in), when they fit in a memory budget;
-    # any other step_batch policy gets the frames
-    prepared = None
-    size = getattr(getattr(policy, "config", None), "image_size", None)
-    if callable(getattr(policy, "prepare", None)) and P and size and len(images) * 12 * size**2 <= _PREPARE_MAX_BYTES:
-        prepared = policy.prepare(list(images))
+    inputs = images if isinstance(images, PreparedImages) or not P else model_inputs(policy, images)
     for s in range(0, P, batch_size):
         a, b = src[s : s + batch_size], dst[s : s + batch_size]
-        if prepared is not None:
-            out = policy.step_batch(prepared[a], prepared[b])
-        else:
-            out = policy.step_batch([images[i] for i in a], [images[j] for j in b])
+        out = policy.step_batch(take(inputs, a), take(inputs, b))
         calls += 1
         if out.distance is None:
             raise TopoMapError(
@@ -382,8 +386,9 @@ class TopoMap:
             cons.extend(zip(idx[:-1].tolist(), idx[1:].tolist(), strict=True))
         ca = np.array([a for a, _ in cons], dtype=np.int64)
         cb = np.array([b for _, b in cons], dtype=np.int64)
+        inputs = model_inputs(policy, frames)  # each frame preprocessed once for both scoring passes
         d_cons, _, calls = score_pairs(
-            policy, frames, np.concatenate([ca, cb]), np.concatenate([cb, ca]), cfg.batch_size
+            policy, inputs, np.concatenate([ca, cb]), np.concatenate([cb, ca]), cfg.batch_size
         )
         d_ab_c, d_ba_c = d_cons[: len(ca)], d_cons[len(ca) :]
         if P is not None:
@@ -403,7 +408,7 @@ class TopoMap:
             a, b = sorted((int(ca[k]), int(cb[k])))
             edges.append(Edge(a, b, _r(weights_c[k]), "consecutive", ev))
 
-        closures, report = _find_closures(policy, frames, P, tour_ids, along, cfg)
+        closures, report = _find_closures(policy, inputs, P, tour_ids, along, cfg)
         calls += report.pop("policy_calls")
         existing = {(e.a, e.b) for e in edges}
         edges.extend(e for e in closures if (e.a, e.b) not in existing)
@@ -660,7 +665,7 @@ def _r(x: float) -> float:
 
 def _find_closures(
     policy: Any,
-    frames: list[np.ndarray],
+    frames: PreparedImages | list[np.ndarray],
     P: np.ndarray | None,
     tour_ids: np.ndarray,
     along: np.ndarray,
