@@ -175,6 +175,13 @@ def _add_onpolicy(sub) -> None:
                    help="shortest geodesic start-goal distance of a task, metres (default 2)")
     p.add_argument("--max-length", type=float, default=16.0, metavar="M",
                    help="longest geodesic start-goal distance of a task, metres (default 16)")
+    p.add_argument("--handover-at", choices=("steps", "collision"), default="steps",
+                   help="'steps': hand over at random policy steps in MIN_STEPS..MAX_STEPS (default); 'collision': at "
+                        "each of the policy's first K blocked moves, resuming the policy a few frames into the "
+                        "expert's drive so the next one is a new state")
+    p.add_argument("--resume-after", type=int, default=3, metavar="N",
+                   help="with --handover-at collision: the frame of the expert's drive the policy resumes from "
+                        "(default 3)")
     p.add_argument("--workers", type=int, default=1, metavar="W", help="parallel processes (default 1)")
     p.add_argument("--image-size", type=int, default=96, metavar="PX", help="square camera resolution (default 96)")
     p.add_argument("--seed", type=int, default=0, help="base random seed (default 0)")
@@ -187,7 +194,8 @@ def _cmd_onpolicy(args) -> int:
     cfg = DaggerConfig(model=args.model, scenes=args.scene, rollouts=args.rollouts, out=args.out,
                        handovers=args.handovers, min_steps=args.min_steps, max_steps=args.max_steps,
                        max_frames=args.max_frames, min_length_m=args.min_length, max_length_m=args.max_length,
-                       workers=args.workers, image_size=args.image_size, seed=args.seed)
+                       workers=args.workers, image_size=args.image_size, seed=args.seed,
+                       handover_at=args.handover_at, resume_after=args.resume_after)
     meta = generate_onpolicy(cfg, progress=not args.quiet)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0

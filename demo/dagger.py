@@ -7,6 +7,14 @@ drive for a random number of steps through the benchmark's own `EpisodeRunner` (
 hands over to the expert at that state and records the expert's drive from there to the goal, as an
 ordinary trajectory. Several hand-over points per rollout cover early and late mistakes.
 
+Two ways to pick the hand-over points (``handover_at``):
+
+* ``"steps"``: at policy steps drawn uniformly from [min_steps, max_steps]. When the policy pins itself against a
+  wall early, most of these land on the same frozen state (a blocked move changes neither pose nor frame).
+* ``"collision"``: at each of the policy's first ``handovers`` blocked moves (up to max_steps). After the expert's
+  drive is recorded, the policy goes on from the expert's pose ``resume_after`` frames into that drive (out of the
+  wall's reach), so the next hand-over is a new state rather than a copy of the last one.
+
 The output is a normal dataset in the GNM layout (see `pignav_demo.datagen`), readable by
 ``pignav train --data DIR``: trajectory ``r<scene:04d>_<rollout:05d>_h<k>`` starts where the policy was
 after its k-th hand-over point. Deterministic for (seed, scene, rollout) and the policy's weights.
@@ -29,6 +37,7 @@ from .expert import Planner, path_length
 from .robot import World, wrap_angle
 
 GENERATOR_VERSION = "pignav_demo.dagger/1"
+HANDOVER_AT = ("steps", "collision")
 
 
 @dataclass
@@ -43,6 +52,8 @@ class DaggerConfig:
         max_frames: cap on the frames of each recorded expert drive; a short cap spends the data on the
             states the policy reached (and the expert's first moves out of them) rather than on long
             expert drives that look like ordinary expert data.
+        handover_at: ``"steps"`` (random steps) or ``"collision"`` (blocked moves); see the module docstring.
+        resume_after: with ``"collision"``, the frame of the expert's drive the policy resumes from.
     """
 
     model: str
@@ -60,6 +71,8 @@ class DaggerConfig:
     spacing: float = 0.25
     workers: int = 1
     write_npy: bool = True
+    handover_at: str = "steps"
+    resume_after: int = 3
 
     def validate(self) -> None:
         if not self.scenes or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.scenes):
@@ -72,6 +85,10 @@ class DaggerConfig:
             raise DatagenError(f"need 0 < min_length_m < max_length_m, got {self.min_length_m}, {self.max_length_m}")
         if not 0 <= self.min_steps <= self.max_steps:
             raise DatagenError(f"need 0 <= min_steps <= max_steps, got {self.min_steps}, {self.max_steps}")
+        if self.handover_at not in HANDOVER_AT:
+            raise DatagenError(f"handover_at must be one of {', '.join(HANDOVER_AT)}, got {self.handover_at!r}")
+        if isinstance(self.resume_after, bool) or not isinstance(self.resume_after, int) or self.resume_after < 1:
+            raise DatagenError(f"resume_after must be an integer >= 1, got {self.resume_after!r}")
 
 
 _STATE: dict = {}
@@ -105,20 +122,37 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
     episode = Episode(scene, level, index, start_pose, goal_pose, d, path)
     runner = EpisodeRunner(world, policy, planner=planner, max_steps=cfg.max_steps + 1)
     runner.reset(episode)
-    stops = sorted(int(s) for s in rng.integers(cfg.min_steps, cfg.max_steps + 1, size=cfg.handovers))
     dg = DatagenConfig(scenes=[scene], image_size=cfg.image_size, spacing=cfg.spacing, max_frames=cfg.max_frames)
     out = []
-    for k, stop in enumerate(stops):
-        while runner.steps < stop and not runner.done:
-            runner.step()
-        if runner.done and runner.success:
-            break  # the policy got there by itself: nothing to correct
+
+    def hand_over(k: int):
+        """Record the expert's drive from the current pose; returns its poses (T, 3)."""
         pose = world.pose
         positions, yaws, frames, _ = drive_expert(world, planner, dg, rng, goal)
-        world.set_pose(pose, check=False)  # back to where the policy was, and let it go on
+        world.set_pose(pose, check=False)  # back to where the policy was
         if len(positions) >= 2:
-            name = f"r{scene:04d}_{index:05d}_h{k}"
-            out.append(Trajectory(name, scene, positions, yaws, frames, goal, True, False))
+            out.append(Trajectory(f"r{scene:04d}_{index:05d}_h{k}", scene, positions, yaws, frames, goal, True,
+                                  False))
+        return np.concatenate([positions, yaws[:, None]], 1)
+
+    if cfg.handover_at == "steps":
+        stops = sorted(int(s) for s in rng.integers(cfg.min_steps, cfg.max_steps + 1, size=cfg.handovers))
+        for k, stop in enumerate(stops):
+            while runner.steps < stop and not runner.done:
+                runner.step()
+            if runner.done and runner.success:
+                break  # the policy got there by itself: nothing to correct
+            hand_over(k)  # and let the policy go on from the same state
+        return out
+    k = 0
+    while k < cfg.handovers and not runner.done:
+        info = runner.step()
+        if not info["collided"] or info["success"] or runner.steps < cfg.min_steps:
+            continue
+        poses = hand_over(k)
+        k += 1
+        # go on from a few frames into the expert's drive: the next blocked move is a new state
+        world.set_pose(poses[min(cfg.resume_after, len(poses) - 1)], check=False)
     return out
 
 

@@ -52,3 +52,33 @@ def test_onpolicy_refuses_bad_ranges(tmp_path):
     with pytest.raises(DatagenError, match="min_length_m"):
         generate_onpolicy(DaggerConfig(model="random", min_length_m=5.0, max_length_m=3.0, out=str(tmp_path / "y")),
                           progress=False)
+
+
+def test_onpolicy_collision_handovers_start_at_the_wall_and_differ(tmp_path):
+    from pignav_demo.robot import World
+
+    cfg = dict(model="random", scenes=[0], rollouts=3, handovers=3, max_steps=40, max_frames=6, image_size=32,
+               handover_at="collision")
+    a = generate_onpolicy(DaggerConfig(out=str(tmp_path / "a"), **cfg), progress=False)
+    b = generate_onpolicy(DaggerConfig(out=str(tmp_path / "b"), **cfg), progress=False)
+    assert a["trajectories"] == b["trajectories"] and len(a["trajectories"]) >= 3
+    assert a["options"]["handover_at"] == "collision"
+    world = World(0, image_size=32)
+    try:
+        starts = []
+        for t in load_trajectories(tmp_path / "a"):
+            x, y = t.positions[0]
+            gap = float(world.grid.clearance_at(np.array([x]), np.array([y]))[0]) - world.robot_radius
+            assert gap < 0.03, f"{t.name} starts {gap:.3f} m from contact: not a blocked-move state"
+            starts.append((round(x, 3), round(y, 3)))
+        assert len(set(starts)) == len(starts)  # each hand-over a new state, not the same frozen one again
+    finally:
+        world.close()
+
+
+def test_onpolicy_refuses_bad_handover_options(tmp_path):
+    with pytest.raises(DatagenError, match="handover_at"):
+        generate_onpolicy(DaggerConfig(model="random", handover_at="sometimes", out=str(tmp_path / "x")),
+                          progress=False)
+    with pytest.raises(DatagenError, match="resume_after"):
+        generate_onpolicy(DaggerConfig(model="random", resume_after=0, out=str(tmp_path / "y")), progress=False)
