@@ -182,6 +182,9 @@ def _add_onpolicy(sub) -> None:
     p.add_argument("--resume-after", type=int, default=3, metavar="N",
                    help="with --handover-at collision: the frame of the expert's drive the policy resumes from "
                         "(default 3)")
+    p.add_argument("--rewind", type=int, default=0, metavar="R",
+                   help="with --handover-at collision: hand over from up to R steps before the blocked move (drawn "
+                        "uniformly from 0..R), while the wall was still in view (default 0: at the blocked move)")
     p.add_argument("--workers", type=int, default=1, metavar="W", help="parallel processes (default 1)")
     p.add_argument("--image-size", type=int, default=96, metavar="PX", help="square camera resolution (default 96)")
     p.add_argument("--seed", type=int, default=0, help="base random seed (default 0)")
@@ -195,7 +198,7 @@ def _cmd_onpolicy(args) -> int:
                        handovers=args.handovers, min_steps=args.min_steps, max_steps=args.max_steps,
                        max_frames=args.max_frames, min_length_m=args.min_length, max_length_m=args.max_length,
                        workers=args.workers, image_size=args.image_size, seed=args.seed,
-                       handover_at=args.handover_at, resume_after=args.resume_after)
+                       handover_at=args.handover_at, resume_after=args.resume_after, rewind=args.rewind)
     meta = generate_onpolicy(cfg, progress=not args.quiet)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0

@@ -13,7 +13,9 @@ Two ways to pick the hand-over points (``handover_at``):
   wall early, most of these land on the same frozen state (a blocked move changes neither pose nor frame).
 * ``"collision"``: at each of the policy's first ``handovers`` blocked moves (up to max_steps). After the expert's
   drive is recorded, the policy goes on from the expert's pose ``resume_after`` frames into that drive (out of the
-  wall's reach), so the next hand-over is a new state rather than a copy of the last one.
+  wall's reach), so the next hand-over is a new state rather than a copy of the last one. With ``rewind`` R > 0
+  the hand-over is from the pose k steps before the blocked move (k drawn from 0..R): the approach, where the
+  wall was still in the camera's view (a robot pinned by a wall beside it sees an open view ahead).
 
 The output is a normal dataset in the GNM layout (see `pignav_demo.datagen`), readable by
 ``pignav train --data DIR``: trajectory ``r<scene:04d>_<rollout:05d>_h<k>`` starts where the policy was
@@ -54,6 +56,7 @@ class DaggerConfig:
             expert drives that look like ordinary expert data.
         handover_at: ``"steps"`` (random steps) or ``"collision"`` (blocked moves); see the module docstring.
         resume_after: with ``"collision"``, the frame of the expert's drive the policy resumes from.
+        rewind: with ``"collision"``, hand over up to this many policy steps before the blocked move.
     """
 
     model: str
@@ -73,6 +76,7 @@ class DaggerConfig:
     write_npy: bool = True
     handover_at: str = "steps"
     resume_after: int = 3
+    rewind: int = 0
 
     def validate(self) -> None:
         if not self.scenes or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.scenes):
@@ -89,6 +93,8 @@ class DaggerConfig:
             raise DatagenError(f"handover_at must be one of {', '.join(HANDOVER_AT)}, got {self.handover_at!r}")
         if isinstance(self.resume_after, bool) or not isinstance(self.resume_after, int) or self.resume_after < 1:
             raise DatagenError(f"resume_after must be an integer >= 1, got {self.resume_after!r}")
+        if isinstance(self.rewind, bool) or not isinstance(self.rewind, int) or self.rewind < 0:
+            raise DatagenError(f"rewind must be an integer >= 0, got {self.rewind!r}")
 
 
 _STATE: dict = {}
@@ -149,6 +155,9 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
         info = runner.step()
         if not info["collided"] or info["success"] or runner.steps < cfg.min_steps:
             continue
+        if cfg.rewind:
+            back = int(rng.integers(0, cfg.rewind + 1))
+            world.set_pose(runner.trajectory[max(0, len(runner.trajectory) - 1 - back)], check=False)
         poses = hand_over(k)
         k += 1
         # go on from a few frames into the expert's drive: the next blocked move is a new state

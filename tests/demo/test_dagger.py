@@ -82,3 +82,18 @@ def test_onpolicy_refuses_bad_handover_options(tmp_path):
                           progress=False)
     with pytest.raises(DatagenError, match="resume_after"):
         generate_onpolicy(DaggerConfig(model="random", resume_after=0, out=str(tmp_path / "y")), progress=False)
+    with pytest.raises(DatagenError, match="rewind"):
+        generate_onpolicy(DaggerConfig(model="random", rewind=-1, out=str(tmp_path / "z")), progress=False)
+
+
+def test_onpolicy_rewind_hands_over_before_the_blocked_move(tmp_path):
+    cfg = dict(model="random", scenes=[0], rollouts=3, handovers=3, max_steps=40, max_frames=6, image_size=32,
+               handover_at="collision")
+    generate_onpolicy(DaggerConfig(out=str(tmp_path / "at"), **cfg), progress=False)
+    back = generate_onpolicy(DaggerConfig(out=str(tmp_path / "back"), rewind=3, **cfg), progress=False)
+    again = generate_onpolicy(DaggerConfig(out=str(tmp_path / "again"), rewind=3, **cfg), progress=False)
+    assert back["trajectories"] == again["trajectories"] and back["options"]["rewind"] == 3
+    first = {t.name: t.positions[0] for t in load_trajectories(tmp_path / "at")}
+    moved = [n for n, t in ((t.name, t) for t in load_trajectories(tmp_path / "back"))
+             if n in first and not np.allclose(first[n], t.positions[0])]
+    assert moved  # some hand-overs start from an earlier pose than the blocked move's
