@@ -13,6 +13,12 @@ the shortest path, posed as the benchmark poses its episodes (the start faces th
 angle between the model's first 0.5 m of waypoints and the A* expert's. Reported: the median angle error and
 the share of pairs within 30 degrees, beside the same numbers for "always straight ahead", the baseline a
 policy that ignores its goal gets. This is the open-loop number that predicts closed-loop success best.
+
+``--pinned N`` (closed loop) runs the first N benchmark episodes of ``--level`` and looks at every *pinned* step:
+a move blocked within its first centimetre, so neither pose nor frame changes. For each it reports where the
+blocking wall is (the direction of steepest clearance decrease, robot frame, degrees: 0 ahead, +-90 beside),
+whether that direction is inside the camera's field of view, and the angles between the policy's first waypoint,
+the wall and the expert's first move from the same pose.
 """
 
 from __future__ import annotations
@@ -91,6 +97,66 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
             "goal_bearing_median_deg": float(np.median(np.degrees(np.abs(bearing))))}
 
 
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.abs((a - b + 180.0) % 360.0 - 180.0)
+
+
+def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 25, seed: int = 0,
+                  image_size: int = 96) -> dict:
+    """Closed-loop look at the steps where the policy's move is blocked at once (see the module docstring)."""
+    import math
+
+    from .benchmark import EpisodeRunner, _waypoints_from, sample_episodes
+    from .expert import Expert, Planner, world_to_robot
+    from .robot import World
+
+    world = World(scene, image_size=image_size)
+    try:
+        planner = Planner(world.grid)
+        expert = Expert(planner, spacing=0.25, n_waypoints=3)
+        runner = EpisodeRunner(world, policy, planner=planner)
+        rows, eps_pinned = [], set()
+        for ep in sample_episodes(planner, scene, level, episodes, seed):
+            runner.reset(ep)
+            while not runner.done:
+                pose = world.pose
+                info = runner.step()
+                if not (info["collided"] and info["moved"] < 0.01):
+                    continue
+                wp = _waypoints_from(info["output"])[0]
+                exp = world_to_robot(pose, expert.waypoints_world(pose, ep.goal[:2], n=1))[0]
+                h = 0.05  # clearance gradient by central differences, world frame -> robot frame
+                c = world.grid.clearance_at(pose[0] + np.array([h, -h, 0, 0]), pose[1] + np.array([0, 0, h, -h]))
+                gx, gy = c[0] - c[1], c[2] - c[3]
+                cy, sy = math.cos(pose[2]), math.sin(pose[2])
+                away = math.degrees(math.atan2(-sy * gx + cy * gy, cy * gx + sy * gy))
+                rows.append((away + 180.0, math.degrees(math.atan2(wp[1], wp[0])),
+                             math.degrees(math.atan2(exp[1], exp[0]))))
+                eps_pinned.add(ep.index)
+        half_fov = world.camera.hfov_deg / 2
+    finally:
+        world.close()
+    out = {"level": level, "episodes": episodes, "episodes_with_pinned_steps": len(eps_pinned),
+           "pinned_steps": len(rows)}
+    if not rows:
+        return out
+    wall, pol, exp = (np.asarray(c) for c in zip(*rows, strict=True))
+    wall = (wall + 180.0) % 360.0 - 180.0
+    aw = np.abs(wall)
+    out.update({
+        "wall_direction_share": {"ahead <30": float(np.mean(aw < 30)), "30-60": float(np.mean((aw >= 30) & (aw < 60))),
+                                 "60-120 (beside)": float(np.mean((aw >= 60) & (aw < 120))),
+                                 "behind >=120": float(np.mean(aw >= 120))},
+        "wall_in_camera_view_share": float(np.mean(aw <= half_fov)),
+        "camera_half_fov_deg": float(half_fov),
+        "policy_move_deg_median_abs": float(np.median(np.abs(pol))),
+        "angle_policy_to_wall_deg_median": float(np.median(_angle_deg(pol, wall))),
+        "angle_expert_to_wall_deg_median": float(np.median(_angle_deg(exp, wall))),
+        "angle_policy_to_expert_deg_median": float(np.median(_angle_deg(pol, exp))),
+    })
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default="pignav-sim-apt0", help="bundled checkpoint name or directory")
@@ -101,12 +167,19 @@ def main(argv: list[str] | None = None) -> int:
                     help="start/goal pairs for the steering-agreement check (default 64; 0: skip it)")
     ap.add_argument("--goal-range", type=float, nargs=2, default=(1.5, 8.0), metavar=("LO", "HI"),
                     help="geodesic start-goal distance of the steering pairs, metres (default 1.5 8)")
+    ap.add_argument("--pinned", type=int, default=0, metavar="N",
+                    help="closed loop: look at the pinned steps (moves blocked at once) of the first N benchmark "
+                         "episodes of --level (default 0: skip)")
+    ap.add_argument("--level", default="easy", choices=["easy", "medium", "hard"],
+                    help="benchmark level for --pinned (default easy)")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
     from pignav_sdk import Policy
 
     policy = Policy.from_pretrained(args.model)
     res = goal_sensitivity(policy, args.scene, args.n, args.seed)
+    if args.pinned > 0:
+        res["pinned"] = pinned_states(policy, args.scene, args.level, args.pinned, args.seed)
     if args.pairs > 0:
         lo, hi = args.goal_range
         if not 0 <= lo < hi:

@@ -34,3 +34,30 @@ def test_a_waypoints_only_checkpoint_is_diagnosed_too():
     assert set(goal_sensitivity(policy, scene=0, n=3, image_size=32)["goal_varies"]) == {"waypoint5_y_m"}
     res = steering_agreement(policy, scene=0, n=3, image_size=32)
     assert res["relative_pose_bearing_median_error_deg"] is None and 0 <= res["median_error_deg"] <= 180
+
+
+class _Straight:
+    """Always 10 waypoints straight ahead, 0.25 m apart: drives into the first wall and stays pinned there."""
+
+    def step(self, obs, goal):
+        from types import SimpleNamespace
+
+        import numpy as np
+
+        wps = np.zeros((10, 3))
+        wps[:, 0] = 0.25 * np.arange(1, 11)
+        return SimpleNamespace(waypoints=wps)
+
+
+def test_pinned_states_find_the_wall_the_robot_is_pressed_against():
+    from pignav_demo.diagnose import pinned_states
+
+    res = pinned_states(_Straight(), scene=0, level="easy", episodes=3, image_size=32)
+    assert res["pinned_steps"] > 10 and res["episodes_with_pinned_steps"] >= 1
+    shares = res["wall_direction_share"]
+    assert abs(sum(shares.values()) - 1) < 1e-9
+    # a robot driving straight ahead can only be blocked by something in front of its side line...
+    assert shares["behind >=120"] == 0
+    # ...toward which its (straight) move points
+    assert res["angle_policy_to_wall_deg_median"] < 90 and res["policy_move_deg_median_abs"] < 1e-6
+    assert 0 <= res["wall_in_camera_view_share"] <= 1 and res["camera_half_fov_deg"] == 45
