@@ -51,12 +51,15 @@ def sim_guard_config() -> GuardConfig:
     outside it cannot reach a wall; the zones are 0.1 m wider than the footprint on each side (the simulator's
     5 cm occupancy grid makes its clearance up to ~4 cm smaller than the geometric one, so a door jamb just
     outside a narrower zone still blocked moves); progress is judged over 10 steps (5 s at 0.5 s per step),
-    and a recovery backs up 0.3 m in about 3 steps and rotates 90 degrees in about 3 steps.
+    and a recovery backs up 0.3 m in about 3 steps and rotates 90 degrees in about 3 steps. A stop the policy
+    does not turn out of turns 0.4 rad (0.8 rad/s for one step) toward the more open side: a robot pressed
+    against a wall beside it does not see that wall in its 90 degree camera and would repeat the same blocked
+    command until the recovery (see docs/navigation.md for what this changed).
     """
     r = ROBOT_RADIUS
     return GuardConfig(front=r, rear=r, half_width=r, side_margin=0.1, stop_margin=0.3, slowdown_margin=0.45,
-                       slowdown_ratio=0.5, min_points=3, stuck_time=5.0, min_progress=0.2, backup_distance=0.3,
-                       backup_speed=0.25, rotate_speed=1.0, max_recoveries=3)
+                       slowdown_ratio=0.5, min_points=3, stop_turn_speed=0.8, stuck_time=5.0, min_progress=0.2,
+                       backup_distance=0.3, backup_speed=0.25, rotate_speed=1.0, max_recoveries=3)
 
 
 def sim_scan(world: World) -> tuple[np.ndarray, np.ndarray, float]:

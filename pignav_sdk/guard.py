@@ -7,7 +7,9 @@ Two jobs, both optional inputs of `Guard.filter`:
    zone and a larger *slow-down* zone: polygons in the robot frame around the footprint, on the side the
    robot is driving to. At least `min_points` points in the stop zone zero the linear speed; in the
    slow-down zone the linear speed is scaled by `slowdown_ratio`. Turning in place is not blocked, so the
-   policy can still turn away from an obstacle.
+   policy can still turn away from an obstacle; with `stop_turn_speed` > 0 a stop that the policy does not
+   turn out of itself turns toward the more open side (a robot pressed against a wall beside it may not see
+   that wall in its camera, and would otherwise repeat the same blocked command).
 2. **Recovery** when the robot makes no progress for `stuck_time` seconds although the policy asks it to
    move (judged from the odometry pose, or else from a progress signal such as the navigator's remaining
    distance): back up, rotate, then hand back to the policy; give up after `max_recoveries` tries in a row.
@@ -98,6 +100,9 @@ class GuardConfig:
         side_margin: both zones are this much wider than the footprint on each side.
         slowdown_ratio: linear speed scale in the slow-down zone, in (0, 1].
         min_points: points a zone must hold to count as occupied (robustness to noise).
+        stop_turn_speed: at a stop, when the policy turns slower than this (rad/s), turn at this rate toward
+            the side with fewer / farther obstacle points instead (0, the default: keep the policy's turn, as
+            Nav2's collision monitor does).
         stop_polygon, slowdown_polygon: custom zones for forward motion, ``((x, y), ...)`` in the robot frame
             (at least 3 vertices); mirrored (x -> -x) for reverse motion. They replace the rectangles.
     Depth camera (depth = metres along the optical axis, the usual depth-camera convention):
@@ -125,6 +130,7 @@ class GuardConfig:
     side_margin: float = 0.05
     slowdown_ratio: float = 0.3
     min_points: int = 3
+    stop_turn_speed: float = 0.0
     stop_polygon: tuple[tuple[float, float], ...] | None = None
     slowdown_polygon: tuple[tuple[float, float], ...] | None = None
     hfov: float = math.pi / 2
@@ -160,7 +166,14 @@ class GuardConfig:
             "rotate_speed",
             "rotate_angle",
         )
-        non_negative = ("side_margin", "depth_min", "min_command_linear", "min_command_angular", "backup_distance")
+        non_negative = (
+            "side_margin",
+            "depth_min",
+            "min_command_linear",
+            "min_command_angular",
+            "backup_distance",
+            "stop_turn_speed",
+        )
         for name in positive:
             if not (_number(getattr(self, name)) and getattr(self, name) > 0):
                 raise ConfigError(f"{name} must be a number > 0, got {getattr(self, name)!r}")
@@ -423,9 +436,16 @@ class Guard:
         if command.linear == 0:
             return self._done("drive", "turning in place is not blocked", command, command, points)
         if n_stop >= cfg.min_points:
-            out = VelocityCommand(0.0, command.angular, command.stamp)
+            angular, turn = command.angular, ""
+            if abs(angular) < cfg.stop_turn_speed:
+                open_side = self._open_side(points)
+                if open_side:
+                    angular = open_side * cfg.stop_turn_speed
+                    turn = f"; turning {'left' if open_side > 0 else 'right'}, the more open side"
+            out = VelocityCommand(0.0, angular, command.stamp)
             side = "ahead" if direction > 0 else "behind"
-            return self._done("stop", f"{n_stop} obstacle points in the stop zone {side}", command, out, points)
+            reason = f"{n_stop} obstacle points in the stop zone {side}{turn}"
+            return self._done("stop", reason, command, out, points)
         if n_slow >= cfg.min_points:
             out = VelocityCommand(command.linear * cfg.slowdown_ratio, command.angular, command.stamp)
             reason = f"{n_slow} obstacle points in the slow-down zone: speed x {cfg.slowdown_ratio}"

@@ -168,8 +168,12 @@ def test_guard_stops_a_straight_ahead_policy_before_a_wall(world, planner):
 
 
 def test_guard_recovers_without_collisions(world, planner):
+    from dataclasses import replace
+
+    from pignav_demo.navstack import sim_guard_config
+
     ep = _wall_episode(world, planner)
-    motion = GuardedMotion()
+    motion = GuardedMotion(replace(sim_guard_config(), stop_turn_speed=0.0))  # stops only: stuck, then recovery
     runner = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=30, motion=motion)
     runner.reset(ep)
     modes = []
@@ -180,6 +184,22 @@ def test_guard_recovers_without_collisions(world, planner):
     assert runner.collisions == 0
     i = modes.index("backup")
     assert modes[i - 1] == "stop"  # stuck in front of the wall for stuck_time, then the recovery
+
+
+def test_guard_turns_a_stopped_robot_away_from_the_wall(world, planner):
+    ep = _wall_episode(world, planner)
+    motion = GuardedMotion()  # the sim config turns toward the open side at a stop
+    runner = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=30, motion=motion)
+    runner.reset(ep)
+    modes, yaws = [], []
+    while not runner.done:
+        runner.step()
+        modes.append(motion.last.mode)
+        yaws.append(world.pose[2])
+    assert "stop" in modes and runner.collisions == 0
+    first = modes.index("stop")
+    assert abs(yaws[first]) == pytest.approx(0.4, abs=1e-6)  # turned 0.8 rad/s x 0.5 s at the first stop
+    assert "drive" in modes[first:] and "backup" not in modes  # drove on without needing a recovery
 
 
 def test_step_targets_and_move_semantics():

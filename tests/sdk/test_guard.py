@@ -156,6 +156,25 @@ def test_stopped_at_a_wall_recovers_turning_toward_the_open_side():
     assert guard.state.linear_scale is not None  # handed back to the policy (and the zones) afterwards
 
 
+def test_a_stop_turns_toward_the_open_side_when_asked_to():
+    # Pressed against a wall on the right, the policy still asks to drive straight on.
+    angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)
+    ranges = np.full(360, np.inf)
+    right = (angles < -0.2) & (angles > -2.9)
+    ranges[right] = 0.38 / np.abs(np.sin(angles[right]))
+    scan = RangeScan(angles=angles, ranges=ranges)
+    plain = Guard(GuardConfig(front=0.37, half_width=0.37, side_margin=0.1, stop_margin=0.3))
+    assert plain.filter(cmd(0.5, 0.05), scan=scan, now=0.0).angular == 0.05  # default: the policy's own turn
+    assert plain.state.mode == "stop"
+    turning = Guard(GuardConfig(front=0.37, half_width=0.37, side_margin=0.1, stop_margin=0.3, stop_turn_speed=0.8))
+    out = turning.filter(cmd(0.5, 0.05), scan=scan, now=0.0)
+    assert turning.state.mode == "stop" and out.linear == 0.0
+    assert out.angular == pytest.approx(0.8) and "turning left" in turning.state.reason  # away from the wall
+    assert turning.filter(cmd(0.5, -1.0), scan=scan, now=0.1).angular == -1.0  # a turn of its own is kept
+    with pytest.raises(ConfigError, match="stop_turn_speed"):
+        GuardConfig(stop_turn_speed=-1.0)
+
+
 def test_recovery_from_a_progress_signal_runs_on_time():
     cfg = GuardConfig()
     log = simulate_stuck(Guard(cfg), use_pose=False, seconds=12.0)
