@@ -19,6 +19,9 @@ a move blocked within its first centimetre, so neither pose nor frame changes. F
 blocking wall is (the direction of steepest clearance decrease, robot frame, degrees: 0 ahead, +-90 beside),
 whether that direction is inside the camera's field of view, and the angles between the policy's first waypoint,
 the wall and the expert's first move from the same pose.
+
+``--frozen EVAL_JSON`` (no model needed) counts, per level of a ``pignav-demo eval --json`` file, the failed
+episodes whose robot ended *frozen*: the same pose for the last 40 steps.
 """
 
 from __future__ import annotations
@@ -157,6 +160,21 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
     return out
 
 
+def frozen_failures(eval_json: str, last: int = 40) -> dict:
+    """Per level: episodes, failures, and failures whose last `last` poses are all the same."""
+    data = json.loads(open(eval_json).read())
+    out: dict[str, dict] = {}
+    for ep in data["episodes"]:
+        row = out.setdefault(ep["level"], {"episodes": 0, "failed": 0, "failed_frozen": 0})
+        row["episodes"] += 1
+        if ep["success"]:
+            continue
+        row["failed"] += 1
+        tail = np.asarray(ep["trajectory"], np.float64)[-last:]
+        row["failed_frozen"] += int(len(tail) == last and np.ptp(tail, axis=0).max() < 1e-6)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default="pignav-sim-apt0", help="bundled checkpoint name or directory")
@@ -172,8 +190,17 @@ def main(argv: list[str] | None = None) -> int:
                          "episodes of --level (default 0: skip)")
     ap.add_argument("--level", default="easy", choices=["easy", "medium", "hard"],
                     help="benchmark level for --pinned (default easy)")
+    ap.add_argument("--frozen", default=None, metavar="EVAL_JSON",
+                    help="only count the failed episodes of a `pignav-demo eval --json` file that ended frozen "
+                         "(same pose for the last 40 steps), and exit")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
+    if args.frozen:
+        try:
+            print(json.dumps(frozen_failures(args.frozen), indent=1))
+        except (OSError, ValueError, KeyError) as e:
+            ap.error(f"--frozen needs a `pignav-demo eval --json` file: {e}")
+        return 0
     from pignav_sdk import Policy
 
     policy = Policy.from_pretrained(args.model)

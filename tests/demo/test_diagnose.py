@@ -61,3 +61,25 @@ def test_pinned_states_find_the_wall_the_robot_is_pressed_against():
     # ...toward which its (straight) move points
     assert res["angle_policy_to_wall_deg_median"] < 90 and res["policy_move_deg_median_abs"] < 1e-6
     assert 0 <= res["wall_in_camera_view_share"] <= 1 and res["camera_half_fov_deg"] == 45
+
+
+def test_frozen_failures_counts_robots_that_ended_still(tmp_path):
+    import json
+
+    from pignav_demo.diagnose import frozen_failures, main
+
+    still = [[1.0, 2.0, 0.5]] * 60
+    moving = [[0.01 * i, 0.0, 0.0] for i in range(60)]
+    eps = [{"level": "easy", "success": False, "trajectory": still},
+           {"level": "easy", "success": False, "trajectory": moving},
+           {"level": "easy", "success": True, "trajectory": still},
+           {"level": "hard", "success": False, "trajectory": still[:10]}]  # too short to tell
+    f = tmp_path / "eval.json"
+    f.write_text(json.dumps({"episodes": eps}))
+    assert frozen_failures(str(f)) == {"easy": {"episodes": 3, "failed": 2, "failed_frozen": 1},
+                                       "hard": {"episodes": 1, "failed": 1, "failed_frozen": 0}}
+    assert main(["--frozen", str(f)]) == 0
+    import pytest
+
+    with pytest.raises(SystemExit):
+        main(["--frozen", str(tmp_path / "missing.json")])
