@@ -74,7 +74,7 @@ def _fmt_m(v) -> str:
 class DemoView:
     """The page: builds the viser scene and panel, and applies each frame as one atomic batch."""
 
-    def __init__(self, server, world: World, *, models: list[str], model: str) -> None:
+    def __init__(self, server, world: World, *, models: list[str], model: str, guard: bool = False) -> None:
         self.server = server
         self.sim: Simulation | None = None
         self._seen = {"text": -1, "obs": -1, "goal": -1, "pred": -1, "trail": -1, "graph": -1, "plan": -1}
@@ -83,7 +83,7 @@ class DemoView:
         cam = world.camera
         blank = np.zeros((cam.image_size, cam.image_size, 3), np.uint8)
         self._build_scene(world, blank)
-        self._build_panel(models, model, blank)
+        self._build_panel(models, model, blank, guard)
         server.scene.on_click()(self._on_click)
 
     def _build_scene(self, world: World, blank: np.ndarray) -> None:
@@ -109,7 +109,7 @@ class DemoView:
             "/goal/camera", fov=math.radians(cam.hfov_deg), aspect=1.0, scale=0.35, image=blank,
             position=(cam.forward_m, 0.0, cam.height_m), wxyz=CAM_WXYZ, color=GOAL_COLOR)
 
-    def _build_panel(self, models: list[str], model: str, blank: np.ndarray) -> None:
+    def _build_panel(self, models: list[str], model: str, blank: np.ndarray, guard: bool = False) -> None:
         gui = self.server.gui
         gui.configure_theme(control_width="large", show_share_button=False)  # never offer the share tunnel
         self.banner = gui.add_markdown("", visible=False)
@@ -127,7 +127,7 @@ class DemoView:
             self.dd_model = gui.add_dropdown("Model", options=models, initial_value=model)
         with gui.add_folder("Navigation stack"):
             self.dd_mode = gui.add_dropdown("Mode", options=["direct", "topomap"], initial_value="direct")
-            self.chk_guard = gui.add_checkbox("Guard", initial_value=False)
+            self.chk_guard = gui.add_checkbox("Guard", initial_value=guard)
             self.btn_explore = gui.add_button("Explore (build the map)")
             self.nav = gui.add_markdown("")
         self.rates = gui.add_markdown("")
@@ -298,7 +298,8 @@ class DemoServer:
     """A running demo: the viser server, the simulation and its view. ``close()`` stops everything."""
 
     def __init__(self, *, model: str | None = None, scene: int | str = 0, host: str = "127.0.0.1",
-                 port: int = 8080, image_size: int | None = None, step_hz: float = 10.0, map_dir=None) -> None:
+                 port: int = 8080, image_size: int | None = None, step_hz: float = 10.0, map_dir=None,
+                 guard: bool = False) -> None:
         import viser
 
         try:
@@ -328,9 +329,9 @@ class DemoServer:
             models = available_models()
             if spec.name not in models:
                 models = [spec.name, *models]
-            self.view = DemoView(self.server, self.world, models=models, model=spec.name)
+            self.view = DemoView(self.server, self.world, models=models, model=spec.name, guard=guard)
             self.sim = Simulation(self.world, policy, model=spec.name, view=self.view, step_hz=step_hz,
-                                  notice=spec.notice, seed=seed, map_dir=map_dir)
+                                  notice=spec.notice, seed=seed, map_dir=map_dir, guard=guard)
             self.view.sim = self.sim
             self.sim.start()
         except Exception:
@@ -358,7 +359,8 @@ def run(args) -> int:
     t0 = time.monotonic()
     try:
         demo = DemoServer(model=args.model, scene=args.scene, host=args.host, port=args.port,
-                          image_size=args.image_size, map_dir=getattr(args, "map_dir", None))
+                          image_size=args.image_size, map_dir=getattr(args, "map_dir", None),
+                          guard=getattr(args, "guard", True))
     except ServeError as e:
         print(f"pignav-demo serve: error: {e}", file=sys.stderr)
         return 2

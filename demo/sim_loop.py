@@ -375,11 +375,12 @@ class Simulation:
         step_hz: at most this many policy steps per second (the "speed" control).
         start_pose: where "reset robot" puts the robot (default: a free point near the corridor's middle).
         notice: a banner to show (e.g. that no trained model is bundled).
+        guard: start with the guard on (the "guard" command switches it).
     """
 
     def __init__(self, world: World, policy, *, model: str = "", view: View | None = None, step_hz: float = 10.0,
                  start_pose=None, notice: str = "", seed: int = 0, tick_hz: float = TICK_HZ,
-                 map_dir=None) -> None:
+                 map_dir=None, guard: bool = False) -> None:
         self.world = world
         self.planner = Planner(world.grid)
         self.worker = PolicyWorker(policy, model)
@@ -410,7 +411,9 @@ class Simulation:
         self._latencies: deque = deque(maxlen=5000)
         self._tick_costs: deque = deque(maxlen=20000)
         self._rates_t = 0.0
-        self.frame = FrameState(robot_pose=self.start_pose.copy(), model=model, notice=notice)
+        self.frame = FrameState(robot_pose=self.start_pose.copy(), model=model, notice=notice, guard=bool(guard))
+        if guard:
+            self.runner.motion = self.guarded
         self.frame.trail = np.asarray([self.start_pose[:2]])
         self.error_count = 0
 

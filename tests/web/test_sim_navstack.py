@@ -86,3 +86,18 @@ def test_topomap_mode_refuses_without_a_map_or_a_checkpoint(world, tmp_path):
         _until(sim, lambda f: "Unknown mode" in f.message)
     finally:
         sim.stop()
+
+
+def test_the_guard_can_start_on_and_reports_from_the_first_step(world, tiny_ckpt):
+    sim = Simulation(world, make_policy(resolve_model(str(tiny_ckpt))), model="tiny", step_hz=30.0, guard=True)
+    sim.start()
+    try:
+        assert sim.snapshot().guard
+        sim.submit("random_goal")
+        f = _until(sim, lambda f: f.steps >= 2 or f.status not in ("idle", "navigating"))
+        assert "guard:" in f.nav_text and f.guard
+        sim.submit("guard", on=False)
+        f = _until(sim, lambda f: not f.guard)
+        assert "Guard off" in f.message
+    finally:
+        sim.stop()
