@@ -22,6 +22,10 @@ the wall and the expert's first move from the same pose.
 
 ``--frozen EVAL_JSON`` (no model needed) counts, per level of a ``pignav-demo eval --json`` file, the failed
 episodes whose robot ended *frozen*: the same pose for the last 40 steps.
+
+``--goal-nodes EVAL_JSON`` (no model needed) takes a ``--mode topomap`` eval file and its cached map and reports how
+far the node the navigator localised each goal image to lies from the true goal, and the success rate of the
+episodes whose goal node is within / beyond 1.5 m of it.
 """
 
 from __future__ import annotations
@@ -175,6 +179,34 @@ def frozen_failures(eval_json: str, last: int = 40) -> dict:
     return out
 
 
+def goal_node_errors(eval_json: str, near: float = 1.5) -> dict:
+    """Per level of a topomap eval: goal-node localisation error (m) and SR split at `near` metres."""
+    from pathlib import Path
+
+    data = json.loads(open(eval_json).read())
+    map_info = data.get("config", {}).get("map")
+    if not map_info:
+        raise ValueError("not a --mode topomap eval (no config.map)")
+    graph = json.loads((Path(map_info["path"]) / "graph.json").read_text())
+    poses = np.asarray([n["pose"] for n in graph["nodes"]], np.float64)
+    out: dict[str, dict] = {}
+    by_level: dict[str, list] = {}
+    for ep in data["episodes"]:
+        goal = np.asarray(ep["goal"][:2], np.float64)
+        err = float(np.hypot(*(poses[ep["navigator"]["goal_node"], :2] - goal)))
+        nearest = float(np.hypot(*(poses[:, :2] - goal).T).min())
+        by_level.setdefault(ep["level"], []).append((err, nearest, bool(ep["success"])))
+    for level, rows in by_level.items():
+        err, nearest, ok = (np.asarray(c) for c in zip(*rows, strict=True))
+        close = err <= near
+        out[level] = {"episodes": len(rows), "goal_node_error_m_median": float(np.median(err)),
+                      "nearest_node_m_median": float(np.median(nearest)),
+                      f"goal_node_beyond_{near}m": int((~close).sum()),
+                      f"sr_goal_node_within_{near}m": float(ok[close].mean()) if close.any() else None,
+                      f"sr_goal_node_beyond_{near}m": float(ok[~close].mean()) if (~close).any() else None}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default="pignav-sim-apt0", help="bundled checkpoint name or directory")
@@ -193,8 +225,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--frozen", default=None, metavar="EVAL_JSON",
                     help="only count the failed episodes of a `pignav-demo eval --json` file that ended frozen "
                          "(same pose for the last 40 steps), and exit")
+    ap.add_argument("--goal-nodes", default=None, metavar="EVAL_JSON",
+                    help="only report, for a `--mode topomap` eval file (its map still cached), how far the goal "
+                         "node lies from each true goal, and exit")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
+    if args.goal_nodes:
+        try:
+            print(json.dumps(goal_node_errors(args.goal_nodes), indent=1))
+        except (OSError, ValueError, KeyError) as e:
+            ap.error(f"--goal-nodes needs a `pignav-demo eval --mode topomap --json` file whose map is cached: {e}")
+        return 0
     if args.frozen:
         try:
             print(json.dumps(frozen_failures(args.frozen), indent=1))

@@ -83,3 +83,26 @@ def test_frozen_failures_counts_robots_that_ended_still(tmp_path):
 
     with pytest.raises(SystemExit):
         main(["--frozen", str(tmp_path / "missing.json")])
+
+
+def test_goal_node_errors_measure_goal_localisation(tmp_path):
+    import json
+
+    import pytest
+    from pignav_demo.diagnose import goal_node_errors, main
+
+    (tmp_path / "map").mkdir()
+    nodes = [{"id": i, "pose": [float(i), 0.0, 0.0]} for i in range(5)]  # a chain along x, 1 m apart
+    (tmp_path / "map" / "graph.json").write_text(json.dumps({"nodes": nodes}))
+    eps = [{"level": "medium", "goal": [1.1, 0.0, 0.0], "success": True, "navigator": {"goal_node": 1}},   # 0.1 m
+           {"level": "medium", "goal": [3.0, 0.0, 0.0], "success": False, "navigator": {"goal_node": 0}},  # 3 m
+           {"level": "medium", "goal": [4.0, 0.2, 0.0], "success": False, "navigator": {"goal_node": 4}}]  # 0.2 m
+    f = tmp_path / "eval.json"
+    f.write_text(json.dumps({"config": {"map": {"path": str(tmp_path / "map")}}, "episodes": eps}))
+    r = goal_node_errors(str(f))["medium"]
+    assert r["episodes"] == 3 and r["goal_node_beyond_1.5m"] == 1
+    assert r["goal_node_error_m_median"] == pytest.approx(0.2) and r["nearest_node_m_median"] == pytest.approx(0.1)
+    assert r["sr_goal_node_within_1.5m"] == 0.5 and r["sr_goal_node_beyond_1.5m"] == 0.0
+    (tmp_path / "direct.json").write_text(json.dumps({"config": {}, "episodes": []}))
+    with pytest.raises(SystemExit):  # a direct-mode eval has no map: a clear error, no traceback
+        main(["--goal-nodes", str(tmp_path / "direct.json")])
