@@ -304,8 +304,9 @@ def map_policy(policy: Any, world: World, planner: Planner | None = None, name: 
 
 
 def navigator_config() -> NavigatorConfig:
-    """The navigator's settings in the simulator (the SDK defaults)."""
-    return NavigatorConfig()
+    """The navigator's settings in the simulator: the SDK defaults, and a direct approach toward the goal image
+    once it is predicted within 2.5 m (a goal localised to the wrong node is still reached from nearby)."""
+    return NavigatorConfig(direct_distance=2.5)
 
 
 def build_navstack(policy: Any, world: World, *, mode: str = "direct", guard: bool | None = None,

@@ -53,6 +53,9 @@ class NavigatorConfig:
             (so that a look-alike of the goal elsewhere in the building does not count).
         goal_max_distance: `set_goal` raises `TopoMapError` when no node is predicted closer than this to
             the goal image (``None``: accept the best node whatever its score).
+        direct_distance: when the goal image itself is predicted closer than this, drive toward it directly
+            instead of through the plan's nodes (``0``, the default: only at the end of the plan). A goal
+            localised to the wrong node is then still reached once the robot sees it near.
         batch_size: images per `step_batch` call.
     """
 
@@ -65,6 +68,7 @@ class NavigatorConfig:
     arrival_distance: float = 0.4
     arrival_graph_distance: float = 2.0
     goal_max_distance: float | None = None
+    direct_distance: float = 0.0
     batch_size: int = 64
 
     def __post_init__(self) -> None:
@@ -75,7 +79,7 @@ class NavigatorConfig:
         for name in ("lost_distance", "max_subgoal_distance", "arrival_distance"):
             if not _positive(getattr(self, name)):
                 raise ConfigError(f"{name} must be a number > 0 metres, got {getattr(self, name)!r}")
-        for name in ("hysteresis", "advance_distance", "arrival_graph_distance"):
+        for name in ("hysteresis", "advance_distance", "arrival_graph_distance", "direct_distance"):
             value = getattr(self, name)
             if not (_positive(value) or value == 0):
                 raise ConfigError(f"{name} must be a number >= 0 metres, got {value!r}")
@@ -346,7 +350,7 @@ class TopoNavigator:
             j -= 1
         while j < len(path) - 1 and scores.get(path[j], math.inf) < cfg.advance_distance:
             j += 1
-        if j == len(path) - 1:
+        if j == len(path) - 1 or goal_distance < cfg.direct_distance:
             subgoal, target_key = None, "goal"
             out = scored.output(len(candidates))
         else:

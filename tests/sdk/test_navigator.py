@@ -234,3 +234,22 @@ def test_a_look_around_in_place_does_not_stall_the_subgoal():
     assert states[-1].reached and math.hypot(pose[0] - 6.0, pose[1]) < 0.45
     at_spin = [s for s in states if 6 <= s.current_node <= 15]
     assert at_spin and all(s.subgoal_node is None or s.subgoal_node >= 16 for s in at_spin)
+
+
+def test_direct_distance_drives_to_a_goal_predicted_near(corridor):
+    world, topomap = corridor
+    goal, obs = world.image((6.0, 0.0, 0.0)), world.image((4.0, 0.0, 0.0))  # 2 m apart, 4 nodes between
+    plan = TopoNavigator(FakePolicy(world, noise=0.0), topomap)
+    plan.set_goal(goal)
+    state = plan.step(obs).state
+    assert state.target == "node" and state.nodes_left >= 3  # default: through the nodes to the end of the plan
+    direct = TopoNavigator(FakePolicy(world, noise=0.0), topomap, NavigatorConfig(direct_distance=2.5))
+    direct.set_goal(goal)
+    out = direct.step(obs)
+    assert out.state.target == "goal" and out.state.subgoal_node is None
+    assert out.waypoints[-1, 0] == pytest.approx(2.0, abs=0.05)  # toward the goal image itself
+    far = TopoNavigator(FakePolicy(world, noise=0.0), topomap, NavigatorConfig(direct_distance=1.5))
+    far.set_goal(goal)
+    assert far.step(obs).state.target == "node"  # 2 m is beyond 1.5 m: still through the nodes
+    with pytest.raises(Exception, match="direct_distance"):
+        NavigatorConfig(direct_distance=-1.0)
