@@ -120,7 +120,7 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
     world = World(scene, image_size=image_size)
     try:
         planner = Planner(world.grid)
-        expert = Expert(planner, spacing=0.25, n_waypoints=3)
+        expert = Expert(planner, spacing=0.25, n_waypoints=1)
         runner = EpisodeRunner(world, policy, planner=planner)
         rows, eps_pinned = [], set()
         for ep in sample_episodes(planner, scene, level, episodes, seed):
@@ -230,18 +230,18 @@ def main(argv: list[str] | None = None) -> int:
                          "node lies from each true goal, and exit")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
-    if args.goal_nodes:
-        try:
-            print(json.dumps(goal_node_errors(args.goal_nodes), indent=1))
-        except (OSError, ValueError, KeyError) as e:
-            ap.error(f"--goal-nodes needs a `pignav-demo eval --mode topomap --json` file whose map is cached: {e}")
-        return 0
-    if args.frozen:
-        try:
-            print(json.dumps(frozen_failures(args.frozen), indent=1))
-        except (OSError, ValueError, KeyError) as e:
-            ap.error(f"--frozen needs a `pignav-demo eval --json` file: {e}")
-        return 0
+    # the two checks of an eval file: no model needed
+    for flag, path, fn, needs in (
+        ("--goal-nodes", args.goal_nodes, goal_node_errors, "a `pignav-demo eval --mode topomap --json` file whose map "
+                                                            "is cached"),
+        ("--frozen", args.frozen, frozen_failures, "a `pignav-demo eval --json` file"),
+    ):
+        if path:
+            try:
+                print(json.dumps(fn(path), indent=1))
+            except (OSError, ValueError, KeyError) as e:
+                ap.error(f"{flag} needs {needs}: {e}")
+            return 0
     from pignav_sdk import Policy
 
     policy = Policy.from_pretrained(args.model)

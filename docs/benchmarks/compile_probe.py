@@ -1,24 +1,25 @@
 """Probe: does torch.compile (inductor, freezing) speed up the ViT-B/16 224 px bfloat16 model call?
 
 Times the Policy's packed bf16 eager copy against ``torch.compile`` of either that copy (``packed``, default)
-or of the float32 model under bf16 autocast (``float32``), interleaved, 15 calls each after warm-up, 2 threads,
-random weights (seed 0); prints the compile time, max |difference| per head (normalised units) and the medians.
+or of the float32 model under bf16 autocast (``float32``), interleaved (`pignav_sdk.bench.time_interleaved`,
+about 8 s), 2 threads, random weights and inputs (seed 0); prints the compile time, max |difference| per head
+(normalised units) and the medians.
 
     python docs/benchmarks/compile_probe.py [packed|float32]
 """
 
-import statistics
 import sys
 import time
 
 import torch
 import torch._inductor.config as inductor_config
 
-from pignav_sdk.bench import load_policy
+from pignav_sdk.bench import load_policy, time_interleaved
 
 torch.set_num_threads(2)
 pol, _ = load_policy("base", image_size=224, dtype="bfloat16")
 m = pol._inference_model()
+torch.manual_seed(0)
 obs, goal = torch.randn(1, 3, 224, 224), torch.randn(1, 3, 224, 224)
 
 
@@ -43,13 +44,5 @@ a = compiled()
 print("target", target, "compile s", round(time.time() - t0, 1), flush=True)
 b = eager()
 print("max |compiled - eager|", {k: float((a[k].float() - b[k].float()).abs().max()) for k in a})
-for f in (eager, compiled):
-    for _ in range(3):
-        f()
-ts = {"eager": [], "compiled": []}
-for _ in range(15):
-    for name, f in (("eager", eager), ("compiled", compiled)):
-        t = time.perf_counter()
-        f()
-        ts[name].append(time.perf_counter() - t)
-print("median ms", {k: round(1000 * statistics.median(v), 1) for k, v in ts.items()})
+timings = time_interleaved({"eager": eager, "compiled": compiled}, seconds=8.0, warmup=3)
+print("median ms", {k: round(v["p50_ms"], 1) for k, v in timings.items()})

@@ -1,17 +1,14 @@
 """Probe: the Policy's packed bf16 copy (float32 residual stream and LayerNorm under autocast) vs the same copy with
-the residual stream and LayerNorm in bf16 too ("pure"). ViT-B/16 224 px, random weights (seed 0), 2 threads,
-interleaved, 15 calls each after warm-up; prints max |difference| from float32 per head (normalised units) and
-the medians in ms.
+the residual stream and LayerNorm in bf16 too ("pure"). ViT-B/16 224 px, random weights and inputs (seed 0), 2 threads,
+interleaved (`pignav_sdk.bench.time_interleaved`, about 8 s); prints max |difference| from float32 per head
+(normalised units) and the medians in ms.
 
     python docs/benchmarks/pure_bf16_probe.py
 """
 
-import statistics
-import time
-
 import torch
 
-from pignav_sdk.bench import load_policy
+from pignav_sdk.bench import load_policy, time_interleaved
 from pignav_sdk.precision import bfloat16_copy
 
 torch.set_num_threads(2)
@@ -27,6 +24,7 @@ for n, p in list(pure.named_parameters()):
 for n, b in pure.named_buffers():
     if "heads" not in n and b.is_floating_point():
         b.data = b.data.to(torch.bfloat16)
+torch.manual_seed(0)
 obs, goal = torch.randn(1, 3, 224, 224), torch.randn(1, 3, 224, 224)
 obs_bf, goal_bf = obs.bfloat16(), goal.bfloat16()
 
@@ -49,13 +47,5 @@ def pure_f():
 a, b, c = f32(), eager(), pure_f()
 print("eager vs f32", {k: float((b[k].float() - a[k]).abs().max()) for k in a})
 print("pure vs f32", {k: float((c[k].float() - a[k]).abs().max()) for k in a})
-for f in (eager, pure_f):
-    for _ in range(3):
-        f()
-ts = {"eager": [], "pure": []}
-for _ in range(15):
-    for name, f in (("eager", eager), ("pure", pure_f)):
-        t = time.perf_counter()
-        f()
-        ts[name].append(time.perf_counter() - t)
-print({k: round(1000 * statistics.median(v), 1) for k, v in ts.items()})
+timings = time_interleaved({"eager": eager, "pure": pure_f}, seconds=8.0, warmup=3)
+print("median ms", {k: round(v["p50_ms"], 1) for k, v in timings.items()})

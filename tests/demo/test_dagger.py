@@ -93,7 +93,9 @@ def test_onpolicy_rewind_hands_over_before_the_blocked_move(tmp_path):
     back = generate_onpolicy(DaggerConfig(out=str(tmp_path / "back"), rewind=3, **cfg), progress=False)
     again = generate_onpolicy(DaggerConfig(out=str(tmp_path / "again"), rewind=3, **cfg), progress=False)
     assert back["trajectories"] == again["trajectories"] and back["options"]["rewind"] == 3
-    first = {t.name: t.positions[0] for t in load_trajectories(tmp_path / "at")}
-    moved = [n for n, t in ((t.name, t) for t in load_trajectories(tmp_path / "back"))
-             if n in first and not np.allclose(first[n], t.positions[0])]
-    assert moved  # some hand-overs start from an earlier pose than the blocked move's
+    # the first hand-over of a rollout is reached the same way with and without rewind (later ones diverge anyway)
+    first = {t.name: t.positions[0] for t in load_trajectories(tmp_path / "at")
+             if t.name.split("#")[0].endswith("_h0")}
+    moved = [t.name for t in load_trajectories(tmp_path / "back")
+             if t.name in first and not np.allclose(first[t.name], t.positions[0])]
+    assert moved  # some first hand-overs start from an earlier pose than the blocked move's
