@@ -42,6 +42,7 @@ DT = 0.5  # s: one benchmark step of 0.25 m at 0.5 m/s
 SCAN_HEIGHTS = (0.15, 0.6)  # m above the floor: below furniture tops and table legs' crossbars, and above
 SCAN_BEAMS = 360
 SCAN_RANGE = 4.0  # m
+STEER_ANGLE = math.radians(45)  # the guard's steering range at a stop (the only value tried)
 
 
 def sim_guard_config() -> GuardConfig:
@@ -54,11 +55,15 @@ def sim_guard_config() -> GuardConfig:
     and a recovery backs up 0.3 m in about 3 steps and rotates 90 degrees in about 3 steps. A stop the policy
     does not turn out of turns 0.4 rad (0.8 rad/s for one step) toward the more open side: a robot pressed
     against a wall beside it does not see that wall in its 90 degree camera and would repeat the same blocked
-    command until the recovery (see docs/navigation.md for what this changed).
+    command until the recovery (see docs/navigation.md for what this changed). Before stopping at all, the guard
+    looks for a clear heading within 45 degrees of the command's (steps of 15) and, if there is one, takes a half
+    step along it (mode ``steer``): a robot a little off the middle of a doorway goes through instead of stopping
+    at the jamb.
     """
     r = ROBOT_RADIUS
     return GuardConfig(front=r, rear=r, half_width=r, side_margin=0.1, stop_margin=0.3, slowdown_margin=0.45,
-                       slowdown_ratio=0.5, min_points=3, stop_turn_speed=0.8, stuck_time=5.0, min_progress=0.2,
+                       slowdown_ratio=0.5, min_points=3, stop_turn_speed=0.8, steer_angle=STEER_ANGLE,
+                       stuck_time=5.0, min_progress=0.2,
                        backup_distance=0.3, backup_speed=0.25, rotate_speed=1.0, max_recoveries=3)
 
 
@@ -118,7 +123,10 @@ class GuardedMotion:
         out = self.guard.filter(cmd, scan=scan, pose=world.pose, now=now)
         state = self.guard.state
         scale = state.linear_scale
-        if scale is not None and state.mode in ("drive", "slow") and scale > 0:
+        if state.mode == "steer":  # a short step along the clear heading, facing it
+            d, turned = step_m * scale, heading + state.steer
+            move = Move(0.0, (d * math.cos(turned), d * math.sin(turned), turned))
+        elif scale is not None and state.mode in ("drive", "slow") and scale > 0:
             move = Move(step_m * scale)
         else:  # a stop (turn in place), a recovery command for one dt, or nothing after giving up
             d = out.linear * self.dt
@@ -306,7 +314,7 @@ def map_policy(policy: Any, world: World, planner: Planner | None = None, name: 
 def navigator_config() -> NavigatorConfig:
     """The navigator's settings in the simulator: the SDK defaults, and a direct approach toward the goal image
     once it is predicted within 2.5 m (a goal localised to the wrong node is still reached from nearby)."""
-    return NavigatorConfig(direct_distance=2.5)
+    return NavigatorConfig(direct_distance=2.5, direct_map_distance=4.0)
 
 
 def build_navstack(policy: Any, world: World, *, mode: str = "direct", guard: bool | None = None,

@@ -103,6 +103,12 @@ class GuardConfig:
         stop_turn_speed: at a stop, when the policy turns slower than this (rad/s), turn at this rate toward
             the side with fewer / farther obstacle points instead (0, the default: keep the policy's turn, as
             Nav2's collision monitor does).
+        steer_angle: at a stop, look for the heading nearest the command's, at most this far off (radians,
+            in steps of `steer_step`), whose stop zone is clear, and drive slowly toward it (mode
+            ``"steer"``: speed x `slowdown_ratio`, turning by the offset over `steer_time` seconds) instead of
+            stopping: a robot a little off the middle of a doorway goes through it rather than stopping at
+            the jamb (0, the default: never steer, as Nav2's collision monitor does).
+        steer_step, steer_time: see `steer_angle` (radians; seconds).
         stop_polygon, slowdown_polygon: custom zones for forward motion, ``((x, y), ...)`` in the robot frame
             (at least 3 vertices); mirrored (x -> -x) for reverse motion. They replace the rectangles.
     Depth camera (depth = metres along the optical axis, the usual depth-camera convention):
@@ -131,6 +137,9 @@ class GuardConfig:
     slowdown_ratio: float = 0.3
     min_points: int = 3
     stop_turn_speed: float = 0.0
+    steer_angle: float = 0.0
+    steer_step: float = math.pi / 12
+    steer_time: float = 0.5
     stop_polygon: tuple[tuple[float, float], ...] | None = None
     slowdown_polygon: tuple[tuple[float, float], ...] | None = None
     hfov: float = math.pi / 2
@@ -165,6 +174,8 @@ class GuardConfig:
             "backup_speed",
             "rotate_speed",
             "rotate_angle",
+            "steer_step",
+            "steer_time",
         )
         non_negative = (
             "side_margin",
@@ -173,6 +184,7 @@ class GuardConfig:
             "min_command_angular",
             "backup_distance",
             "stop_turn_speed",
+            "steer_angle",
         )
         for name in positive:
             if not (_number(getattr(self, name)) and getattr(self, name) > 0):
@@ -197,6 +209,8 @@ class GuardConfig:
             )
         if not self.depth_max > self.depth_min:
             raise ConfigError(f"depth_max ({self.depth_max}) must be > depth_min ({self.depth_min})")
+        if self.steer_angle >= math.pi / 2:
+            raise ConfigError(f"steer_angle must be < pi/2 radians (90 degrees), got {self.steer_angle!r}")
         if not (_number(self.hfov) and 0 < self.hfov < math.pi):
             raise ConfigError(f"hfov must be in (0, pi) radians, got {self.hfov!r} (90 degrees = math.pi / 2)")
         for name in ("min_points", "depth_stride", "max_recoveries"):
@@ -280,7 +294,8 @@ class GuardState:
     """What the guard did at its last `filter` call.
 
     Attributes:
-        mode: ``"drive"`` (passed through), ``"slow"``, ``"stop"`` (linear speed zeroed), ``"backup"`` /
+        mode: ``"drive"`` (passed through), ``"slow"``, ``"stop"`` (linear speed zeroed), ``"steer"`` (slowed
+            and turned toward a clear heading, see `GuardConfig.steer_angle`), ``"backup"`` /
             ``"rotate"`` (recovery running), ``"failed"`` (gave up; zero commands until `Guard.reset`).
         reason: one sentence saying why.
         command_in, command_out: the policy's command and the one sent on.
@@ -289,6 +304,8 @@ class GuardState:
         points_in_stop, points_in_slowdown: obstacle points in each zone.
         recoveries: recoveries started since the last progress.
         stuck: a recovery started at this call.
+        steer: in mode ``"steer"``, the clear heading's offset from the command's direction of travel
+            (radians, counter-clockwise positive); else None.
     """
 
     mode: str
@@ -300,12 +317,14 @@ class GuardState:
     points_in_slowdown: int = 0
     recoveries: int = 0
     stuck: bool = False
+    steer: float | None = None
 
     @property
     def linear_scale(self) -> float | None:
-        """command_out.linear / command_in.linear outside recoveries (1 drive, `slowdown_ratio` slow, 0 stop);
-        None during a recovery or after giving up. For loops that move by a step length instead of a velocity."""
-        if self.mode not in ("drive", "slow", "stop"):
+        """command_out.linear / command_in.linear outside recoveries (1 drive, `slowdown_ratio` slow and steer,
+        0 stop); None during a recovery or after giving up. For loops that move by a step length instead of a
+        velocity (in mode ``"steer"`` such a loop also turns its step by `steer`)."""
+        if self.mode not in ("drive", "slow", "stop", "steer"):
             return None
         if self.command_in.linear == 0:
             return 1.0
@@ -436,6 +455,14 @@ class Guard:
         if command.linear == 0:
             return self._done("drive", "turning in place is not blocked", command, command, points)
         if n_stop >= cfg.min_points:
+            offset = self._clear_heading(points, direction)
+            if offset is not None:
+                out = VelocityCommand(command.linear * cfg.slowdown_ratio, offset / cfg.steer_time, command.stamp)
+                reason = (
+                    f"{n_stop} obstacle points in the stop zone; the heading {math.degrees(offset):+.0f} deg off is "
+                    f"clear: steering there at speed x {cfg.slowdown_ratio}"
+                )
+                return self._done("steer", reason, command, out, points, direction=direction, steer=offset)
             angular, turn = command.angular, ""
             if abs(angular) < cfg.stop_turn_speed:
                 open_side = self._open_side(points)
@@ -451,6 +478,25 @@ class Guard:
             reason = f"{n_slow} obstacle points in the slow-down zone: speed x {cfg.slowdown_ratio}"
             return self._done("slow", reason, command, out, points)
         return self._done("drive", "zones clear", command, command, points)
+
+    def _clear_heading(self, points: np.ndarray, direction: int) -> float | None:
+        """The smallest heading offset (within `steer_angle`, multiples of `steer_step`) whose stop zone holds
+        fewer than `min_points` points; of two equal ones, the more open side's. None if none is clear."""
+        cfg = self.config
+        k_max = int(cfg.steer_angle / cfg.steer_step + 1e-9)
+        if k_max < 1:
+            return None
+        stop, _ = cfg.zones(direction)
+        first = self._open_side(points) or 1.0
+        for k in range(1, k_max + 1):
+            for sign in (first, -first):
+                offset = sign * k * cfg.steer_step
+                c, s = math.cos(offset), math.sin(offset)
+                # The zone turned by `offset` = the points turned by -offset in the unturned zone.
+                turned = points @ np.array([[c, -s], [s, c]])
+                if int(_in_polygon(turned, stop).sum()) < cfg.min_points:
+                    return offset
+        return None
 
     def _zone_counts(self, points: np.ndarray, direction: int) -> tuple[int, int]:
         stop, slow = self.config.zones(direction)
@@ -577,6 +623,7 @@ class Guard:
         *,
         stuck: bool = False,
         direction: int | None = None,
+        steer: float | None = None,
     ) -> VelocityCommand:
         if direction is None:
             direction = -1 if cmd_out.linear < 0 else 1
@@ -593,5 +640,6 @@ class Guard:
             n_slow,
             self.recoveries,
             stuck,
+            steer,
         )
         return cmd_out

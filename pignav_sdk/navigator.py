@@ -56,6 +56,12 @@ class NavigatorConfig:
         direct_distance: when the goal image itself is predicted closer than this, drive toward it directly
             instead of through the plan's nodes (``0``, the default: only at the end of the plan). A goal
             localised to the wrong node is then still reached once the robot sees it near.
+        direct_map_distance: ... but only while the map distance from the current node to the goal node is
+            at most this (``None``: no such check). A model trained on goals a few metres ahead has never
+            seen a far goal and may predict one near; the map says whether that can be true.
+        symmetric: score each pair of images in both directions (observation -> node and node ->
+            observation, one more batched call) and use the mean, for localising the robot and the goal.
+            A look-alike rarely fools the model both ways (the loop-closure check uses the same idea).
         batch_size: images per `step_batch` call.
     """
 
@@ -69,6 +75,8 @@ class NavigatorConfig:
     arrival_graph_distance: float = 2.0
     goal_max_distance: float | None = None
     direct_distance: float = 0.0
+    direct_map_distance: float | None = None
+    symmetric: bool = True
     batch_size: int = 64
 
     def __post_init__(self) -> None:
@@ -83,6 +91,12 @@ class NavigatorConfig:
             value = getattr(self, name)
             if not (_positive(value) or value == 0):
                 raise ConfigError(f"{name} must be a number >= 0 metres, got {value!r}")
+        if self.direct_map_distance is not None and not _positive(self.direct_map_distance):
+            raise ConfigError(
+                f"direct_map_distance must be None or a number > 0 metres, got {self.direct_map_distance!r}"
+            )
+        if not isinstance(self.symmetric, bool):
+            raise ConfigError(f"symmetric must be True or False, got {self.symmetric!r}")
         if self.goal_max_distance is not None and not _positive(self.goal_max_distance):
             raise ConfigError(f"goal_max_distance must be None or a number > 0 metres, got {self.goal_max_distance!r}")
 
@@ -108,12 +122,14 @@ class PlanState:
         reached: the robot is at the goal (predicted distance to the goal image < ``arrival_distance``
             and the current node within ``arrival_graph_distance`` of the goal node).
         localisation: ``"window"`` (nodes near the last one) or ``"global"`` (the whole map).
-        scores: predicted distance from the observation to each node scored this step.
+        scores: predicted distance from the observation to each node scored this step (the mean of both
+            directions with ``NavigatorConfig.symmetric``).
         current_distance: predicted distance to `current_node`.
         best_node, best_distance: the best-scoring node this step (may differ from `current_node`
             because of the hysteresis).
         switched: `current_node` changed this step.
-        goal_distance: predicted distance from the observation to the goal image.
+        goal_distance: predicted distance from the observation to the goal image (both directions' mean
+            with ``symmetric``).
         replanned: a new path was computed this step; `replan_reason` says why.
     """
 
@@ -222,17 +238,16 @@ class TopoNavigator:
     def set_goal(self, goal_image: Any, *, color_order: str = "rgb") -> int:
         """Localise the goal image in the map and plan to it; returns the goal node.
 
-        Every node is scored against the goal in batches (node image as observation, goal as goal). The
-        robot is localised, and the path computed, at the next `step`.
+        Every node is scored against the goal in batches (node image as observation, goal as goal; with
+        ``symmetric``, also the other way round, and the two distances averaged). The robot is localised,
+        and the path computed, at the next `step`.
         """
         goal = _single(goal_image, "goal_image", color_order)
         goal_input = self._prepare(goal)
-        n = len(self.topomap.images)
-        scores = np.empty(n)
-        bs = self.config.batch_size
-        for s in range(0, n, bs):
-            chunk = self._nodes_input(range(s, min(s + bs, n)))
-            scores[s : s + len(chunk)] = self._distances(self.policy.step_batch(chunk, goal_input), len(chunk))
+        nodes = self._nodes_input(range(len(self.topomap.images)))
+        scores = self._score_from(nodes, goal_input)
+        if self.config.symmetric:
+            scores = (scores + self._score(goal_input, nodes).distances) / 2
         best = int(np.argmin(scores))
         limit = self.config.goal_max_distance
         if limit is not None and scores[best] > limit:
@@ -306,8 +321,9 @@ class TopoNavigator:
                 ahead = self._plan_ahead(self.plan[self.plan.index(previous) :])
                 candidates += [n for n in ahead if n not in candidates]
         scored = self._score(obs, self._nodes_input(candidates, with_goal=True))
-        goal_distance = float(scored.distances[-1])
-        scores = {n: float(d) for n, d in zip(candidates, scored.distances[:-1], strict=True)}
+        distances = self._symmetric(obs, scored.distances, candidates, with_goal=True)
+        goal_distance = float(distances[-1])
+        scores = {n: float(d) for n, d in zip(candidates, distances[:-1], strict=True)}
         best = min(scores, key=scores.get)
         lost_reason = None
         if mode == "window" and scores[best] > cfg.lost_distance:
@@ -318,7 +334,8 @@ class TopoNavigator:
             rest = [n for n in range(len(images)) if n not in scores]
             if rest:
                 more = self._score(obs, self._nodes_input(rest))
-                scores.update({n: float(d) for n, d in zip(rest, more.distances, strict=True)})
+                more_distances = self._symmetric(obs, more.distances, rest)
+                scores.update({n: float(d) for n, d in zip(rest, more_distances, strict=True)})
                 scored.extend(rest, more)
             best, mode = min(scores, key=scores.get), "global"
         if mode == "global" or scores[best] < scores[previous] - cfg.hysteresis:
@@ -350,14 +367,17 @@ class TopoNavigator:
             j -= 1
         while j < len(path) - 1 and scores.get(path[j], math.inf) < cfg.advance_distance:
             j += 1
-        if j == len(path) - 1 or goal_distance < cfg.direct_distance:
+        path_length = float(self._to_goal[current]) if math.isfinite(self._to_goal[current]) else math.inf
+        direct = goal_distance < cfg.direct_distance and (
+            cfg.direct_map_distance is None or path_length <= cfg.direct_map_distance
+        )
+        if j == len(path) - 1 or direct:
             subgoal, target_key = None, "goal"
             out = scored.output(len(candidates))
         else:
             subgoal, target_key = path[j], "node"
             out = scored.output_for(candidates, path[j]) or self.policy.step_batch(obs, self._nodes_input([path[j]]))[0]
         target_distance = float(out.distance)
-        path_length = float(self._to_goal[current]) if math.isfinite(self._to_goal[current]) else math.inf
         if subgoal is None:
             remaining = target_distance
         else:
@@ -420,6 +440,21 @@ class TopoNavigator:
             return take(cache[2], nodes) + ([self.goal_image] if with_goal else [])
         parts = [take(cache[2], nodes)] if nodes else []
         return PreparedImages.concat(parts + [self._goal_input]) if with_goal else PreparedImages.concat(parts)
+
+    def _score_from(self, observations: Any, goal: Any) -> np.ndarray:
+        """Predicted distances from each of `observations` (a batch) to the one `goal`, in batches."""
+        bs = self.config.batch_size
+        parts = [
+            self._distances(self.policy.step_batch(observations[s : s + bs], goal), len(observations[s : s + bs]))
+            for s in range(0, len(observations), bs)
+        ]
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def _symmetric(self, obs: Any, forward: np.ndarray, nodes: list[int], *, with_goal: bool = False) -> np.ndarray:
+        """`forward` (observation -> images), averaged with images -> observation when ``symmetric``."""
+        if not self.config.symmetric:
+            return forward
+        return (forward + self._score_from(self._nodes_input(nodes, with_goal=with_goal), obs)) / 2
 
     def _score(self, obs: Any, goals: Any) -> _Scored:
         scored = _Scored(self.config.batch_size)

@@ -158,7 +158,11 @@ def test_guard_stops_a_straight_ahead_policy_before_a_wall(world, planner):
     direct = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=16).run(ep)
     assert direct.collisions > 0
 
-    motion = GuardedMotion()
+    from dataclasses import replace
+
+    from pignav_demo.navstack import sim_guard_config
+
+    motion = GuardedMotion(replace(sim_guard_config(), steer_angle=0.0))  # stops only (steering: see below)
     runner = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=14, motion=motion)
     res = runner.run(ep)
     assert res.collisions == 0
@@ -227,3 +231,31 @@ def test_oracle_through_the_map_reaches_the_goal(world, tour, planner, tmp_path)
                    mode="topomap", map_dir=str(tmp_path))
     assert res["config"]["mode"] == "topomap" and "oracle" in res["config"]
     assert res["levels"]["easy"]["sr"] == 1.0 and res["levels"]["easy"]["collisions"] == 0
+
+
+def test_guard_steers_an_off_centre_robot_through_a_door(world, planner):
+    from dataclasses import replace
+
+    from pignav_demo.navstack import sim_guard_config
+
+    door = world.scene.description.doors[0]  # in the corridor's north wall; 1.36 m wide
+    start = (door.rect[0] + 0.42, door.rect[1] - 0.6, math.pi / 2)  # facing it, 0.26 m left of its middle
+    goal = (start[0], start[1] + 2.0, math.pi / 2)
+    ep = Episode(0, "easy", 0, start, goal, 2.0, np.array([start[:2], goal[:2]]))
+
+    def run(config):
+        motion = GuardedMotion(config)
+        runner = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=12, motion=motion)
+        runner.reset(ep)
+        modes = []
+        while not runner.done:
+            runner.step()
+            modes.append(motion.last.mode)
+        return modes, runner.collisions, world.pose
+
+    stop_only = replace(sim_guard_config(), steer_angle=0.0, stop_turn_speed=0.0)
+    modes, collisions, pose = run(stop_only)
+    assert modes[0] == "stop" and "steer" not in modes and pose[1] < door.rect[1]  # the jamb stops it
+    modes, collisions, pose = run(sim_guard_config())
+    assert modes[0] == "steer" and collisions == 0
+    assert pose[1] > door.rect[3] + 0.5 and pose[0] > start[0]  # through, having steered toward the middle

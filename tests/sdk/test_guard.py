@@ -175,6 +175,38 @@ def test_a_stop_turns_toward_the_open_side_when_asked_to():
         GuardConfig(stop_turn_speed=-1.0)
 
 
+def box_scan(x, y0, y1, n=720):
+    """A scan of one straight edge x = `x` (robot frame) spanning y in [y0, y1]; nothing else in range."""
+    ys = np.linspace(y0, y1, 40)
+    angles = np.arctan2(ys, np.full_like(ys, x))
+    return RangeScan(angles=angles, ranges=np.hypot(x, ys))
+
+
+def test_a_stop_steers_to_the_nearest_clear_heading_when_asked_to():
+    # An obstacle edge ahead and to the right (a door jamb): straight on is blocked, 30 deg left is clear.
+    zone = dict(front=0.37, half_width=0.37, side_margin=0.1, stop_margin=0.3, slowdown_ratio=0.5)
+    scan = box_scan(0.6, -0.47, -0.3)
+    plain = Guard(GuardConfig(**zone))
+    assert plain.filter(cmd(0.5), scan=scan, now=0.0).linear == 0.0 and plain.state.mode == "stop"
+    assert plain.state.steer is None
+    steering = Guard(GuardConfig(**zone, steer_angle=math.radians(45), steer_time=0.5))
+    out = steering.filter(cmd(0.5), scan=scan, now=0.0)
+    assert steering.state.mode == "steer" and "+30 deg" in steering.state.reason
+    assert steering.state.steer == pytest.approx(math.radians(30))  # 15 deg is still blocked: the nearest clear
+    assert out.linear == pytest.approx(0.25) and out.angular == pytest.approx(math.radians(30) / 0.5)
+    assert steering.state.linear_scale == pytest.approx(0.5)
+    # The same edge on the left: steer right.
+    steering.filter(cmd(0.5), scan=box_scan(0.6, 0.3, 0.47), now=0.1)
+    assert steering.state.steer == pytest.approx(-math.radians(30))
+    # A wall across the whole way ahead: no heading within 45 deg is clear, so it stops.
+    out = steering.filter(cmd(0.5), scan=box_scan(0.5, -2.0, 2.0), now=0.2)
+    assert steering.state.mode == "stop" and out.linear == 0.0 and steering.state.steer is None
+    with pytest.raises(ConfigError, match="steer_angle"):
+        GuardConfig(steer_angle=math.pi / 2)
+    with pytest.raises(ConfigError, match="steer_step"):
+        GuardConfig(steer_step=0.0)
+
+
 def test_recovery_from_a_progress_signal_runs_on_time():
     cfg = GuardConfig()
     log = simulate_stuck(Guard(cfg), use_pose=False, seconds=12.0)

@@ -253,3 +253,50 @@ def test_direct_distance_drives_to_a_goal_predicted_near(corridor):
     assert far.step(obs).state.target == "node"  # 2 m is beyond 1.5 m: still through the nodes
     with pytest.raises(Exception, match="direct_distance"):
         NavigatorConfig(direct_distance=-1.0)
+
+
+class Fooled(FakePolicy):
+    """FakePolicy, except that the pairs (observation place, goal place) in `near` are predicted 0.05 m apart
+    (one direction only: a look-alike, or a far goal a short-goal model calls near)."""
+
+    def __init__(self, world, near, **kw):
+        super().__init__(world, noise=0.0, **kw)
+        self.near = set(near)
+
+    def step_batch(self, obs, goal):
+        out = super().step_batch(obs, goal)
+        io, ig = np.broadcast_arrays(self.ids(obs), self.ids(goal))
+        hit = np.array([(a, b) in self.near for a, b in zip(io, ig, strict=True)])
+        distance = np.where(hit, 0.05, out.distance).astype(np.float32)
+        return StepOutput(out.waypoints, out.relative_pose, distance, out.global_path, 0.25, 0.0)
+
+
+def test_symmetric_scores_see_through_a_one_way_look_alike(corridor):
+    world, topomap = corridor
+    goal = world.image((9.25, 0.0, 0.0))  # between nodes 18 and 19; node 2 "looks like" it seen one way
+    goal_id, node2 = len(world.places) - 1, 2
+    fooled = {(node2, goal_id)}
+    one_way = TopoNavigator(Fooled(world, fooled), topomap, NavigatorConfig(symmetric=False))
+    assert one_way.set_goal(goal) == 2  # fooled
+    both = TopoNavigator(Fooled(world, fooled), topomap)
+    assert both.set_goal(goal) in (18, 19) and both.config.symmetric  # the default scores both directions
+    assert both.goal_scores[2] == pytest.approx((0.05 + 8.25) / 2, abs=0.01)  # the mean of the two directions
+    with pytest.raises(Exception, match="symmetric"):
+        NavigatorConfig(symmetric=1)
+
+
+def test_direct_map_distance_ignores_a_far_goal_predicted_near(corridor):
+    world, topomap = corridor
+    goal, obs = world.image((9.5, 0.0, 0.0)), world.image((1.0, 0.0, 0.0))  # 8.5 m apart along the corridor
+    lie = {(len(world.places) - 1, len(world.places) - 2), (len(world.places) - 2, len(world.places) - 1)}
+    trusting = TopoNavigator(Fooled(world, lie), topomap, NavigatorConfig(direct_distance=2.5))
+    trusting.set_goal(goal)
+    assert trusting.step(obs).state.target == "goal"  # believes the 0.05 m and drives at the goal image
+    gated = TopoNavigator(Fooled(world, lie), topomap, NavigatorConfig(direct_distance=2.5, direct_map_distance=3.0))
+    gated.set_goal(goal)
+    state = gated.step(obs).state
+    assert state.target == "node" and state.path_length > 3.0  # the map says 8 m: through the nodes
+    near = world.image((8.0, 0.0, 0.0))
+    assert gated.step(near).state.target == "goal"  # truly near: 1.5 m on the map, goal predicted 1.5 m
+    with pytest.raises(Exception, match="direct_map_distance"):
+        NavigatorConfig(direct_map_distance=0.0)
