@@ -26,6 +26,14 @@ episodes whose robot ended *frozen*: the same pose for the last 40 steps.
 ``--goal-nodes EVAL_JSON`` (no model needed) takes a ``--mode topomap`` eval file and its cached map and reports how
 far the node the navigator localised each goal image to lies from the true goal, and the success rate of the
 episodes whose goal node is within / beyond 1.5 m of it.
+
+``--map-scores N`` (open loop, with the scene's cached or newly built map) asks how well the distance head
+localises, one direction against both: for the first N episodes of ``--level`` it localises each goal image in
+the map (the node `set_goal` would pick, scoring node -> goal only, and the mean of both directions) and, at 4
+states along each episode's shortest path (facing along it), the robot (the best node, observation -> node,
+node -> observation, and the mean). Reported: median error and share beyond 1.5 m of each, beside the nearest
+node facing within 45 degrees (the best a view can do), and how often a goal more than 4 m away by the path is
+predicted within 2.5 m (what ``NavigatorConfig.direct_map_distance`` guards against).
 """
 
 from __future__ import annotations
@@ -207,6 +215,85 @@ def goal_node_errors(eval_json: str, near: float = 1.5) -> dict:
     return out
 
 
+def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, seed: int = 0,
+               image_size: int = 96, states_per_episode: int = 4, near: float = 1.5,
+               map_dir: str | None = None) -> dict:
+    """Goal and robot localisation errors of the distance head in the scene's map (see the module docstring)."""
+    from pignav_sdk.topomap import model_inputs
+
+    from .benchmark import sample_episodes
+    from .expert import Planner
+    from .explore import load_or_build_map
+    from .robot import World
+
+    world = World(scene, image_size=image_size)
+    try:
+        planner = Planner(world.grid)
+        topomap, _, _ = load_or_build_map(world, policy, map_dir=map_dir, planner=planner)
+        poses = np.asarray(topomap.poses, np.float64)
+        nodes = model_inputs(policy, topomap.images)
+
+        def both_ways(image) -> tuple[np.ndarray, np.ndarray]:  # (image -> nodes, nodes -> image) distances
+            one = policy.prepare(image)
+            fwd = [np.asarray(policy.step_batch(one, nodes[s : s + 64]).distance) for s in range(0, len(nodes), 64)]
+            bwd = [np.asarray(policy.step_batch(nodes[s : s + 64], one).distance) for s in range(0, len(nodes), 64)]
+            return np.concatenate(fwd), np.concatenate(bwd)
+
+        def err(scores: np.ndarray, pose: np.ndarray) -> float:
+            return float(np.hypot(*(poses[int(np.argmin(scores)), :2] - pose[:2])))
+
+        def bound(pose: np.ndarray) -> float:  # the nearest node facing within 45 degrees
+            facing = np.abs((poses[:, 2] - pose[2] + np.pi) % (2 * np.pi) - np.pi) < np.pi / 4
+            d = np.hypot(*(poses[:, :2] - pose[:2]).T)
+            return float(d[facing].min()) if facing.any() else float("inf")
+
+        goal_rows, robot_rows, far = [], [], []
+        for ep in sample_episodes(planner, scene, level, episodes, seed):
+            goal = np.asarray(ep.goal, np.float64)
+            g_img = world.render_goal(ep.goal)
+            to_goal, from_goal = both_ways(g_img)  # goal -> nodes, nodes -> goal
+            goal_rows.append((err(from_goal, goal), err((to_goal + from_goal) / 2, goal), bound(goal)))
+            g_one = policy.prepare(g_img)
+            path = np.asarray(ep.shortest_path, np.float64)
+            seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+            along = np.concatenate([[0.0], np.cumsum(seg)])
+            for f in (np.arange(states_per_episode) + 0.5) / states_per_episode:
+                at = f * along[-1]
+                k = min(int(np.searchsorted(along, at, side="right")) - 1, len(seg) - 1)
+                xy = path[k] + (path[k + 1] - path[k]) * ((at - along[k]) / max(seg[k], 1e-9))
+                pose = np.array([*xy, np.arctan2(*(path[k + 1] - path[k])[::-1])])
+                img = world.render(tuple(pose))
+                fwd, bwd = both_ways(img)
+                robot_rows.append((err(fwd, pose), err(bwd, pose), err((fwd + bwd) / 2, pose), bound(pose)))
+                o = policy.prepare(img)
+                pred = float(policy.step_batch(o, g_one).distance[0])
+                back = float(policy.step_batch(g_one, o).distance[0])
+                far.append((along[-1] - at, pred, (pred + back) / 2))
+    finally:
+        world.close()
+
+    def stats(values) -> dict:
+        v = np.asarray(values, np.float64)
+        return {"median_m": round(float(np.median(v)), 3), f"beyond_{near}m": round(float(np.mean(v > near)), 3)}
+
+    g, r, f = np.asarray(goal_rows), np.asarray(robot_rows), np.asarray(far)
+    is_far = f[:, 0] > 4.0
+    return {
+        "scene": scene, "level": level, "episodes": len(g), "map_nodes": len(poses),
+        "goal": {"node_to_goal": stats(g[:, 0]), "both_directions_mean": stats(g[:, 1]),
+                 "nearest_node_facing_45deg": stats(g[:, 2])},
+        "robot": {"states": len(r), "obs_to_node": stats(r[:, 0]), "node_to_obs": stats(r[:, 1]),
+                  "both_directions_mean": stats(r[:, 2]), "nearest_node_facing_45deg": stats(r[:, 3])},
+        "far_goal_predicted_near": {
+            "states_goal_beyond_4m": int(is_far.sum()),
+            "share_predicted_within_2.5m_obs_to_goal": round(float(np.mean(f[is_far, 1] < 2.5)), 3)
+            if is_far.any() else None,
+            "share_predicted_within_2.5m_both_directions": round(float(np.mean(f[is_far, 2] < 2.5)), 3)
+            if is_far.any() else None,
+        },
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default="pignav-sim-apt0", help="bundled checkpoint name or directory")
@@ -228,6 +315,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--goal-nodes", default=None, metavar="EVAL_JSON",
                     help="only report, for a `--mode topomap` eval file (its map still cached), how far the goal "
                          "node lies from each true goal, and exit")
+    ap.add_argument("--map-scores", type=int, default=0, metavar="N",
+                    help="only measure goal and robot localisation in the scene's map, one direction against both, "
+                         "over the first N episodes of --level (default 0: skip), and exit")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
     # the two checks of an eval file: no model needed
@@ -245,14 +335,17 @@ def main(argv: list[str] | None = None) -> int:
     from pignav_sdk import Policy
 
     policy = Policy.from_pretrained(args.model)
-    res = goal_sensitivity(policy, args.scene, args.n, args.seed)
-    if args.pinned > 0:
-        res["pinned"] = pinned_states(policy, args.scene, args.level, args.pinned, args.seed)
-    if args.pairs > 0:
-        lo, hi = args.goal_range
-        if not 0 <= lo < hi:
-            ap.error(f"--goal-range needs 0 <= LO < HI, got {lo} {hi}")
-        res["steering"] = steering_agreement(policy, args.scene, args.pairs, args.seed, lo=lo, hi=hi)
+    if args.map_scores > 0:  # on its own: the map checks
+        res = map_scores(policy, args.scene, args.level, args.map_scores, args.seed)
+    else:
+        res = goal_sensitivity(policy, args.scene, args.n, args.seed)
+        if args.pinned > 0:
+            res["pinned"] = pinned_states(policy, args.scene, args.level, args.pinned, args.seed)
+        if args.pairs > 0:
+            lo, hi = args.goal_range
+            if not 0 <= lo < hi:
+                ap.error(f"--goal-range needs 0 <= LO < HI, got {lo} {hi}")
+            res["steering"] = steering_agreement(policy, args.scene, args.pairs, args.seed, lo=lo, hi=hi)
     text = json.dumps(res, indent=1)
     print(text)
     if args.json:

@@ -68,13 +68,17 @@ def sim_guard_config() -> GuardConfig:
 
 
 def sim_scan(world: World) -> tuple[np.ndarray, np.ndarray, float]:
-    """(angles rad, ranges m, range_max m) of the simulated lidar at the robot's pose, robot frame, both heights."""
+    """(angles rad, ranges m, range_max m) of the simulated lidar at the robot's pose, robot frame: both heights,
+    and a third ring cast in the occupancy grid. The motion rule collides with the grid, whose footprint of a
+    prop (a square around it) reaches further than its mesh: without that ring the guard let the robot drive
+    into the invisible corners of such squares (scene 0, 3 episodes of 50 hard ones with the map)."""
     angles, ranges = [], []
     for h in SCAN_HEIGHTS:
         a, r = world.range_scan(n_beams=SCAN_BEAMS, max_range_m=SCAN_RANGE, height_m=h)
         angles.append(a)
         ranges.append(r)
-    return np.concatenate(angles), np.concatenate(ranges), SCAN_RANGE
+    a, r = world.grid_scan(n_beams=SCAN_BEAMS, max_range_m=SCAN_RANGE)
+    return np.concatenate(angles + [a]), np.concatenate(ranges + [r]), SCAN_RANGE
 
 
 @dataclass(frozen=True)
@@ -332,7 +336,8 @@ def build_navstack(policy: Any, world: World, *, mode: str = "direct", guard: bo
     info: dict = {"mode": mode, "guard": use_guard}
     if use_guard:
         info["guard_config"] = {k: v for k, v in vars(sim_guard_config()).items() if not k.endswith("polygon")}
-        info["guard_sensor"] = f"planar lidar, {SCAN_BEAMS} beams at heights {list(SCAN_HEIGHTS)} m, {SCAN_RANGE} m"
+        info["guard_sensor"] = (f"planar lidar, {SCAN_BEAMS} beams at heights {list(SCAN_HEIGHTS)} m and in the "
+                                f"occupancy grid, {SCAN_RANGE} m")
     wrapped = policy
     if mode == "topomap":
         from .explore import load_or_build_map

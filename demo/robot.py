@@ -394,6 +394,32 @@ class World:
                     ranges[i + j] = r0 + h[2] * (max_range_m - r0)
         return angles.astype(np.float32), ranges
 
+    def grid_scan(self, pose=None, *, n_beams: int = 360, max_range_m: float = 4.0) -> tuple[np.ndarray, np.ndarray]:
+        """Planar range scan of the occupancy grid (what `move_to` collides with), centred on the robot.
+
+        The grid holds each obstacle's collision footprint, which for props (a conservative square around the
+        mesh) reaches further than the mesh `range_scan` sees. Beams are marched every half cell; a beam's
+        range is the distance to its first occupied sample.
+
+        Returns:
+            angles: (n_beams,) radians in the robot frame (0 = forward, CCW positive), from -pi.
+            ranges: (n_beams,) float32 metres (``max_range_m`` if nothing is hit).
+        """
+        self._check_open()
+        x, y, yaw = self._pose if pose is None else _as_pose(pose)
+        grid = self.grid
+        angles = -math.pi + np.arange(n_beams) * (2 * math.pi / n_beams)
+        r = np.arange(0.0, max_range_m, grid.resolution / 2)
+        px = x + np.cos(angles + yaw)[:, None] * r[None]
+        py = y + np.sin(angles + yaw)[:, None] * r[None]
+        row, col = grid.world_to_cell(px, py)
+        inside = (row >= 0) & (row < grid.shape[0]) & (col >= 0) & (col < grid.shape[1])
+        hit = np.ones_like(inside)  # outside the grid counts as occupied
+        hit[inside] = grid.occupied[row[inside], col[inside]]
+        first = np.where(hit.any(1), hit.argmax(1), len(r))
+        ranges = np.where(first < len(r), r[np.minimum(first, len(r) - 1)], max_range_m)
+        return angles.astype(np.float32), ranges.astype(np.float32)
+
     def render_external(self, eye, target, *, size: int = 480, fov_deg: float = 60.0,
                         hide_ceiling: bool = True, up=(0, 0, 1)) -> np.ndarray:
         """RGB (size, size, 3) image from an arbitrary viewpoint (world-frame ``eye`` and ``target`` xyz,

@@ -1,3 +1,4 @@
+import pytest
 from pignav_demo.diagnose import goal_sensitivity
 
 from pignav_sdk import PigNavConfig, Policy
@@ -106,3 +107,21 @@ def test_goal_node_errors_measure_goal_localisation(tmp_path):
     (tmp_path / "direct.json").write_text(json.dumps({"config": {}, "episodes": []}))
     with pytest.raises(SystemExit):  # a direct-mode eval has no map: a clear error, no traceback
         main(["--goal-nodes", str(tmp_path / "direct.json")])
+
+
+@pytest.mark.slow
+def test_map_scores_compare_one_direction_with_both(tmp_path):
+    from pignav_demo.diagnose import map_scores
+
+    policy = Policy.from_config(PigNavConfig(size="custom", width=32, depth=1, num_heads=2, image_size=32,
+                                             patch_size=8, head_hidden=32), seed=0)
+    res = map_scores(policy, scene=0, level="easy", episodes=2, image_size=32, states_per_episode=2,
+                     map_dir=str(tmp_path))
+    assert res["episodes"] == 2 and res["robot"]["states"] == 4 and res["map_nodes"] > 50
+    assert (tmp_path / next(p.name for p in tmp_path.iterdir()) / "graph.json").is_file()  # built and cached
+    for part in ("goal", "robot"):
+        for name, row in res[part].items():
+            if isinstance(row, dict):
+                assert row["median_m"] >= 0 and 0 <= row["beyond_1.5m"] <= 1, (part, name)
+    far = res["far_goal_predicted_near"]
+    assert 0 <= far["states_goal_beyond_4m"] <= res["robot"]["states"]

@@ -94,6 +94,31 @@ def test_depth_and_range_scan(world):
     assert ranges.min() == pytest.approx(world.clearance(*pose[:2]), abs=0.12)
 
 
+def test_grid_scan_sees_what_the_motion_rule_collides_with(world):
+    # Beside a prop's grid footprint (a square around its mesh): the grid scan's nearest return is the grid's
+    # clearance, in the footprint's direction.
+    pose = None
+    for prop in world.scene.description.props:  # a free pose just west of a footprint, as close as it may be
+        if prop.footprint is None or pose is not None:
+            continue
+        x0, y0, x1, y1 = prop.footprint
+        for dx in np.linspace(0.38, 0.6, 12):
+            cand = (x0 - dx, (y0 + y1) / 2, 0.0)
+            if world.is_free(*cand[:2]):
+                pose = cand
+                break
+    assert pose is not None
+    world.set_pose(pose)
+    angles, ranges = world.grid_scan(n_beams=360, max_range_m=4.0)
+    assert angles.shape == ranges.shape == (360,) and (ranges <= 4.0).all()
+    assert ranges.min() == pytest.approx(world.clearance(*pose[:2]), abs=0.05)
+    nearest = angles[np.argmin(ranges)]
+    assert abs(nearest) < 0.3  # the footprint is ahead (east) of the robot
+    # a pose in the open corridor: the same agreement with the walls
+    world.set_pose(_corridor_pose(world))
+    assert world.grid_scan()[1].min() == pytest.approx(world.clearance(*_corridor_pose(world)[:2]), abs=0.05)
+
+
 def test_two_worlds_coexist():
     with World(1, image_size=32) as a, World(2, image_size=32) as b:
         assert a.client_id != b.client_id
