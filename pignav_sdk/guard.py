@@ -107,7 +107,9 @@ class GuardConfig:
             in steps of `steer_step`), whose stop zone is clear, and drive slowly toward it (mode
             ``"steer"``: speed x `slowdown_ratio`, turning by the offset over `steer_time` seconds) instead of
             stopping: a robot a little off the middle of a doorway goes through it rather than stopping at
-            the jamb (0, the default: never steer, as Nav2's collision monitor does).
+            the jamb (0, the default: never steer, as Nav2's collision monitor does). Only with a range
+            `scan`: a forward depth camera does not see the near side of a turned zone, so with depth alone
+            the guard stops.
         steer_step, steer_time: see `steer_angle` (radians; seconds).
         stop_polygon, slowdown_polygon: custom zones for forward motion, ``((x, y), ...)`` in the robot frame
             (at least 3 vertices); mirrored (x -> -x) for reverse motion. They replace the rectangles.
@@ -374,6 +376,7 @@ class Guard:
         self._history: deque[_Sample] = deque()
         self._recovery: _Recovery | None = None
         self._failed = False
+        self._scan_given = False
 
     @property
     def recovering(self) -> bool:
@@ -421,6 +424,7 @@ class Guard:
                 raise InvalidInputError(f"scan must be a RangeScan(angles=..., ranges=...), got {type(scan).__name__}")
             parts.append(scan.points())
         points = np.concatenate(parts) if parts else None
+        self._scan_given = scan is not None  # steering needs a scan's view around the robot
 
         if self._failed:
             out = VelocityCommand(0.0, 0.0, command.stamp)
@@ -455,7 +459,7 @@ class Guard:
         if command.linear == 0:
             return self._done("drive", "turning in place is not blocked", command, command, points)
         if n_stop >= cfg.min_points:
-            offset = self._clear_heading(points, direction)
+            offset = self._clear_heading(points, direction) if self._scan_given else None
             if offset is not None:
                 out = VelocityCommand(command.linear * cfg.slowdown_ratio, offset / cfg.steer_time, command.stamp)
                 reason = (

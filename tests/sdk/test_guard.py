@@ -201,6 +201,18 @@ def test_a_stop_steers_to_the_nearest_clear_heading_when_asked_to():
     # A wall across the whole way ahead: no heading within 45 deg is clear, so it stops.
     out = steering.filter(cmd(0.5), scan=box_scan(0.5, -2.0, 2.0), now=0.2)
     assert steering.state.mode == "stop" and out.linear == 0.0 and steering.state.steer is None
+    # A jamb seen by a depth camera alone: the turned zones are partly out of its view, so it stops; the same
+    # points as a scan steer.
+    cfg = GuardConfig(**zone, steer_angle=math.radians(45))
+    depth = wall_depth(0.55)
+    depth[:, : 2 * depth.shape[1] // 3] = np.inf  # only the right third of the view holds the jamb
+    pts = depth_to_points(depth, cfg)
+    as_scan = RangeScan(angles=np.arctan2(pts[:, 1], pts[:, 0]), ranges=np.hypot(pts[:, 0], pts[:, 1]))
+    depth_only, scanned = Guard(cfg), Guard(cfg)
+    depth_only.filter(cmd(0.5), depth=depth, now=0.0)
+    scanned.filter(cmd(0.5), scan=as_scan, now=0.0)
+    assert depth_only.state.mode == "stop" and depth_only.state.steer is None
+    assert scanned.state.mode == "steer" and scanned.state.steer > 0
     with pytest.raises(ConfigError, match="steer_angle"):
         GuardConfig(steer_angle=math.pi / 2)
     with pytest.raises(ConfigError, match="steer_step"):
