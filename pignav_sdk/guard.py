@@ -105,12 +105,13 @@ class GuardConfig:
             Nav2's collision monitor does).
         steer_angle: at a stop, look for the heading nearest the command's, at most this far off (radians,
             in steps of `steer_step`), whose stop zone is clear, and drive slowly toward it (mode
-            ``"steer"``: speed x `slowdown_ratio`, turning by the offset over `steer_time` seconds) instead of
+            ``"steer"``: speed x `steer_ratio`, turning by the offset over `steer_time` seconds) instead of
             stopping: a robot a little off the middle of a doorway goes through it rather than stopping at
             the jamb (0, the default: never steer, as Nav2's collision monitor does). Only with a range
             `scan`: a forward depth camera does not see the near side of a turned zone, so with depth alone
             the guard stops.
         steer_step, steer_time: see `steer_angle` (radians; seconds).
+        steer_ratio: linear speed scale while steering, in (0, 1] (None, the default: `slowdown_ratio`).
         stop_polygon, slowdown_polygon: custom zones for forward motion, ``((x, y), ...)`` in the robot frame
             (at least 3 vertices); mirrored (x -> -x) for reverse motion. They replace the rectangles.
     Depth camera (depth = metres along the optical axis, the usual depth-camera convention):
@@ -142,6 +143,7 @@ class GuardConfig:
     steer_angle: float = 0.0
     steer_step: float = math.pi / 12
     steer_time: float = 0.5
+    steer_ratio: float | None = None
     stop_polygon: tuple[tuple[float, float], ...] | None = None
     slowdown_polygon: tuple[tuple[float, float], ...] | None = None
     hfov: float = math.pi / 2
@@ -204,6 +206,8 @@ class GuardConfig:
             )
         if not (_number(self.slowdown_ratio) and 0 < self.slowdown_ratio <= 1):
             raise ConfigError(f"slowdown_ratio must be in (0, 1], got {self.slowdown_ratio!r}")
+        if self.steer_ratio is not None and not (_number(self.steer_ratio) and 0 < self.steer_ratio <= 1):
+            raise ConfigError(f"steer_ratio must be None or in (0, 1], got {self.steer_ratio!r}")
         if not self.max_obstacle_height > self.min_obstacle_height:
             raise ConfigError(
                 f"max_obstacle_height ({self.max_obstacle_height}) must be > min_obstacle_height "
@@ -323,9 +327,9 @@ class GuardState:
 
     @property
     def linear_scale(self) -> float | None:
-        """command_out.linear / command_in.linear outside recoveries (1 drive, `slowdown_ratio` slow and steer,
-        0 stop); None during a recovery or after giving up. For loops that move by a step length instead of a
-        velocity (in mode ``"steer"`` such a loop also turns its step by `steer`)."""
+        """command_out.linear / command_in.linear outside recoveries (1 drive, `slowdown_ratio` slow, `steer_ratio`
+        steer, 0 stop); None during a recovery or after giving up. For loops that move by a step length instead of
+        a velocity (in mode ``"steer"`` such a loop also turns its step by `steer`)."""
         if self.mode not in ("drive", "slow", "stop", "steer"):
             return None
         if self.command_in.linear == 0:
@@ -461,10 +465,11 @@ class Guard:
         if n_stop >= cfg.min_points:
             offset = self._clear_heading(points, direction) if self._scan_given else None
             if offset is not None:
-                out = VelocityCommand(command.linear * cfg.slowdown_ratio, offset / cfg.steer_time, command.stamp)
+                ratio = cfg.slowdown_ratio if cfg.steer_ratio is None else cfg.steer_ratio
+                out = VelocityCommand(command.linear * ratio, offset / cfg.steer_time, command.stamp)
                 reason = (
                     f"{n_stop} obstacle points in the stop zone; the heading {math.degrees(offset):+.0f} deg off is "
-                    f"clear: steering there at speed x {cfg.slowdown_ratio}"
+                    f"clear: steering there at speed x {ratio}"
                 )
                 return self._done("steer", reason, command, out, points, direction=direction, steer=offset)
             angular, turn = command.angular, ""

@@ -217,6 +217,10 @@ def test_a_stop_steers_to_the_nearest_clear_heading_when_asked_to():
         GuardConfig(steer_angle=math.pi / 2)
     with pytest.raises(ConfigError, match="steer_step"):
         GuardConfig(steer_step=0.0)
+    full = Guard(GuardConfig(**zone, steer_angle=math.radians(45), steer_ratio=1.0))  # steer at full speed
+    assert full.filter(cmd(0.5), scan=scan, now=0.0).linear == pytest.approx(0.5) and full.state.mode == "steer"
+    with pytest.raises(ConfigError, match="steer_ratio"):
+        GuardConfig(steer_ratio=0.0)
 
 
 def test_recovery_from_a_progress_signal_runs_on_time():
