@@ -56,13 +56,13 @@ def sim_guard_config() -> GuardConfig:
     does not turn out of turns 0.4 rad (0.8 rad/s for one step) toward the more open side: a robot pressed
     against a wall beside it does not see that wall in its 90 degree camera and would repeat the same blocked
     command until the recovery (see docs/navigation.md for what this changed). Before stopping at all, the guard
-    looks for a clear heading within 45 degrees of the command's (steps of 15) and, if there is one, takes a full
-    step along it (mode ``steer``; the turned stop zone reaches past one step, as the straight one does): a robot a
-    little off the middle of a doorway goes through instead of stopping at the jamb.
+    looks for a clear heading within 45 degrees of the command's (steps of 15) and, if there is one, takes a half
+    step along it (mode ``steer``): a robot a little off the middle of a doorway goes through instead of stopping
+    at the jamb. (Full steps scored higher but exposed blocked moves: docs/navigation.md.)
     """
     r = ROBOT_RADIUS
     return GuardConfig(front=r, rear=r, half_width=r, side_margin=0.1, stop_margin=0.3, slowdown_margin=0.45,
-                       slowdown_ratio=0.5, min_points=3, stop_turn_speed=0.8, steer_angle=STEER_ANGLE, steer_ratio=1.0,
+                       slowdown_ratio=0.5, min_points=3, stop_turn_speed=0.8, steer_angle=STEER_ANGLE,
                        stuck_time=5.0, min_progress=0.2,
                        backup_distance=0.3, backup_speed=0.25, rotate_speed=1.0, max_recoveries=3)
 
