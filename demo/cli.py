@@ -122,9 +122,9 @@ def _add_serve(sub) -> None:
     p.add_argument("--image-size", type=int, default=None, metavar="PX",
                    help="camera resolution (default 96, as in datagen; the SDK resizes frames to the model)")
     p.add_argument("--guard", action=argparse.BooleanOptionalAction, default=True,
-                   help="start with the lidar guard on (stop / slow-down zones, a turn away at a stop, recoveries; "
-                        "default on: the bundled model alone stays pinned against walls it cannot see; the page's "
-                        "Guard switch turns it off)")
+                   help="start with the lidar guard on (stop / slow-down zones, a steer or a turn away at a stop, "
+                        "recoveries; default on: the bundled model alone stays pinned against walls it cannot see; "
+                        "the page's Guard switch turns it off)")
     p.add_argument("--stats", action="store_true", help="print the policy and pose-update rates every 5 s")
     p.add_argument("--map-dir", default=None, metavar="DIR",
                    help="topomap cache folder for Explore (default $PIGNAV_MAP_DIR or ~/.cache/pignav/topomaps)")

@@ -316,8 +316,9 @@ def map_policy(policy: Any, world: World, planner: Planner | None = None, name: 
 
 
 def navigator_config() -> NavigatorConfig:
-    """The navigator's settings in the simulator: the SDK defaults, and a direct approach toward the goal image
-    once it is predicted within 2.5 m (a goal localised to the wrong node is still reached from nearby)."""
+    """The navigator's settings in the simulator: the SDK defaults (symmetric scores), and a direct approach toward
+    the goal image once it is predicted within 2.5 m and the map puts the goal node within 4 m (a goal localised
+    to the wrong node is still reached from nearby; a far goal the model calls near is not driven at)."""
     return NavigatorConfig(direct_distance=2.5, direct_map_distance=4.0)
 
 

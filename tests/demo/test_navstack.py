@@ -153,6 +153,17 @@ def _wall_episode(world, planner):
     return Episode(0, "easy", 0, (x, y, 0.0), (x - 2.0, y, 0.0), 2.0, np.array([[x, y], [x - 2, y]]))
 
 
+def _guarded_run(world, planner, ep, motion, max_steps):
+    """Drive `ep` with the straight-ahead policy through `motion`: (the guard's mode at each step, the runner)."""
+    runner = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=max_steps, motion=motion)
+    runner.reset(ep)
+    modes = []
+    while not runner.done:
+        runner.step()
+        modes.append(motion.last.mode)
+    return modes, runner
+
+
 def test_guard_stops_a_straight_ahead_policy_before_a_wall(world, planner):
     ep = _wall_episode(world, planner)
     direct = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=16).run(ep)
@@ -178,12 +189,7 @@ def test_guard_recovers_without_collisions(world, planner):
 
     ep = _wall_episode(world, planner)
     motion = GuardedMotion(replace(sim_guard_config(), stop_turn_speed=0.0))  # stops only: stuck, then recovery
-    runner = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=30, motion=motion)
-    runner.reset(ep)
-    modes = []
-    while not runner.done:
-        runner.step()
-        modes.append(motion.last.mode)
+    modes, runner = _guarded_run(world, planner, ep, motion, 30)
     assert "backup" in modes and "rotate" in modes
     assert runner.collisions == 0
     i = modes.index("backup")
@@ -192,14 +198,8 @@ def test_guard_recovers_without_collisions(world, planner):
 
 def test_guard_turns_a_stopped_robot_away_from_the_wall(world, planner):
     ep = _wall_episode(world, planner)
-    motion = GuardedMotion()  # the sim config turns toward the open side at a stop
-    runner = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=30, motion=motion)
-    runner.reset(ep)
-    modes, yaws = [], []
-    while not runner.done:
-        runner.step()
-        modes.append(motion.last.mode)
-        yaws.append(world.pose[2])
+    modes, runner = _guarded_run(world, planner, ep, GuardedMotion(), 30)  # the sim config turns at a stop
+    yaws = [pose[2] for pose in runner.trajectory[1:]]
     assert "stop" in modes and runner.collisions == 0
     first = modes.index("stop")
     assert abs(yaws[first]) == pytest.approx(0.4, abs=1e-6)  # turned 0.8 rad/s x 0.5 s at the first stop
@@ -244,13 +244,7 @@ def test_guard_steers_an_off_centre_robot_through_a_door(world, planner):
     ep = Episode(0, "easy", 0, start, goal, 2.0, np.array([start[:2], goal[:2]]))
 
     def run(config):
-        motion = GuardedMotion(config)
-        runner = EpisodeRunner(world, StraightAhead(), planner=planner, max_steps=12, motion=motion)
-        runner.reset(ep)
-        modes = []
-        while not runner.done:
-            runner.step()
-            modes.append(motion.last.mode)
+        modes, runner = _guarded_run(world, planner, ep, GuardedMotion(config), 12)
         return modes, runner.collisions, world.pose
 
     stop_only = replace(sim_guard_config(), steer_angle=0.0, stop_turn_speed=0.0)
