@@ -14,9 +14,10 @@ would pass such a chain of ~0 m edges anyway (it scores the plan ahead up to `ma
 
 The map (:func:`load_or_build_map`) keeps a frame every 0.5 m or 90 degrees of turning
 (:func:`pignav_sdk.topomap.select_keyframes`) and is built by :meth:`pignav_sdk.TopoMap.build` with the
-tour's poses (ground truth in the simulator, so no odometry drift). Building costs batched policy calls, so
-maps are cached on disk per (scene, checkpoint sha256, camera size): in ``$PIGNAV_MAP_DIR`` or
-``~/.cache/pignav/topomaps/``.
+tour's poses (ground truth in the simulator, so no odometry drift) and odometry links
+(:func:`build_config`: frames up to 1.5 m apart, facing within 90 degrees, that the model calls near both
+ways). Building costs batched policy calls, so maps are cached on disk per (scene, checkpoint sha256, camera
+size, tour version, build configuration): in ``$PIGNAV_MAP_DIR`` or ``~/.cache/pignav/topomaps/``.
 
     pignav-demo explore --scene 0 --model pignav-sim-apt0 --plot docs/img/topomap_scene0.png
     python -m pignav_demo.explore --scene 0 --plot docs/img/topomap_scene0.png      # the same
@@ -27,10 +28,12 @@ World frame: x east, y north, metres; poses ``(x, y, yaw)``, yaw counter-clockwi
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
 import math
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -195,9 +198,14 @@ def keyframes(tour_poses: np.ndarray) -> np.ndarray:
     return select_keyframes(tour_poses, min_distance=KEYFRAME_DISTANCE, min_rotation=KEYFRAME_ROTATION)
 
 
+LINK_DISTANCE = 1.5  # m: odometry links (the only value tried; see docs/navigation.md)
+
+
 def build_config() -> TopoMapBuildConfig:
-    """Map-building thresholds in the simulator: the SDK defaults, with ground-truth poses (no drift)."""
-    return TopoMapBuildConfig(odometry_drift=0.0)
+    """Map-building thresholds in the simulator: the SDK defaults, with ground-truth poses (no drift), and
+    odometry links between frames up to 1.5 m apart facing within 90 degrees that the model calls near both
+    ways (without them the map's routes were 1.37x the geodesic at Hard, median; with them, 1.02x)."""
+    return TopoMapBuildConfig(odometry_drift=0.0, link_distance=LINK_DISTANCE)
 
 
 def build_map(frames: list[np.ndarray], poses: np.ndarray, policy: Any) -> TopoMap:
@@ -219,8 +227,9 @@ def map_cache_path(world: World, fingerprint: str, map_dir: str | os.PathLike | 
     """Where the map of ``world``'s scene for a checkpoint (its sha256 ``fingerprint``) is cached."""
     root = Path(map_dir).expanduser() if map_dir is not None else default_map_dir()
     scene = world.scene
+    rule = hashlib.sha256(json.dumps(asdict(build_config()), sort_keys=True).encode()).hexdigest()[:6]
     return root / (f"scene{scene.seed}-{scene.digest()[:8]}_{fingerprint[:16]}_"
-                   f"{world.camera.image_size}px_tour{TOUR_VERSION}")
+                   f"{world.camera.image_size}px_tour{TOUR_VERSION}_build{rule}")
 
 
 def load_or_build_map(world: World, policy: Any, *, map_dir: str | os.PathLike | None = None,
@@ -253,7 +262,7 @@ def load_or_build_map(world: World, policy: Any, *, map_dir: str | os.PathLike |
 def plot_topomap(scene, topomap: TopoMap, out: str | os.PathLike, *, tour: Tour | None = None,
                  plan: list[int] | None = None) -> None:
     """Save a top-down picture of the map over the scene: nodes, consecutive edges (blue), loop closures
-    (magenta), optionally the tour's waypoints and a plan (a node path, yellow)."""
+    (magenta), odometry links (orange), optionally the tour's waypoints and a plan (a node path, yellow)."""
     import matplotlib.pyplot as plt
 
     from .plots import draw_scene
@@ -263,12 +272,14 @@ def plot_topomap(scene, topomap: TopoMap, out: str | os.PathLike, *, tour: Tour 
         raise ValueError("the map has no poses to draw it at")
     fig, ax = plt.subplots(figsize=(9, 6), dpi=110)
     draw_scene(scene, ax, labels=True)
-    kinds = {"consecutive": ("tab:blue", 1.2, 3), "closure": ("magenta", 1.6, 4)}
-    for kind, (color, lw, z) in kinds.items():
-        segs = [(P[e.a, :2], P[e.b, :2]) for e in topomap.edges if e.kind == kind]
+    kinds = {"consecutive": ("tab:blue", 1.2, 3, "consecutive edges"),
+             "model": ("magenta", 1.6, 4, "loop closures"), "odometry": ("tab:orange", 0.8, 2, "odometry links")}
+    for kind, (color, lw, z, name) in kinds.items():
+        segs = [(P[e.a, :2], P[e.b, :2]) for e in topomap.edges
+                if (e.kind if e.kind == "consecutive" else e.evidence.get("rule", "model")) == kind]
         for k, (a, b) in enumerate(segs):
             ax.plot([a[0], b[0]], [a[1], b[1]], "-", color=color, lw=lw, zorder=z,
-                    label=f"{kind} edges ({len(segs)})" if k == 0 else None)
+                    label=f"{name} ({len(segs)})" if k == 0 else None)
     ax.quiver(P[:, 0], P[:, 1], np.cos(P[:, 2]), np.sin(P[:, 2]), color="tab:blue", scale=40, width=0.002,
               zorder=5)
     ax.plot(P[:, 0], P[:, 1], "o", color="navy", ms=2.5, zorder=5, label=f"nodes ({len(topomap)})")
@@ -327,6 +338,10 @@ def run_cli(args) -> int:
         rej = topomap.info.get("rejected")
         if rej:
             print(f"closure candidates rejected: {rej}")
+        links = topomap.info.get("links")
+        if links:
+            print(f"odometry links (within {topomap.info['config']['link_distance']} m): {links['accepted']} of "
+                  f"{links['candidates']} candidates, {links['rejected_by_model']} rejected by the model")
         if args.plot:
             plot_topomap(world.scene, topomap, args.plot, tour=tour)
             print(f"wrote {args.plot}")

@@ -10,7 +10,9 @@ Three modes of driving the same episodes (``pignav-demo eval --mode ... [--guard
 The benchmark moves the robot by *step length* (at most 0.25 m along the predicted waypoints per policy
 step), not by velocity. :class:`GuardedMotion` is the one place that adapts the guard to that rule, as
 ``docs/navigation.md`` describes: each step's intended move becomes a `VelocityCommand` over a nominal
-``dt``; outside recoveries the step length is scaled by ``guard.state.linear_scale`` (a stop turns in place);
+``dt``; outside recoveries the robot moves *straight* toward the step's end (the direction the guard checked;
+the polyline through the waypoints may curl and start elsewhere), scaled by ``guard.state.linear_scale`` (a
+stop turns in place, a steer takes the step along the clear heading);
 during a recovery (back up, rotate) the guard's command is applied for one ``dt``.
 
 The guard senses with a simulated planar lidar (360 beams, two heights, so that table legs and low furniture
@@ -56,14 +58,15 @@ def sim_guard_config() -> GuardConfig:
     does not turn out of turns 0.4 rad (0.8 rad/s for one step) toward the more open side: a robot pressed
     against a wall beside it does not see that wall in its 90 degree camera and would repeat the same blocked
     command until the recovery (see docs/navigation.md for what this changed). Before stopping at all, the guard
-    looks for a clear heading within 45 degrees of the command's (steps of 15) and, if there is one, takes a half
+    looks for a clear heading within 45 degrees of the command's (steps of 15) and, if there is one, takes a full
     step along it (mode ``steer``): a robot a little off the middle of a doorway goes through instead of stopping
-    at the jamb. (Full steps scored higher but exposed blocked moves: docs/navigation.md.)
+    at the jamb. (Session 5 took half steps: full ones exposed blocked moves until :class:`GuardedMotion` moved
+    straight to the step's end; docs/navigation.md.)
     """
     r = ROBOT_RADIUS
     return GuardConfig(front=r, rear=r, half_width=r, side_margin=0.1, stop_margin=0.3, slowdown_margin=0.45,
                        slowdown_ratio=0.5, min_points=3, stop_turn_speed=0.8, steer_angle=STEER_ANGLE,
-                       stuck_time=5.0, min_progress=0.2,
+                       steer_ratio=1.0, stuck_time=5.0, min_progress=0.2,
                        backup_distance=0.3, backup_speed=0.25, rotate_speed=1.0, max_recoveries=3)
 
 
@@ -131,7 +134,9 @@ class GuardedMotion:
             d, turned = step_m * scale, heading + state.steer
             move = Move(0.0, (d * math.cos(turned), d * math.sin(turned), turned))
         elif scale is not None and state.mode in ("drive", "slow") and scale > 0:
-            move = Move(step_m * scale)
+            # Straight toward the step's end, the direction the guard checked (the polyline through the
+            # waypoints may curl, and its first segment point elsewhere: into a jamb the zone never saw).
+            move = Move(0.0, (scale * float(end[0]), scale * float(end[1]), scale * float(end[2])))
         else:  # a stop (turn in place), a recovery command for one dt, or nothing after giving up
             d = out.linear * self.dt
             move = Move(0.0, (d * math.cos(heading), d * math.sin(heading), out.angular * self.dt))

@@ -101,6 +101,17 @@ class TopoMapBuildConfig:
             when each tour's odometry starts at its own origin, so poses of different tours are not
             compared (closures between tours then rest on the model's evidence alone).
         mutual_top_k: a closure (a, b) needs b among a's `k` best-scoring partners and a among b's.
+        link_distance: with comparable poses, also join two frames the odometry puts at most this far
+            apart (facing within `link_max_yaw` of each other) when the model predicts each within
+            ``link_distance + odometry_tolerance`` (plus the drift allowance) of the other, in both
+            directions: an *odometry link*, a closure edge whose ``evidence["rule"]`` is ``"odometry"``,
+            weighted by the odometric distance. The odometry tells look-alikes apart, so links need no
+            mutual-best-match; the model's check rejects pairs with a wall between them. Without links a
+            map's routes follow the tour wherever no place was revisited facing the same way. ``None``
+            (the default) builds none: a tour with drifting odometry should set it below the drift it
+            can expect between revisits.
+        link_max_yaw: the largest heading difference, radians, of an odometry link's two frames (views
+            that share little are poor goals for each other).
         batch_size: pairs per `step_batch` call.
         min_edge_weight: lower bound of any edge weight, so that no edge is free.
     """
@@ -113,6 +124,8 @@ class TopoMapBuildConfig:
     odometry_drift: float = 0.02
     shared_pose_frame: bool = True
     mutual_top_k: int = 2
+    link_distance: float | None = None
+    link_max_yaw: float = math.pi / 2
     batch_size: int = 64
     min_edge_weight: float = 0.05
 
@@ -125,6 +138,10 @@ class TopoMapBuildConfig:
             value = getattr(self, name)
             if not (_is_number(value) and value >= 0):
                 raise ConfigError(f"{name} must be a number >= 0, got {value!r}")
+        if self.link_distance is not None and not (_is_number(self.link_distance) and self.link_distance > 0):
+            raise ConfigError(f"link_distance must be None or a number > 0 metres, got {self.link_distance!r}")
+        if not (_is_number(self.link_max_yaw) and 0 <= self.link_max_yaw <= math.pi):
+            raise ConfigError(f"link_max_yaw must be a number of radians in [0, pi], got {self.link_max_yaw!r}")
         if self.max_cycle_error is not None and not (_is_number(self.max_cycle_error) and self.max_cycle_error > 0):
             raise ConfigError(f"max_cycle_error must be None or a number > 0 metres, got {self.max_cycle_error!r}")
         for name in ("mutual_top_k", "batch_size"):
@@ -687,10 +704,13 @@ def _find_closures(
     tol = cfg.odometry_tolerance + cfg.odometry_drift * travelled
     if P is not None:
         odom_dist = np.hypot(*(P[ib, :2] - P[ia, :2]).T)
-        near = ~comparable | (odom_dist <= cfg.closure_distance + tol)
+        reach = max(cfg.closure_distance, cfg.link_distance or 0.0)
+        near = ~comparable | (odom_dist <= reach + tol)
         rejected["odometry_prefilter"] = int((~near).sum())
         ia, ib, comparable, tol, odom_dist = ia[near], ib[near], comparable[near], tol[near], odom_dist[near]
     report: dict[str, Any] = {"closure_pairs_considered": considered, "closure_pairs_scored": len(ia)}
+    if cfg.link_distance is not None:
+        report["links"] = {"candidates": 0, "accepted": 0, "rejected_by_model": 0}
     if len(ia) == 0:
         return [], {**report, "rejected": rejected, "policy_calls": 0}
 
@@ -751,5 +771,31 @@ def _find_closures(
                 ev["odometry"] = "not comparable (tours in different odometry frames)"
         if int(tour_ids[a]) != int(tour_ids[b]):
             ev["tours"] = [int(tour_ids[a]), int(tour_ids[b])]
+        ev["rule"] = "model"
         edges.append(Edge(a, b, _r(max(score[k], cfg.min_edge_weight)), "closure", ev))
+    if cfg.link_distance is not None and P is not None:
+        links, report["links"] = _odometry_links(P, ia, ib, comparable, odom_dist, tol, d_ab, d_ba, cfg,
+                                                 {(e.a, e.b) for e in edges})
+        edges.extend(links)
     return edges, {**report, "rejected": rejected, "policy_calls": calls}
+
+
+def _odometry_links(
+    P: np.ndarray, ia: np.ndarray, ib: np.ndarray, comparable: np.ndarray, odom_dist: np.ndarray, tol: np.ndarray,
+    d_ab: np.ndarray, d_ba: np.ndarray, cfg: TopoMapBuildConfig, taken: set[tuple[int, int]],
+) -> tuple[list[Edge], dict[str, int]]:
+    """Closure edges between frames the odometry puts within `link_distance` (facing within `link_max_yaw`)
+    and the model predicts near, both ways: see `TopoMapBuildConfig.link_distance`."""
+    dyaw = np.abs(np.remainder(P[ib, 2] - P[ia, 2] + math.pi, math.tau) - math.pi)
+    cand = comparable & (odom_dist <= cfg.link_distance) & (dyaw <= cfg.link_max_yaw)
+    cand &= np.array([(int(a), int(b)) not in taken for a, b in zip(ia, ib, strict=True)], dtype=bool)
+    limit = cfg.link_distance + tol
+    ok = cand & (d_ab <= limit) & (d_ba <= limit)
+    edges = []
+    for k in np.flatnonzero(ok):
+        a, b = int(ia[k]), int(ib[k])
+        ev = {"rule": "odometry", "d_ab": _r(d_ab[k]), "d_ba": _r(d_ba[k]), "odometry_distance": _r(odom_dist[k]),
+              "yaw_difference": _r(dyaw[k]), "model_limit": _r(limit[k])}
+        edges.append(Edge(a, b, _r(max(odom_dist[k], cfg.min_edge_weight)), "closure", ev))
+    counts = {"candidates": int(cand.sum()), "accepted": int(ok.sum()), "rejected_by_model": int((cand & ~ok).sum())}
+    return edges, counts

@@ -253,3 +253,26 @@ def test_guard_steers_an_off_centre_robot_through_a_door(world, planner):
     modes, collisions, pose = run(sim_guard_config())
     assert modes[0] == "steer" and collisions == 0
     assert pose[1] > door.rect[3] + 0.5 and pose[0] > start[0]  # through, having steered toward the middle
+
+
+def test_guarded_move_goes_straight_to_the_step_end(world, planner):
+    """The guard checks the direction of the step's end; the move goes there in a straight line, not along a
+    polyline that may curl (its first segment pointing somewhere the guard's zone never looked)."""
+    room = next(r for r in world.scene.description.rooms if r.kind != "corridor")
+    # the free cell with the most clearance in a room: every direction is clear for a step
+    rows, cols = np.nonzero(planner.free)
+    xs, ys = world.grid.cell_to_world(rows, cols)
+    inside = (xs > room.rect[0]) & (xs < room.rect[2]) & (ys > room.rect[1]) & (ys < room.rect[3])
+    k = int(np.argmax(np.where(inside, world.grid.clearance[rows, cols], -1.0)))
+    start = (float(xs[k]), float(ys[k]), 0.0)
+    world.set_pose(start)
+    # forward 0.1 m, then curling back to the left: the step's end is 0.17 m away at ~100 degrees
+    wps = np.array([[0.1, 0.0, 0.0], [0.1, 0.1, 1.0], [0.0, 0.15, 2.0], [-0.2, 0.2, 2.5]], np.float32)
+    end = step_targets(wps, 0.25)[-1]
+    motion = GuardedMotion()
+    motion.begin_episode(world, None)
+    move = motion.move(world, wps, 0.25, 0)
+    assert motion.last.mode == "drive"
+    assert motion.last.heading == pytest.approx(math.atan2(end[1], end[0]))
+    assert move.relative is not None
+    np.testing.assert_allclose(move.relative, end, atol=1e-6)

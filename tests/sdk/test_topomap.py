@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from pignav_sdk import Policy, StepOutput, TopoMap, TopoMapBuildConfig
-from pignav_sdk.errors import InvalidInputError, TopoMapError
+from pignav_sdk.errors import ConfigError, InvalidInputError, TopoMapError
 from pignav_sdk.topomap import Edge, Node, select_keyframes
 
 
@@ -320,3 +320,68 @@ def test_select_keyframes():
     poses = np.array([[0, 0, 0], [0.1, 0, 0], [0.6, 0, 0], [0.7, 0, 0], [0.7, 0, 1.0], [0.8, 0, 1.0]])
     np.testing.assert_array_equal(select_keyframes(poses, min_distance=0.5), [0, 2, 4, 5])
     np.testing.assert_array_equal(select_keyframes(poses, tours=[0, 0, 0, 1, 1, 1]), [0, 2, 3, 4, 5])
+
+
+def two_lanes(gap=1.2, n=13, spacing=0.5, second_yaw=0.0):
+    """Two tours in one odometry frame: east along y=0, then along y=gap (facing `second_yaw`)."""
+    xs = np.arange(n) * spacing
+    first = np.stack([xs, np.zeros(n), np.zeros(n)], 1)
+    second = np.stack([xs if second_yaw == 0.0 else xs[::-1], np.full(n, gap), np.full(n, second_yaw)], 1)
+    poses = np.concatenate([first, second])
+    return poses, np.repeat([0, 1], n), [place_image(i) for i in range(2 * n)]
+
+
+def test_odometry_links_join_parallel_lanes_and_shorten_routes():
+    poses, tours, images = two_lanes()
+    plain = TopoMap.build(images, poses, policy=FakePolicy(poses), tours=tours)
+    assert closures(plain) == set()  # 1.2 m apart: never within the 0.75 m closure distance
+    assert len(plain.components()) == 2
+    cfg = TopoMapBuildConfig(link_distance=1.5)
+    linked = TopoMap.build(images, poses, policy=FakePolicy(poses), tours=tours, config=cfg)
+    links = [e for e in linked.edges if e.kind == "closure"]
+    assert links and all(e.evidence["rule"] == "odometry" for e in links)
+    for e in links:  # odometric distance within the limit, weighted by it
+        d = math.hypot(*(poses[e.b, :2] - poses[e.a, :2]))
+        assert d <= 1.5 + 1e-9 and e.weight == pytest.approx(d, abs=1e-4)
+        assert e.evidence["d_ab"] <= e.evidence["model_limit"] and e.evidence["d_ba"] <= e.evidence["model_limit"]
+    assert (0, 13) in closures(linked)  # the two lanes' first frames, 1.2 m apart
+    assert len(linked.components()) == 1
+    path, metres = linked.shortest_path(0, 13)
+    assert metres == pytest.approx(1.2, abs=1e-3)
+    assert linked.info["links"]["accepted"] == len(links)
+    assert linked.info["links"]["rejected_by_model"] == 0
+
+
+def test_odometry_links_need_the_model_and_similar_headings():
+    poses, tours, images = two_lanes()
+    n = len(poses) // 2
+    # a wall between the lanes: the model sees nothing of the other lane and predicts it far
+    walled = {(i, j): (6.0, 0.0) for i in range(n) for j in range(n, 2 * n)}
+    walled.update({(j, i): (6.0, 0.0) for i in range(n) for j in range(n, 2 * n)})
+    cfg = TopoMapBuildConfig(link_distance=1.5)
+    topomap = TopoMap.build(images, poses, policy=FakePolicy(poses, lookalikes=walled), tours=tours, config=cfg)
+    assert closures(topomap) == set()
+    assert topomap.info["links"]["candidates"] > 0
+    assert topomap.info["links"]["rejected_by_model"] == topomap.info["links"]["candidates"]
+    # lanes driven in opposite directions: close by odometry, but views facing away from each other
+    poses, tours, images = two_lanes(second_yaw=math.pi)
+    topomap = TopoMap.build(images, poses, policy=FakePolicy(poses), tours=tours, config=cfg)
+    assert closures(topomap) == set()
+    relaxed = TopoMapBuildConfig(link_distance=1.5, link_max_yaw=math.pi)
+    assert closures(TopoMap.build(images, poses, policy=FakePolicy(poses), tours=tours, config=relaxed))
+
+
+def test_odometry_links_only_between_comparable_poses():
+    poses, tours, images = two_lanes()
+    cfg = TopoMapBuildConfig(link_distance=1.5, shared_pose_frame=False)  # each tour's odometry its own frame
+    topomap = TopoMap.build(images, poses, policy=FakePolicy(poses), tours=tours, config=cfg)
+    assert closures(topomap) == set()
+    assert TopoMap.build(images, None, policy=FakePolicy(poses), tours=tours, config=TopoMapBuildConfig(
+        link_distance=1.5)).info.get("links", {}).get("accepted", 0) == 0
+
+
+@pytest.mark.parametrize("field,value", [("link_distance", 0.0), ("link_distance", -1), ("link_distance", "1"),
+                                         ("link_max_yaw", -0.1), ("link_max_yaw", 4.0), ("link_max_yaw", None)])
+def test_link_config_errors(field, value):
+    with pytest.raises(ConfigError, match=field):
+        TopoMapBuildConfig(**{field: value})
