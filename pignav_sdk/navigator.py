@@ -51,6 +51,12 @@ class NavigatorConfig:
         arrival_distance: arrival needs the predicted distance to the goal image below this...
         arrival_graph_distance: ... and the current node at most this far from the goal node along the map
             (so that a look-alike of the goal elsewhere in the building does not count).
+        goal_consensus: `set_goal` puts the goal where at least this many map nodes close to each other
+            (within `goal_consensus_radius` along the map) all predict it near: each node's support is the
+            mean of the `goal_consensus` best scores in its neighbourhood, and the goal node is the best-scoring
+            node of the best-supported neighbourhood. A look-alike fools the model at one node, rarely at its
+            neighbours too. ``1``: the single best-scoring node.
+        goal_consensus_radius: the neighbourhood of `goal_consensus`, metres along the map.
         goal_max_distance: `set_goal` raises `TopoMapError` when no node is predicted closer than this to
             the goal image (``None``: accept the best node whatever its score).
         direct_distance: when the goal image itself is predicted closer than this, drive toward it directly
@@ -73,6 +79,8 @@ class NavigatorConfig:
     advance_distance: float = 0.4
     arrival_distance: float = 0.4
     arrival_graph_distance: float = 2.0
+    goal_consensus: int = 2
+    goal_consensus_radius: float = 1.5
     goal_max_distance: float | None = None
     direct_distance: float = 0.0
     direct_map_distance: float | None = None
@@ -80,11 +88,11 @@ class NavigatorConfig:
     batch_size: int = 64
 
     def __post_init__(self) -> None:
-        for name in ("window_hops", "lookahead", "batch_size"):
+        for name in ("window_hops", "lookahead", "batch_size", "goal_consensus"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
-        for name in ("lost_distance", "max_subgoal_distance", "arrival_distance"):
+        for name in ("lost_distance", "max_subgoal_distance", "arrival_distance", "goal_consensus_radius"):
             if not _positive(getattr(self, name)):
                 raise ConfigError(f"{name} must be a number > 0 metres, got {getattr(self, name)!r}")
         for name in ("hysteresis", "advance_distance", "arrival_graph_distance", "direct_distance"):
@@ -216,6 +224,7 @@ class TopoNavigator:
         self.topomap = topomap
         self.blocked: set[tuple[int, int]] = set()
         self._node_cache: tuple | None = None  # (topomap, policy, model_inputs of every node)
+        self._neighbourhoods: tuple | None = None  # (topomap, radius, {node: nodes within the radius})
         self.reset()
 
     # -- goal and plan --------------------------------------------------------------------------
@@ -226,6 +235,7 @@ class TopoNavigator:
         self._goal_input: Any = None  # the goal image, prepared once when the policy can (Policy.prepare)
         self.goal_node: int | None = None
         self.goal_scores: np.ndarray | None = None  # (N,) predicted distance from each node to the goal image
+        self.goal_support: np.ndarray | None = None  # (N,) mean of the goal_consensus best scores near each node
         self.current_node: int | None = None
         self.plan: list[int] | None = None
         self.state: PlanState | None = None
@@ -239,8 +249,9 @@ class TopoNavigator:
         """Localise the goal image in the map and plan to it; returns the goal node.
 
         Every node is scored against the goal in batches (node image as observation, goal as goal; with
-        ``symmetric``, also the other way round, and the two distances averaged). The robot is localised,
-        and the path computed, at the next `step`.
+        ``symmetric``, also the other way round, and the two distances averaged; `goal_scores`). The goal
+        node is the best-scoring node of the neighbourhood with the most support (`goal_support`, see
+        ``NavigatorConfig.goal_consensus``). The robot is localised, and the path computed, at the next `step`.
         """
         goal = _single(goal_image, "goal_image", color_order)
         goal_input = self._prepare(goal)
@@ -248,7 +259,9 @@ class TopoNavigator:
         scores = self._score_from(nodes, goal_input)
         if self.config.symmetric:
             scores = (scores + self._score(goal_input, nodes).distances) / 2
-        best = int(np.argmin(scores))
+        support = self._goal_support(scores)
+        region = self._neighbourhood(int(np.argmin(support)))
+        best = int(region[int(np.argmin(scores[region]))])
         limit = self.config.goal_max_distance
         if limit is not None and scores[best] > limit:
             raise TopoMapError(
@@ -256,6 +269,7 @@ class TopoNavigator:
                 f"away (goal_max_distance={limit} m); extend the map with a tour past the goal, or raise the limit"
             )
         self.goal_image, self.goal_scores, self.goal_node = goal, scores, best
+        self.goal_support = support
         self._goal_input = goal_input
         self._goal_key = _fingerprint(goal_image)
         self._route()
@@ -263,6 +277,28 @@ class TopoNavigator:
         self._pending_reason = "new goal"
         self._steps = 0
         return best
+
+    def _neighbourhood(self, node: int) -> np.ndarray:
+        """Nodes within `goal_consensus_radius` of `node` along the map (itself first), cached per map."""
+        cache = self._neighbourhoods
+        if cache is None or cache[0] is not self.topomap or cache[1] != self.config.goal_consensus_radius:
+            cache = self._neighbourhoods = (self.topomap, self.config.goal_consensus_radius, {})
+        if node not in cache[2]:
+            cache[2][node] = np.asarray(self.topomap.within_distance(node, cache[1]), dtype=np.int64)
+        return cache[2][node]
+
+    def _goal_support(self, scores: np.ndarray) -> np.ndarray:
+        """(N,) each node's support for being the goal: the mean of the `goal_consensus` best scores among
+        its neighbourhood (a neighbourhood with fewer nodes counts the missing ones as the worst score)."""
+        k = self.config.goal_consensus
+        if k == 1:
+            return scores.copy()
+        worst = float(scores.max())
+        support = np.empty(len(scores))
+        for n in range(len(scores)):
+            best = np.sort(scores[self._neighbourhood(n)])[:k]
+            support[n] = (best.sum() + worst * (k - len(best))) / k
+        return support
 
     def block_edge(self, a: int, b: int) -> None:
         """Never plan through the edge a-b again (e.g. a door found closed); replans at the next step."""

@@ -504,6 +504,28 @@ class TopoMap:
                     queue.append(v)
         return list(seen)
 
+    def within_distance(self, node: int, radius: float) -> list[int]:
+        """Nodes at most `radius` metres from `node` along the map (itself included), nearest first."""
+        self._check_node(node)
+        if not (_is_number(radius) and radius >= 0):
+            raise InvalidInputError(f"radius must be a number >= 0 metres, got {radius!r}")
+        dist = {node: 0.0}
+        done: list[int] = []
+        finished: set[int] = set()
+        heap = [(0.0, node)]
+        while heap:
+            d, u = heapq.heappop(heap)
+            if u in finished:
+                continue
+            finished.add(u)
+            done.append(u)
+            for v, w, _ in self._adj[u]:
+                nd = d + w
+                if nd <= radius and nd < dist.get(v, math.inf):
+                    dist[v] = nd
+                    heapq.heappush(heap, (nd, v))
+        return done
+
     def dijkstra(self, source: int, *, blocked: Iterable[tuple[int, int]] = ()) -> tuple[np.ndarray, np.ndarray]:
         """Shortest distances from `source` to every node (the graph is undirected).
 

@@ -15,6 +15,7 @@ from pignav_sdk import (
     TopoNavigator,
     WaypointController,
 )
+from pignav_sdk.errors import ConfigError
 from pignav_sdk.topomap import Edge, Node
 
 
@@ -276,9 +277,9 @@ def test_symmetric_scores_see_through_a_one_way_look_alike(corridor):
     goal = world.image((9.25, 0.0, 0.0))  # between nodes 18 and 19; node 2 "looks like" it seen one way
     goal_id, node2 = len(world.places) - 1, 2
     fooled = {(node2, goal_id)}
-    one_way = TopoNavigator(Fooled(world, fooled), topomap, NavigatorConfig(symmetric=False))
+    one_way = TopoNavigator(Fooled(world, fooled), topomap, NavigatorConfig(symmetric=False, goal_consensus=1))
     assert one_way.set_goal(goal) == 2  # fooled
-    both = TopoNavigator(Fooled(world, fooled), topomap)
+    both = TopoNavigator(Fooled(world, fooled), topomap, NavigatorConfig(goal_consensus=1))
     assert both.set_goal(goal) in (18, 19) and both.config.symmetric  # the default scores both directions
     assert both.goal_scores[2] == pytest.approx((0.05 + 8.25) / 2, abs=0.01)  # the mean of the two directions
     with pytest.raises(Exception, match="symmetric"):
@@ -300,3 +301,26 @@ def test_direct_map_distance_ignores_a_far_goal_predicted_near(corridor):
     assert gated.step(near).state.target == "goal"  # truly near: 1.5 m on the map, goal predicted 1.5 m
     with pytest.raises(Exception, match="direct_map_distance"):
         NavigatorConfig(direct_map_distance=0.0)
+
+
+def test_goal_consensus_sees_through_a_look_alike_that_fools_both_directions(corridor):
+    world, topomap = corridor
+    goal = world.image((9.25, 0.0, 0.0))  # between nodes 18 and 19; node 2 looks like it, seen either way
+    goal_id = len(world.places) - 1
+    fooled = {(2, goal_id), (goal_id, 2)}
+    single = TopoNavigator(Fooled(world, fooled), topomap, NavigatorConfig(goal_consensus=1))
+    assert single.set_goal(goal) == 2  # symmetric scores alone are fooled
+    nav = TopoNavigator(Fooled(world, fooled), topomap)  # the default: two neighbours must agree
+    assert nav.config.goal_consensus == 2
+    assert nav.set_goal(goal) in (18, 19)
+    assert nav.goal_scores[2] == pytest.approx(0.05, abs=1e-6)  # node 2 still scores best on its own...
+    assert nav.goal_support[2] > 3.0  # ...but its best neighbour (0.5 m away) sees the goal ~6.8 m off: the mean
+    assert nav.goal_support[nav.goal_node] < 1.0
+    # a map too sparse for neighbourhoods (every node alone within the radius) falls back to the best node
+    sparse = TopoNavigator(Fooled(world, fooled), topomap, NavigatorConfig(goal_consensus_radius=0.1))
+    assert sparse.set_goal(goal) == 2
+    for bad in (0, 1.5, True):
+        with pytest.raises(ConfigError, match="goal_consensus"):
+            NavigatorConfig(goal_consensus=bad)
+    with pytest.raises(ConfigError, match="goal_consensus_radius"):
+        NavigatorConfig(goal_consensus_radius=0.0)

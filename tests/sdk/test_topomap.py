@@ -385,3 +385,14 @@ def test_odometry_links_only_between_comparable_poses():
 def test_link_config_errors(field, value):
     with pytest.raises(ConfigError, match=field):
         TopoMapBuildConfig(**{field: value})
+
+
+def test_within_distance_is_bounded_along_the_map():
+    poses, tours, images = two_lanes()
+    topomap = TopoMap.build(images, poses, policy=FakePolicy(poses), tours=tours)  # two chains, 0.5 m steps
+    assert topomap.within_distance(0, 0.0) == [0]
+    assert topomap.within_distance(0, 1.0) == [0, 1, 2]  # nearest first
+    assert topomap.within_distance(5, 0.6) == [5, 4, 6] or topomap.within_distance(5, 0.6) == [5, 6, 4]
+    assert 13 not in topomap.within_distance(0, 10.0)  # the other lane: not joined without links
+    with pytest.raises(InvalidInputError, match="radius"):
+        topomap.within_distance(0, -1.0)
