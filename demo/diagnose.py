@@ -32,8 +32,10 @@ localises, one direction against both: for the first N episodes of ``--level`` i
 the map (the node `set_goal` would pick, scoring node -> goal only, and the mean of both directions) and, at 4
 states along each episode's shortest path (facing along it), the robot (the best node, observation -> node,
 node -> observation, and the mean). Reported: median error and share beyond 1.5 m of each, beside the nearest
-node facing within 45 degrees (the best a view can do), and how often a goal more than 4 m away by the path is
-predicted within 2.5 m (what ``NavigatorConfig.direct_map_distance`` guards against).
+node facing within 45 degrees (the best a view can do), the goal node `TopoNavigator.set_goal` picks (the single
+best node, ``goal_consensus=1``, and with neighbours' consensus, the default), and how often a goal more than 4 m
+away by the path is predicted within 2.5 m (what ``NavigatorConfig.direct_map_distance`` guards against).
+``--seed`` is the episode seed (the benchmark's is 0).
 """
 
 from __future__ import annotations
@@ -219,6 +221,7 @@ def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, 
                image_size: int = 96, states_per_episode: int = 4, near: float = 1.5,
                map_dir: str | None = None) -> dict:
     """Goal and robot localisation errors of the distance head in the scene's map (see the module docstring)."""
+    from pignav_sdk import NavigatorConfig, TopoNavigator
     from pignav_sdk.topomap import model_inputs
 
     from .benchmark import sample_episodes
@@ -247,12 +250,20 @@ def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, 
             d = np.hypot(*(poses[:, :2] - pose[:2]).T)
             return float(d[facing].min()) if facing.any() else float("inf")
 
+        # the navigator's own goal localisation: the single best node, and with neighbours' consensus (default)
+        single = TopoNavigator(policy, topomap, NavigatorConfig(goal_consensus=1))
+        consensus = TopoNavigator(policy, topomap, NavigatorConfig())
+
+        def nav_err(nav: TopoNavigator, image, pose: np.ndarray) -> float:
+            return float(np.hypot(*(poses[nav.set_goal(image), :2] - pose[:2])))
+
         goal_rows, robot_rows, far = [], [], []
         for ep in sample_episodes(planner, scene, level, episodes, seed):
             goal = np.asarray(ep.goal, np.float64)
             g_img = world.render_goal(ep.goal)
             to_goal, from_goal = both_ways(g_img)  # goal -> nodes, nodes -> goal
-            goal_rows.append((err(from_goal, goal), err((to_goal + from_goal) / 2, goal), bound(goal)))
+            goal_rows.append((err(from_goal, goal), err((to_goal + from_goal) / 2, goal), bound(goal),
+                              nav_err(single, g_img, goal), nav_err(consensus, g_img, goal)))
             g_one = policy.prepare(g_img)
             path = np.asarray(ep.shortest_path, np.float64)
             seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
@@ -274,14 +285,16 @@ def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, 
 
     def stats(values) -> dict:
         v = np.asarray(values, np.float64)
-        return {"median_m": round(float(np.median(v)), 3), f"beyond_{near}m": round(float(np.mean(v > near)), 3)}
+        return {"median_m": round(float(np.median(v)), 3), f"beyond_{near}m": round(float(np.mean(v > near)), 3),
+                "beyond_3m": round(float(np.mean(v > 3.0)), 3)}
 
     g, r, f = np.asarray(goal_rows), np.asarray(robot_rows), np.asarray(far)
     is_far = f[:, 0] > 4.0
     return {
         "scene": scene, "level": level, "episodes": len(g), "map_nodes": len(poses),
         "goal": {"node_to_goal": stats(g[:, 0]), "both_directions_mean": stats(g[:, 1]),
-                 "nearest_node_facing_45deg": stats(g[:, 2])},
+                 "nearest_node_facing_45deg": stats(g[:, 2]), "navigator_single_node": stats(g[:, 3]),
+                 "navigator_consensus": stats(g[:, 4])},
         "robot": {"states": len(r), "obs_to_node": stats(r[:, 0]), "node_to_obs": stats(r[:, 1]),
                   "both_directions_mean": stats(r[:, 2]), "nearest_node_facing_45deg": stats(r[:, 3])},
         "far_goal_predicted_near": {
@@ -299,7 +312,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--model", default="pignav-sim-apt0", help="bundled checkpoint name or directory")
     ap.add_argument("--scene", type=int, default=0, help="scene seed (default 0)")
     ap.add_argument("--n", type=int, default=24, help="number of random poses (default 24)")
-    ap.add_argument("--seed", type=int, default=0, help="pose sampling seed (default 0)")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="pose sampling seed (default 0); with --map-scores, the episode seed")
     ap.add_argument("--pairs", type=int, default=64,
                     help="start/goal pairs for the steering-agreement check (default 64; 0: skip it)")
     ap.add_argument("--goal-range", type=float, nargs=2, default=(1.5, 8.0), metavar=("LO", "HI"),

@@ -321,10 +321,12 @@ def map_policy(policy: Any, world: World, planner: Planner | None = None, name: 
 
 
 def navigator_config() -> NavigatorConfig:
-    """The navigator's settings in the simulator: the SDK defaults (symmetric scores), and a direct approach toward
-    the goal image once it is predicted within 2.5 m and the map puts the goal node within 4 m (a goal localised
-    to the wrong node is still reached from nearby; a far goal the model calls near is not driven at)."""
-    return NavigatorConfig(direct_distance=2.5, direct_map_distance=4.0)
+    """The navigator's settings in the simulator: the SDK defaults (symmetric scores, goal consensus), a direct
+    approach toward the goal image once it is predicted within 2.5 m and the map puts the goal node within 4 m (a
+    goal localised to the wrong node is still reached from nearby; a far goal the model calls near is not driven
+    at), and plans that avoid driving toward images facing away (``reverse_penalty`` 2: the tour drove the corridor
+    and every room's doorway both ways, and a subgoal seen from behind turned the robot round)."""
+    return NavigatorConfig(direct_distance=2.5, direct_map_distance=4.0, reverse_penalty=2.0)
 
 
 def build_navstack(policy: Any, world: World, *, mode: str = "direct", guard: bool | None = None,

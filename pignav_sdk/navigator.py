@@ -68,6 +68,10 @@ class NavigatorConfig:
         symmetric: score each pair of images in both directions (observation -> node and node ->
             observation, one more batched call) and use the mean, for localising the robot and the goal.
             A look-alike rarely fools the model both ways (the loop-closure check uses the same idea).
+        reverse_penalty: plans weigh a consecutive edge driven against its tour (toward the earlier frame) this
+            many times its length: its target image then faces away from the way the robot goes, and the
+            policy turns round to match it. Where a tour drove a stretch both ways the plan takes the frames
+            that face the way it goes. ``1``: plain shortest paths.
         batch_size: images per `step_batch` call.
     """
 
@@ -85,6 +89,7 @@ class NavigatorConfig:
     direct_distance: float = 0.0
     direct_map_distance: float | None = None
     symmetric: bool = True
+    reverse_penalty: float = 1.0
     batch_size: int = 64
 
     def __post_init__(self) -> None:
@@ -103,6 +108,8 @@ class NavigatorConfig:
             raise ConfigError(
                 f"direct_map_distance must be None or a number > 0 metres, got {self.direct_map_distance!r}"
             )
+        if not (_positive(self.reverse_penalty) and self.reverse_penalty >= 1):
+            raise ConfigError(f"reverse_penalty must be a number >= 1, got {self.reverse_penalty!r}")
         if not isinstance(self.symmetric, bool):
             raise ConfigError(f"symmetric must be True or False, got {self.symmetric!r}")
         if self.goal_max_distance is not None and not _positive(self.goal_max_distance):
@@ -310,8 +317,11 @@ class TopoNavigator:
             self._pending_reason = f"edge {min(a, b)}-{max(a, b)} blocked"
 
     def _route(self) -> None:
-        # The graph is undirected: Dijkstra from the goal gives every node's distance and next hop to it.
-        self._to_goal, self._next_hop = self.topomap.dijkstra(self.goal_node, blocked=self.blocked)
+        # Dijkstra from the goal gives every node's route to it (reversed tour hops cost reverse_penalty x);
+        # _to_goal is in metres along that route.
+        _, self._next_hop, self._to_goal = self.topomap.routes_to(
+            self.goal_node, blocked=self.blocked, reverse_penalty=self.config.reverse_penalty
+        )
 
     def path_from(self, node: int) -> list[int]:
         """Shortest path from `node` to the goal node (just ``[node]`` if the goal cannot be reached)."""

@@ -559,6 +559,57 @@ class TopoMap:
                     heapq.heappush(heap, (nd, v))
         return np.array(dist, dtype=np.float64), np.array(prev, dtype=np.int64)
 
+    def routes_to(
+        self, target: int, *, blocked: Iterable[tuple[int, int]] = (), reverse_penalty: float = 1.0
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every node's cheapest route to `target`, where a hop whose target image faces away from the direction
+        of travel costs `reverse_penalty` times its weight (an image-goal policy turns round to match such an
+        image). With poses, a hop u -> v faces away when v's heading is more than 90 degrees from the
+        direction from u to v (hops shorter than 0.1 m never do); without, when it drives a consecutive edge
+        against its tour (from a later frame to an earlier one).
+
+        Returns:
+            ``(cost, next_hop, metres)``: (N,) route cost (metres, the reversed hops weighted), (N,) int64
+            next node toward `target` (-1 at the target and where unreachable), (N,) metres along the route.
+            ``reverse_penalty=1`` is plain Dijkstra on the undirected graph.
+        """
+        self._check_node(target)
+        if not (_is_number(reverse_penalty) and reverse_penalty >= 1):
+            raise InvalidInputError(f"reverse_penalty must be a number >= 1, got {reverse_penalty!r}")
+        skip = {
+            self._edge_index[(min(a, b), max(a, b))] for a, b in blocked if (min(a, b), max(a, b)) in self._edge_index
+        }
+        n = len(self)
+        poses = self.poses
+        cost, metres = [math.inf] * n, [math.inf] * n
+        nxt = [-1] * n
+        done = [False] * n
+        cost[target] = metres[target] = 0.0
+        heap = [(0.0, target)]
+        while heap:
+            d, v = heapq.heappop(heap)
+            if done[v]:
+                continue
+            done[v] = True
+            for u, w, k in self._adj[v]:  # the hop u -> v
+                if k in skip:
+                    continue
+                nd = d + w * (reverse_penalty if reverse_penalty != 1 and self._faces_away(u, v, k, poses) else 1.0)
+                if nd < cost[u]:
+                    cost[u], nxt[u], metres[u] = nd, v, metres[v] + w
+                    heapq.heappush(heap, (nd, u))
+        return np.array(cost, dtype=np.float64), np.array(nxt, dtype=np.int64), np.array(metres, dtype=np.float64)
+
+    def _faces_away(self, u: int, v: int, k: int, poses: np.ndarray | None) -> bool:
+        """Does the hop u -> v (edge k) drive toward an image that faces away from the direction of travel?"""
+        if poses is not None:
+            dx, dy = poses[v, 0] - poses[u, 0], poses[v, 1] - poses[u, 1]
+            if math.hypot(dx, dy) < 0.1:
+                return False
+            return math.cos(poses[v, 2]) * dx + math.sin(poses[v, 2]) * dy < 0
+        a, b = self._nodes[u], self._nodes[v]
+        return self._edges[k].kind == "consecutive" and a.tour == b.tour and a.index > b.index
+
     def shortest_path(
         self, start: int, goal: int, *, blocked: Iterable[tuple[int, int]] = ()
     ) -> tuple[list[int], float]:

@@ -123,5 +123,7 @@ def test_map_scores_compare_one_direction_with_both(tmp_path):
         for name, row in res[part].items():
             if isinstance(row, dict):
                 assert row["median_m"] >= 0 and 0 <= row["beyond_1.5m"] <= 1, (part, name)
+    assert {"navigator_single_node", "navigator_consensus"} <= set(res["goal"])
+    assert all(0 <= row["beyond_3m"] <= row["beyond_1.5m"] <= 1 for row in res["goal"].values())
     far = res["far_goal_predicted_near"]
     assert 0 <= far["states_goal_beyond_4m"] <= res["robot"]["states"]

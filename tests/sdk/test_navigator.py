@@ -324,3 +324,11 @@ def test_goal_consensus_sees_through_a_look_alike_that_fools_both_directions(cor
             NavigatorConfig(goal_consensus=bad)
     with pytest.raises(ConfigError, match="goal_consensus_radius"):
         NavigatorConfig(goal_consensus_radius=0.0)
+
+
+def test_reverse_penalty_config():
+    assert NavigatorConfig().reverse_penalty == 1.0  # plain shortest paths unless asked
+    assert NavigatorConfig(reverse_penalty=2.0).reverse_penalty == 2.0
+    for bad in (0.5, 0, -1, math.inf, "2", True):
+        with pytest.raises(ConfigError, match="reverse_penalty"):
+            NavigatorConfig(reverse_penalty=bad)

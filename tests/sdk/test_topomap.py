@@ -396,3 +396,28 @@ def test_within_distance_is_bounded_along_the_map():
     assert 13 not in topomap.within_distance(0, 10.0)  # the other lane: not joined without links
     with pytest.raises(InvalidInputError, match="radius"):
         topomap.within_distance(0, -1.0)
+
+
+def test_routes_avoid_images_facing_away_from_travel():
+    # a corridor driven east (nodes 0-12, facing east) and back west (13-25, facing west), 0.6 m apart, joined
+    # at both ends: going west from the east end, plain Dijkstra may take either lane; with the penalty the
+    # route takes the lane whose images face west
+    poses, tours, images = two_lanes(gap=0.6, second_yaw=math.pi)
+    edges = [Edge(i, i + 1, 0.5, "consecutive") for i in range(12)] + [Edge(i, i + 1, 0.5, "consecutive")
+                                                                        for i in range(13, 25)]
+    edges += [Edge(12, 13, 0.6, "closure"), Edge(0, 25, 0.6, "closure")]
+    nodes = [Node(i, int(tours[i]), i % 13, tuple(p)) for i, p in enumerate(poses)]
+    topomap = TopoMap(images, nodes, edges)
+    plain_cost, plain_next, plain_m = topomap.routes_to(0)
+    assert plain_next[12] == 11 and plain_m[12] == pytest.approx(6.0)  # back along the east lane, facing away
+    cost, nxt, metres = topomap.routes_to(0, reverse_penalty=2.0)
+    assert nxt[12] == 13  # across to the west lane, whose images face the way it goes
+    assert metres[12] == pytest.approx(0.6 + 6.0 + 0.6) and cost[12] == pytest.approx(metres[12])  # none faces away
+    assert plain_cost[12] == pytest.approx(6.0) and topomap.routes_to(12, reverse_penalty=2.0)[0][0] == pytest.approx(
+        6.0)  # eastward along the east lane: nothing to avoid
+    assert cost[0] == 0 and nxt[0] == -1
+    # without poses the tour order says which way a consecutive edge faces
+    bare = TopoMap(images, [Node(n.id, n.tour, n.index) for n in nodes], edges)
+    assert bare.routes_to(0, reverse_penalty=2.0)[1][12] == 13
+    with pytest.raises(InvalidInputError, match="reverse_penalty"):
+        topomap.routes_to(0, reverse_penalty=0.5)
