@@ -655,10 +655,11 @@ class Simulation:
         f.graph_version += 1
         self.status = f.status = "idle"
         f.text_version += 1
-        n_cl = len(f.graph_edges["closure"])
+        n_links = sum(e.kind == "closure" and e.evidence.get("rule") == "odometry" for e in topomap.edges)
+        n_cl = len(f.graph_edges["closure"]) - n_links
         hint = "click on the floor to reach a goal through it." if self.mode == "topomap" else \
             "choose Mode topomap to navigate through it."
-        self._say(f"Map ready: {len(topomap)} nodes, {n_cl} loop closures ({how}); {hint}")
+        self._say(f"Map ready: {len(topomap)} nodes, {n_cl} loop closures and {n_links} odometry links ({how}); {hint}")
 
     def _clear_plan(self) -> None:
         f = self.frame
