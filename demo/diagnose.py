@@ -36,6 +36,11 @@ node facing within 45 degrees (the best a view can do), the goal node `TopoNavig
 best node, ``goal_consensus=1``, and with neighbours' consensus, the default), and how often a goal more than 4 m
 away by the path is predicted within 2.5 m (what ``NavigatorConfig.direct_map_distance`` guards against).
 ``--seed`` is the episode seed (the benchmark's is 0).
+
+``--routes N`` (the map only, no policy step) measures the map's routes between the true nearest nodes of the first
+N episodes' starts and goals: their length over the shortest path (median, 90th percentile) and the share of their
+hops that head toward an image facing away from the direction of travel, for the tour and its loop closures alone,
+with the odometry links, and with the navigator's ``reverse_penalty`` too.
 """
 
 from __future__ import annotations
@@ -307,6 +312,58 @@ def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, 
     }
 
 
+def route_stats(policy, scene: int = 0, level: str = "hard", episodes: int = 50, seed: int = 0,
+                image_size: int = 96, map_dir: str | None = None) -> dict:
+    """How long the map's routes are against the shortest path, and how many of their hops head toward an image
+    facing away, from the true nearest nodes (position, and heading at 0.3 m per radian) of each episode's start
+    and goal: the tour and its loop closures alone, with the odometry links, and with the navigator's
+    ``reverse_penalty`` as well. No policy step: only the map (cached, or built with ``policy``)."""
+    from .benchmark import sample_episodes
+    from .expert import Planner
+    from .explore import load_or_build_map
+    from .navstack import navigator_config
+    from .robot import World
+
+    world = World(scene, image_size=image_size)
+    try:
+        planner = Planner(world.grid)
+        topomap, _, _ = load_or_build_map(world, policy, map_dir=map_dir, planner=planner)
+        eps = sample_episodes(planner, scene, level, episodes, seed)
+    finally:
+        world.close()
+    P = np.asarray(topomap.poses, np.float64)
+    links = [(e.a, e.b) for e in topomap.edges if e.kind == "closure" and e.evidence.get("rule") == "odometry"]
+    penalty = navigator_config().reverse_penalty
+    variants = {"tour_and_closures": (links, 1.0), "with_links": ((), 1.0),
+                f"with_links_reverse_penalty_{penalty:g}": ((), penalty)}
+
+    def nearest(pose) -> int:
+        d = np.hypot(*(P[:, :2] - np.asarray(pose[:2])).T)
+        return int(np.argmin(d + 0.3 * np.abs(np.remainder(P[:, 2] - pose[2] + np.pi, 2 * np.pi) - np.pi)))
+
+    out: dict = {"scene": scene, "level": level, "episodes": len(eps), "map_nodes": len(topomap),
+                 "odometry_links": len(links)}
+    for name, (blocked, pen) in variants.items():
+        ratios, away = [], []
+        for ep in eps:
+            s, g = nearest(ep.start), nearest(ep.goal)
+            _, nxt, metres = topomap.routes_to(g, blocked=blocked, reverse_penalty=pen)
+            if not np.isfinite(metres[s]):
+                ratios.append(np.inf)
+                continue
+            path = [s]
+            while path[-1] != g:
+                path.append(int(nxt[path[-1]]))
+            ends = np.hypot(*(P[s, :2] - np.asarray(ep.start[:2]))) + np.hypot(*(P[g, :2] - np.asarray(ep.goal[:2])))
+            ratios.append((metres[s] + ends) / ep.geodesic)
+            away.extend(topomap.hop_faces_away(a, b) for a, b in zip(path[:-1], path[1:], strict=True))
+        r = np.asarray(ratios)
+        out[name] = {"route_over_geodesic_median": round(float(np.median(r)), 3),
+                     "route_over_geodesic_p90": round(float(np.percentile(r, 90)), 3),
+                     "hops_facing_away": round(float(np.mean(away)), 3) if away else None}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default="pignav-sim-apt0", help="bundled checkpoint name or directory")
@@ -332,6 +389,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--map-scores", type=int, default=0, metavar="N",
                     help="only measure goal and robot localisation in the scene's map, one direction against both, "
                          "over the first N episodes of --level (default 0: skip), and exit")
+    ap.add_argument("--routes", type=int, default=0, metavar="N",
+                    help="only measure the map's routes (length against the shortest path, hops toward images facing "
+                         "away) for the first N episodes of --level, with and without odometry links and the "
+                         "navigator's reverse_penalty (default 0: skip), and exit")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
     # the two checks of an eval file: no model needed
@@ -349,7 +410,9 @@ def main(argv: list[str] | None = None) -> int:
     from pignav_sdk import Policy
 
     policy = Policy.from_pretrained(args.model)
-    if args.map_scores > 0:  # on its own: the map checks
+    if args.routes > 0:  # on its own: the map's routes
+        res = route_stats(policy, args.scene, args.level, args.routes, args.seed)
+    elif args.map_scores > 0:  # on its own: the map checks
         res = map_scores(policy, args.scene, args.level, args.map_scores, args.seed)
     else:
         res = goal_sensitivity(policy, args.scene, args.n, args.seed)

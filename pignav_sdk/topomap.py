@@ -600,6 +600,14 @@ class TopoMap:
                     heapq.heappush(heap, (nd, u))
         return np.array(cost, dtype=np.float64), np.array(nxt, dtype=np.int64), np.array(metres, dtype=np.float64)
 
+    def hop_faces_away(self, a: int, b: int) -> bool:
+        """Does driving from node `a` to its neighbour `b` head toward an image that faces away from the direction
+        of travel (the rule of `routes_to`' `reverse_penalty`)?"""
+        k = self._edge_index.get((min(a, b), max(a, b)))
+        if k is None:
+            raise TopoMapError(f"nodes {a} and {b} are not joined by an edge")
+        return self._faces_away(a, b, k, self.poses)
+
     def _faces_away(self, u: int, v: int, k: int, poses: np.ndarray | None) -> bool:
         """Does the hop u -> v (edge k) drive toward an image that faces away from the direction of travel?"""
         if poses is not None:

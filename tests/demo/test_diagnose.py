@@ -111,7 +111,7 @@ def test_goal_node_errors_measure_goal_localisation(tmp_path):
 
 @pytest.mark.slow
 def test_map_scores_compare_one_direction_with_both(tmp_path):
-    from pignav_demo.diagnose import map_scores
+    from pignav_demo.diagnose import map_scores, route_stats
 
     policy = Policy.from_config(PigNavConfig(size="custom", width=32, depth=1, num_heads=2, image_size=32,
                                              patch_size=8, head_hidden=32), seed=0)
@@ -125,5 +125,10 @@ def test_map_scores_compare_one_direction_with_both(tmp_path):
                 assert row["median_m"] >= 0 and 0 <= row["beyond_1.5m"] <= 1, (part, name)
     assert {"navigator_single_node", "navigator_consensus"} <= set(res["goal"])
     assert all(0 <= row["beyond_3m"] <= row["beyond_1.5m"] <= 1 for row in res["goal"].values())
+    routes = route_stats(policy, scene=0, level="easy", episodes=2, image_size=32, map_dir=str(tmp_path))  # cached
+    assert routes["episodes"] == 2 and routes["map_nodes"] == res["map_nodes"]
+    rows = [v for v in routes.values() if isinstance(v, dict)]
+    assert len(rows) == 3 and all(r["route_over_geodesic_median"] > 0.5 for r in rows)
+    assert all(r["hops_facing_away"] is None or 0 <= r["hops_facing_away"] <= 1 for r in rows)
     far = res["far_goal_predicted_near"]
     assert 0 <= far["states_goal_beyond_4m"] <= res["robot"]["states"]
