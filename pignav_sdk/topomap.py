@@ -536,28 +536,8 @@ class TopoMap:
             ``(dist, prev)``: dist (N,) float64 metres (``inf`` where unreachable) and prev (N,) int64, the
             node before each node on its shortest path from `source` (-1 for the source and unreachable nodes).
         """
-        self._check_node(source)
-        skip = {
-            self._edge_index[(min(a, b), max(a, b))] for a, b in blocked if (min(a, b), max(a, b)) in self._edge_index
-        }
-        dist = [math.inf] * len(self)
-        prev = [-1] * len(self)
-        done = [False] * len(self)
-        dist[source] = 0.0
-        heap = [(0.0, source)]
-        while heap:
-            d, u = heapq.heappop(heap)
-            if done[u]:
-                continue
-            done[u] = True
-            for v, w, k in self._adj[u]:
-                if k in skip:
-                    continue
-                nd = d + w
-                if nd < dist[v]:
-                    dist[v], prev[v] = nd, u
-                    heapq.heappush(heap, (nd, v))
-        return np.array(dist, dtype=np.float64), np.array(prev, dtype=np.int64)
+        dist, prev, _ = self.routes_to(source, blocked=blocked)  # undirected: routes to = paths from
+        return dist, prev
 
     def routes_to(
         self, target: int, *, blocked: Iterable[tuple[int, int]] = (), reverse_penalty: float = 1.0
