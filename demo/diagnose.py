@@ -37,6 +37,10 @@ best node, ``goal_consensus=1``, and with neighbours' consensus, the default), a
 away by the path is predicted within 2.5 m (what ``NavigatorConfig.direct_map_distance`` guards against).
 ``--seed`` is the episode seed (the benchmark's is 0).
 
+``--near-goal N`` (open loop) asks whether the policy knows when it has arrived: at 0.25, 0.5, ... 2 m before each
+goal along the shortest path it reports the predicted distance to the goal image (mean of both directions) and
+the first waypoint's length.
+
 ``--routes N`` (the map only, no policy step) measures the map's routes between the true nearest nodes of the first
 N episodes' starts and goals: their length over the shortest path (median, 90th percentile) and the share of their
 hops that head toward an image facing away from the direction of travel, for the tour and its loop closures alone,
@@ -222,6 +226,56 @@ def goal_node_errors(eval_json: str, near: float = 1.5) -> dict:
     return out
 
 
+def _pose_along(path, at: float) -> np.ndarray:
+    """``(x, y, yaw)`` at `at` metres along a polyline (N, 2), facing along it."""
+    path = np.asarray(path, np.float64)
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    along = np.concatenate([[0.0], np.cumsum(seg)])
+    k = min(max(int(np.searchsorted(along, at, side="right")) - 1, 0), len(seg) - 1)
+    xy = path[k] + (path[k + 1] - path[k]) * ((at - along[k]) / max(seg[k], 1e-9))
+    return np.array([*xy, np.arctan2(*(path[k + 1] - path[k])[::-1])])
+
+
+def near_goal(policy, scene: int = 0, level: str = "hard", episodes: int = 50, seed: int = 0,
+              image_size: int = 96, distances=(0.25, 0.5, 0.75, 1.0, 1.5, 2.0)) -> dict:
+    """The last metres: at each of `distances` metres before each episode's goal along its shortest path (facing
+    along it), the predicted distance to the goal image (both directions, as the navigator scores it) against the
+    true remaining path, and how far the first waypoint steps. A policy that calls a goal 1 m away "reached"
+    stops short of it: ``share_predicted_below_0.25m`` per true distance."""
+    from .benchmark import sample_episodes
+    from .expert import Planner
+    from .robot import World
+
+    world = World(scene, image_size=image_size)
+    rows = []
+    try:
+        planner = Planner(world.grid)
+        for ep in sample_episodes(planner, scene, level, episodes, seed):
+            g = policy.prepare(world.render_goal(ep.goal))
+            length = float(np.linalg.norm(np.diff(ep.shortest_path, axis=0), axis=1).sum())
+            for d in distances:
+                if d >= length:
+                    continue
+                pose = _pose_along(ep.shortest_path, length - d)
+                o = policy.prepare(world.render(tuple(pose)))
+                out = policy.step_batch(o, g)
+                back = float(policy.step_batch(g, o).distance[0])
+                step = float(np.hypot(*np.asarray(out.waypoints)[0, 0, :2]))
+                rows.append((d, (float(out.distance[0]) + back) / 2, step))
+    finally:
+        world.close()
+    r = np.asarray(rows, np.float64)
+    res: dict = {"scene": scene, "level": level, "episodes": episodes, "by_true_distance_m": {}}
+    for d in distances:
+        m = r[:, 0] == d
+        if m.any():
+            res["by_true_distance_m"][f"{d:g}"] = {
+                "states": int(m.sum()), "predicted_median_m": round(float(np.median(r[m, 1])), 3),
+                "share_predicted_below_0.25m": round(float(np.mean(r[m, 1] < 0.25)), 3),
+                "first_waypoint_median_m": round(float(np.median(r[m, 2])), 3)}
+    return res
+
+
 def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, seed: int = 0,
                image_size: int = 96, states_per_episode: int = 4, near: float = 1.5,
                map_dir: str | None = None) -> dict:
@@ -270,21 +324,17 @@ def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, 
             goal_rows.append((err(from_goal, goal), err((to_goal + from_goal) / 2, goal), bound(goal),
                               nav_err(single, g_img, goal), nav_err(consensus, g_img, goal)))
             g_one = policy.prepare(g_img)
-            path = np.asarray(ep.shortest_path, np.float64)
-            seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-            along = np.concatenate([[0.0], np.cumsum(seg)])
+            length = float(np.linalg.norm(np.diff(ep.shortest_path, axis=0), axis=1).sum())
             for f in (np.arange(states_per_episode) + 0.5) / states_per_episode:
-                at = f * along[-1]
-                k = min(int(np.searchsorted(along, at, side="right")) - 1, len(seg) - 1)
-                xy = path[k] + (path[k + 1] - path[k]) * ((at - along[k]) / max(seg[k], 1e-9))
-                pose = np.array([*xy, np.arctan2(*(path[k + 1] - path[k])[::-1])])
+                at = f * length
+                pose = _pose_along(ep.shortest_path, at)
                 img = world.render(tuple(pose))
                 fwd, bwd = both_ways(img)
                 robot_rows.append((err(fwd, pose), err(bwd, pose), err((fwd + bwd) / 2, pose), bound(pose)))
                 o = policy.prepare(img)
                 pred = float(policy.step_batch(o, g_one).distance[0])
                 back = float(policy.step_batch(g_one, o).distance[0])
-                far.append((along[-1] - at, pred, (pred + back) / 2))
+                far.append((length - at, pred, (pred + back) / 2))
     finally:
         world.close()
 
@@ -393,6 +443,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="only measure the map's routes (length against the shortest path, hops toward images facing "
                          "away) for the first N episodes of --level, with and without odometry links and the "
                          "navigator's reverse_penalty (default 0: skip), and exit")
+    ap.add_argument("--near-goal", type=int, default=0, metavar="N",
+                    help="only measure the last metres: predicted distance and first waypoint at 0.25-2 m before "
+                         "the goals of the first N episodes of --level (default 0: skip), and exit")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
     # the two checks of an eval file: no model needed
@@ -410,7 +463,9 @@ def main(argv: list[str] | None = None) -> int:
     from pignav_sdk import Policy
 
     policy = Policy.from_pretrained(args.model)
-    if args.routes > 0:  # on its own: the map's routes
+    if args.near_goal > 0:  # on its own: the last metres
+        res = near_goal(policy, args.scene, args.level, args.near_goal, args.seed)
+    elif args.routes > 0:  # on its own: the map's routes
         res = route_stats(policy, args.scene, args.level, args.routes, args.seed)
     elif args.map_scores > 0:  # on its own: the map checks
         res = map_scores(policy, args.scene, args.level, args.map_scores, args.seed)

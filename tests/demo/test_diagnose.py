@@ -111,7 +111,7 @@ def test_goal_node_errors_measure_goal_localisation(tmp_path):
 
 @pytest.mark.slow
 def test_map_scores_compare_one_direction_with_both(tmp_path):
-    from pignav_demo.diagnose import map_scores, route_stats
+    from pignav_demo.diagnose import map_scores, near_goal, route_stats
 
     policy = Policy.from_config(PigNavConfig(size="custom", width=32, depth=1, num_heads=2, image_size=32,
                                              patch_size=8, head_hidden=32), seed=0)
@@ -130,5 +130,9 @@ def test_map_scores_compare_one_direction_with_both(tmp_path):
     rows = [v for v in routes.values() if isinstance(v, dict)]
     assert len(rows) == 3 and all(r["route_over_geodesic_median"] > 0.5 for r in rows)
     assert all(r["hops_facing_away"] is None or 0 <= r["hops_facing_away"] <= 1 for r in rows)
+    near = near_goal(policy, scene=0, level="easy", episodes=2, image_size=32, distances=(0.5, 1.0))
+    assert set(near["by_true_distance_m"]) == {"0.5", "1"}
+    for row in near["by_true_distance_m"].values():
+        assert row["states"] == 2 and row["predicted_median_m"] >= 0 and 0 <= row["share_predicted_below_0.25m"] <= 1
     far = res["far_goal_predicted_near"]
     assert 0 <= far["states_goal_beyond_4m"] <= res["robot"]["states"]
