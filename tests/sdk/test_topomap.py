@@ -416,6 +416,10 @@ def test_routes_avoid_images_facing_away_from_travel():
     assert plain_cost[12] == pytest.approx(6.0) and topomap.routes_to(12, reverse_penalty=2.0)[0][0] == pytest.approx(
         6.0)  # eastward along the east lane: nothing to avoid
     assert cost[0] == 0 and nxt[0] == -1
+    assert topomap.hop_faces_away(12, 11) and not topomap.hop_faces_away(11, 12)  # east lane's images face east
+    assert not topomap.hop_faces_away(12, 13)  # across: sideways to the image
+    with pytest.raises(TopoMapError, match="not joined"):
+        topomap.hop_faces_away(0, 5)
     # without poses the tour order says which way a consecutive edge faces
     bare = TopoMap(images, [Node(n.id, n.tour, n.index) for n in nodes], edges)
     assert bare.routes_to(0, reverse_penalty=2.0)[1][12] == 13
