@@ -204,7 +204,8 @@ LINK_DISTANCE = 1.5  # m: odometry links (the only value tried; see docs/navigat
 def build_config() -> TopoMapBuildConfig:
     """Map-building thresholds in the simulator: the SDK defaults, with ground-truth poses (no drift), and
     odometry links between frames up to 1.5 m apart facing within 90 degrees that the model calls near both
-    ways (without them the map's routes were 1.37x the geodesic at Hard, median; with them, 1.02x)."""
+    ways (scene 0, Hard: the map's routes 1.37x the shortest path without them, median, and 1.04x with them;
+    ``python -m pignav_demo.diagnose --routes 50 --level hard``)."""
     return TopoMapBuildConfig(odometry_drift=0.0, link_distance=LINK_DISTANCE)
 
 

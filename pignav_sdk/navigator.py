@@ -68,10 +68,11 @@ class NavigatorConfig:
         symmetric: score each pair of images in both directions (observation -> node and node ->
             observation, one more batched call) and use the mean, for localising the robot and the goal.
             A look-alike rarely fools the model both ways (the loop-closure check uses the same idea).
-        reverse_penalty: plans weigh a consecutive edge driven against its tour (toward the earlier frame) this
-            many times its length: its target image then faces away from the way the robot goes, and the
-            policy turns round to match it. Where a tour drove a stretch both ways the plan takes the frames
-            that face the way it goes. ``1``: plain shortest paths.
+        reverse_penalty: plans weigh a hop toward an image that faces away from the way the robot goes this
+            many times its length (`TopoMap.routes_to`: with poses, the image's heading more than 90 degrees
+            from the hop's direction; without, a consecutive edge driven against its tour): the policy would
+            turn round to match it. Where a tour drove a stretch both ways the plan takes the frames that face
+            the way it goes. ``1``: plain shortest paths.
         batch_size: images per `step_batch` call.
     """
 

@@ -560,7 +560,6 @@ class TopoMap:
             self._edge_index[(min(a, b), max(a, b))] for a, b in blocked if (min(a, b), max(a, b)) in self._edge_index
         }
         n = len(self)
-        poses = self.poses
         cost, metres = [math.inf] * n, [math.inf] * n
         nxt = [-1] * n
         done = [False] * n
@@ -574,7 +573,7 @@ class TopoMap:
             for u, w, k in self._adj[v]:  # the hop u -> v
                 if k in skip:
                     continue
-                nd = d + w * (reverse_penalty if reverse_penalty != 1 and self._faces_away(u, v, k, poses) else 1.0)
+                nd = d + w * (reverse_penalty if reverse_penalty != 1 and self._faces_away(u, v, k) else 1.0)
                 if nd < cost[u]:
                     cost[u], nxt[u], metres[u] = nd, v, metres[v] + w
                     heapq.heappush(heap, (nd, u))
@@ -586,16 +585,16 @@ class TopoMap:
         k = self._edge_index.get((min(a, b), max(a, b)))
         if k is None:
             raise TopoMapError(f"nodes {a} and {b} are not joined by an edge")
-        return self._faces_away(a, b, k, self.poses)
+        return self._faces_away(a, b, k)
 
-    def _faces_away(self, u: int, v: int, k: int, poses: np.ndarray | None) -> bool:
+    def _faces_away(self, u: int, v: int, k: int) -> bool:
         """Does the hop u -> v (edge k) drive toward an image that faces away from the direction of travel?"""
-        if poses is not None:
-            dx, dy = poses[v, 0] - poses[u, 0], poses[v, 1] - poses[u, 1]
+        a, b = self._nodes[u], self._nodes[v]
+        if a.pose is not None and b.pose is not None:
+            dx, dy = b.pose[0] - a.pose[0], b.pose[1] - a.pose[1]
             if math.hypot(dx, dy) < 0.1:
                 return False
-            return math.cos(poses[v, 2]) * dx + math.sin(poses[v, 2]) * dy < 0
-        a, b = self._nodes[u], self._nodes[v]
+            return math.cos(b.pose[2]) * dx + math.sin(b.pose[2]) * dy < 0
         return self._edges[k].kind == "consecutive" and a.tour == b.tour and a.index > b.index
 
     def shortest_path(
