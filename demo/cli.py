@@ -179,10 +179,16 @@ def _add_onpolicy(sub) -> None:
                    help="shortest geodesic start-goal distance of a task, metres (default 2)")
     p.add_argument("--max-length", type=float, default=16.0, metavar="M",
                    help="longest geodesic start-goal distance of a task, metres (default 16)")
-    p.add_argument("--handover-at", choices=("steps", "collision"), default="steps",
+    p.add_argument("--handover-at", choices=("steps", "collision", "near-goal"), default="steps",
                    help="'steps': hand over at random policy steps in MIN_STEPS..MAX_STEPS (default); 'collision': at "
                         "each of the policy's first K blocked moves, resuming the policy a few frames into the "
-                        "expert's drive so the next one is a new state")
+                        "expert's drive so the next one is a new state; 'near-goal': at up to K steps within "
+                        "--near-radius of the goal (the final approach), until MAX_STEPS")
+    p.add_argument("--near-radius", type=float, default=1.5, metavar="M",
+                   help="with --handover-at near-goal: hand over within M metres of the goal (default 1.5; the "
+                        "benchmark's success radius is 0.5)")
+    p.add_argument("--guard", action="store_true",
+                   help="drive the policy through the demo's guard (as `pignav-demo eval --guard` does)")
     p.add_argument("--resume-after", type=int, default=3, metavar="N",
                    help="with --handover-at collision: the frame of the expert's drive the policy resumes from "
                         "(default 3)")
@@ -202,7 +208,8 @@ def _cmd_onpolicy(args) -> int:
                        handovers=args.handovers, min_steps=args.min_steps, max_steps=args.max_steps,
                        max_frames=args.max_frames, min_length_m=args.min_length, max_length_m=args.max_length,
                        workers=args.workers, image_size=args.image_size, seed=args.seed,
-                       handover_at=args.handover_at, resume_after=args.resume_after, rewind=args.rewind)
+                       handover_at=args.handover_at, resume_after=args.resume_after, rewind=args.rewind,
+                       near_radius=args.near_radius, guard=args.guard)
     meta = generate_onpolicy(cfg, progress=not args.quiet)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0

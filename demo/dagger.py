@@ -16,6 +16,13 @@ Two ways to pick the hand-over points (``handover_at``):
   wall's reach), so the next hand-over is a new state rather than a copy of the last one. With ``rewind`` R > 0
   the hand-over is from the pose k steps before the blocked move (k drawn from 0..R): the approach, where the
   wall was still in the camera's view (a robot pinned by a wall beside it sees an open view ahead).
+* ``"near-goal"``: at the first step within ``near_radius`` of the goal (not yet within the benchmark's 0.5 m),
+  then at later steps there that moved less than half a step (creeping or blocked) and are at least 0.2 m or 20
+  degrees from the earlier hand-overs, at most ``handovers`` in all; the policy goes on from the same state. This is the final approach: a policy that takes a goal 1 m away for one it
+  has reached creeps there until its steps run out.
+
+With ``guard`` the policy drives through the demo's guard (:class:`pignav_demo.navstack.GuardedMotion`), as the
+navigation stack does, so the states are the ones a guarded robot reaches (it gets near far more goals).
 
 The output is a normal dataset in the GNM layout (see `pignav_demo.datagen`), readable by
 ``pignav train --data DIR``: trajectory ``r<scene:04d>_<rollout:05d>_h<k>`` starts where the policy was
@@ -33,13 +40,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from .benchmark import LEVELS, Episode, EpisodeRunner, load_policy
+from .benchmark import LEVELS, SUCCESS_RADIUS, Episode, EpisodeRunner, load_policy
 from .datagen import DatagenConfig, DatagenError, Trajectory, _sample_task, drive_expert, write_trajectory
 from .expert import Planner, path_length
 from .robot import World, wrap_angle
 
 GENERATOR_VERSION = "pignav_demo.dagger/1"
-HANDOVER_AT = ("steps", "collision")
+HANDOVER_AT = ("steps", "collision", "near-goal")
 
 
 @dataclass
@@ -54,9 +61,12 @@ class DaggerConfig:
         max_frames: cap on the frames of each recorded expert drive; a short cap spends the data on the
             states the policy reached (and the expert's first moves out of them) rather than on long
             expert drives that look like ordinary expert data.
-        handover_at: ``"steps"`` (random steps) or ``"collision"`` (blocked moves); see the module docstring.
+        handover_at: ``"steps"`` (random steps), ``"collision"`` (blocked moves) or ``"near-goal"`` (the final
+            approach); see the module docstring.
         resume_after: with ``"collision"``, the frame of the expert's drive the policy resumes from.
         rewind: with ``"collision"``, hand over up to this many policy steps before the blocked move.
+        near_radius: with ``"near-goal"``, hand over within this many metres of the goal.
+        guard: drive the policy through the demo's guard (:class:`pignav_demo.navstack.GuardedMotion`).
     """
 
     model: str
@@ -77,6 +87,8 @@ class DaggerConfig:
     handover_at: str = "steps"
     resume_after: int = 3
     rewind: int = 0
+    near_radius: float = 1.5
+    guard: bool = False
 
     def validate(self) -> None:
         if not self.scenes or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.scenes):
@@ -95,6 +107,9 @@ class DaggerConfig:
             raise DatagenError(f"resume_after must be an integer >= 1, got {self.resume_after!r}")
         if isinstance(self.rewind, bool) or not isinstance(self.rewind, int) or self.rewind < 0:
             raise DatagenError(f"rewind must be an integer >= 0, got {self.rewind!r}")
+        if not isinstance(self.near_radius, (int, float)) or not SUCCESS_RADIUS < self.near_radius <= 10:
+            raise DatagenError(f"near_radius must be in ({SUCCESS_RADIUS}, 10] metres (beyond the benchmark's "
+                               f"success radius), got {self.near_radius!r}")
 
 
 _STATE: dict = {}
@@ -126,7 +141,12 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
     d = path_length(path)
     level = next((lv for lv, (lo, hi) in LEVELS.items() if lo <= d < hi), "hard")
     episode = Episode(scene, level, index, start_pose, goal_pose, d, path)
-    runner = EpisodeRunner(world, policy, planner=planner, max_steps=cfg.max_steps + 1)
+    motion = None
+    if cfg.guard:
+        from .navstack import GuardedMotion
+
+        motion = GuardedMotion()
+    runner = EpisodeRunner(world, policy, planner=planner, max_steps=cfg.max_steps + 1, motion=motion)
     runner.reset(episode)
     dg = DatagenConfig(scenes=[scene], image_size=cfg.image_size, spacing=cfg.spacing, max_frames=cfg.max_frames)
     out = []
@@ -149,6 +169,21 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
             if runner.done and runner.success:
                 break  # the policy got there by itself: nothing to correct
             hand_over(k)  # and let the policy go on from the same state
+        return out
+    if cfg.handover_at == "near-goal":
+        taken: list[tuple[float, float, float]] = []
+        while len(taken) < cfg.handovers and not runner.done:
+            moved = runner.step()["moved"]
+            x, y, yaw = world.pose
+            if runner.done or runner.steps < cfg.min_steps or math.hypot(x - goal[0], y - goal[1]) > cfg.near_radius:
+                continue
+            if taken and moved >= 0.5 * runner.step_m:
+                continue  # still closing in at full speed: the first hand-over already labels this approach
+            if any(math.hypot(x - a, y - b) < 0.2 and abs(wrap_angle(yaw - c)) < math.radians(20)
+                   for a, b, c in taken):
+                continue  # the same state again (a creeping robot): nothing new to label
+            hand_over(len(taken))
+            taken.append((x, y, yaw))
         return out
     k = 0
     while k < cfg.handovers and not runner.done:

@@ -99,3 +99,23 @@ def test_onpolicy_rewind_hands_over_before_the_blocked_move(tmp_path):
     moved = [t.name for t in load_trajectories(tmp_path / "back")
              if t.name in first and not np.allclose(first[t.name], t.positions[0])]
     assert moved  # some first hand-overs start from an earlier pose than the blocked move's
+
+
+def test_onpolicy_near_goal_hands_over_on_the_final_approach(tmp_path):
+    cfg = dict(model="oracle", scenes=[0], rollouts=4, handovers=3, max_steps=40, max_frames=16, image_size=32,
+               min_length_m=2.0, max_length_m=4.0, handover_at="near-goal", near_radius=1.2, guard=True)
+    a = generate_onpolicy(DaggerConfig(out=str(tmp_path / "a"), **cfg), progress=False)
+    b = generate_onpolicy(DaggerConfig(out=str(tmp_path / "b"), **cfg), progress=False)
+    assert a["trajectories"] == b["trajectories"] and a["options"]["guard"] is True
+    # the oracle gets near every goal: a hand-over where it first comes within 1.2 m (more only where it slowed)
+    assert {r["rollout"] for r in a["trajectories"]} == {0, 1, 2, 3} and len(a["trajectories"]) < 8
+    for t in load_trajectories(tmp_path / "a"):
+        left = float(np.linalg.norm(t.positions[0] - t.positions[-1]))  # the drive ends at the goal
+        assert 0.5 - 0.1 < left <= 1.2 + 0.1, f"{t.name} starts {left:.2f} m from its goal"
+        assert len(t.positions) <= 1.2 / 0.25 + 3
+
+
+def test_onpolicy_near_radius_must_exceed_the_success_radius(tmp_path):
+    with pytest.raises(DatagenError, match="near_radius"):
+        generate_onpolicy(DaggerConfig(model="random", handover_at="near-goal", near_radius=0.4,
+                                       out=str(tmp_path / "x")), progress=False)
