@@ -18,8 +18,9 @@ Two ways to pick the hand-over points (``handover_at``):
   wall was still in the camera's view (a robot pinned by a wall beside it sees an open view ahead).
 * ``"near-goal"``: at the first step within ``near_radius`` of the goal (not yet within the benchmark's 0.5 m),
   then at later steps there that moved less than half a step (creeping or blocked) and are at least 0.2 m or 20
-  degrees from the earlier hand-overs, at most ``handovers`` in all; the policy goes on from the same state. This is the final approach: a policy that takes a goal 1 m away for one it
-  has reached creeps there until its steps run out.
+  degrees from the earlier hand-overs, at most ``handovers`` in all; the policy goes on from the same state.
+  This is the final approach: a policy that takes a goal 1 m away for one it has reached creeps there until its
+  steps run out.
 
 With ``guard`` the policy drives through the demo's guard (:class:`pignav_demo.navstack.GuardedMotion`), as the
 navigation stack does, so the states are the ones a guarded robot reaches (it gets near far more goals).
