@@ -60,6 +60,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--flip-prob", type=float, default=0.0,
                    help="share of samples mirrored left-right, images and labels together (needs a camera on the "
                         "robot's centre line)")
+    o.add_argument("--negative-prob", type=float, default=0.0,
+                   help="share of samples whose goal is a look-alike place of the same building, at least "
+                        "--negative-min-distance away; they train the distance head only, to call it far (needs "
+                        "datasets that share a metric frame, as pignav-demo datagen writes; default 0: none)")
+    o.add_argument("--negative-min-distance", type=float, default=3.0, metavar="M",
+                   help="straight-line metres a negative goal is at least from the observation")
     o.add_argument("--val-fraction", type=float, default=0.05, help="share of trajectories held out")
     o.add_argument("--save-every", type=int, default=500, help="also save OUT/last every N steps")
     o.add_argument("--seed", type=int, default=0, help="random seed (weights, batches, augmentation)")
@@ -90,6 +96,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         weight_decay=args.weight_decay, warmup_steps=args.warmup_steps, clip_grad=args.clip_grad, bf16=args.bf16,
         seed=args.seed, val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames,
         augment=not args.no_augment, flip_prob=args.flip_prob, loss_weights=weights,
+        negative_prob=args.negative_prob, negative_min_distance=args.negative_min_distance,
         steps_per_epoch=args.steps_per_epoch,
         max_steps=args.max_steps, save_every=args.save_every, init=args.init, threads=args.threads,
     )  # fmt: skip

@@ -17,7 +17,16 @@ robot at t, all in units of the dataset's spacing:
 * ``relative_pose`` (4,): the pose at g;
 * ``distance`` (): path length from t to g, the sum of step lengths (not of squared steps: the paper's
   formula has a typo);
-* ``global_path`` (N, 4): poses at t + floor(k (g - t) / N), k = 1 .. N.
+* ``global_path`` (N, 4): poses at t + floor(k (g - t) / N), k = 1 .. N;
+* ``negative`` (): 0 for these samples. With ``negative_prob`` > 0, that share of the samples takes its goal
+  from *another place of the same building* instead (a look-alike: same textures, same furniture), at least
+  ``negative_min_distance`` metres away in a straight line. Its only target is the distance head's, and only a
+  lower bound: the straight-line distance (a path is never shorter), capped at twice ``max_goal_frames``; the
+  loss penalises predictions below it (see `pignav_sdk.train.losses`). ``negative`` is 1 and the pose targets
+  are zeros (the losses skip them). Negatives need to know which trajectories share one metric frame: a
+  ``dataset.json`` whose ``"frame"`` starts with ``"world"`` and whose ``"trajectories"`` rows give each one's
+  ``"scene"`` says that trajectories of the same scene do (across folders too). The simulator's datasets say
+  so; public ones (each trajectory in its own odometry frame) get no negatives.
 
 Trajectories are split where one step is more than 5x the trajectory's mean step (the paper's cleaning).
 Frames (from ``<traj>/frames.npy`` when present, else the JPEGs) are decoded once into a uint8 cache
@@ -120,6 +129,20 @@ def dataset_spacing(root: Path) -> float | None:
             if isinstance(meta, dict) and "metric_waypoint_spacing" in meta:
                 return float(meta["metric_waypoint_spacing"])
     return None
+
+
+def frame_groups(root: Path) -> dict[str, str]:
+    """{trajectory folder name: frame group} for the trajectories of `root` that share a metric frame with others
+    of the same group (see the module docstring); empty when the sidecar does not say so."""
+    path = root / "dataset.json"
+    try:
+        meta = json.loads(path.read_text()) if path.is_file() else {}
+    except json.JSONDecodeError:
+        return {}
+    if not isinstance(meta, dict) or not str(meta.get("frame", "")).startswith("world"):
+        return {}
+    rows = meta.get("trajectories", [])
+    return {str(r["name"]): f"world:{r['scene']}" for r in rows if isinstance(r, dict) and "name" in r and "scene" in r}
 
 
 def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Trajectory]:
@@ -241,6 +264,8 @@ class NavDataset:
         max_goal_frames: goals are drawn uniformly from t .. t + max_goal_frames (clipped at the end).
         split: ``"train"``, ``"val"`` or ``"all"``; trajectories are assigned by a hash of their name.
         val_fraction: share of trajectories held out for validation.
+        negative_prob: share of samples whose goal is a look-alike place of the same building (module docstring).
+        negative_min_distance: metres (straight line) a negative goal is at least from the observation.
     """
 
     def __init__(
@@ -255,18 +280,30 @@ class NavDataset:
         val_fraction: float = 0.05,
         cache: bool = True,
         progress: bool = True,
+        negative_prob: float = 0.0,
+        negative_min_distance: float = 3.0,
     ) -> None:
         if split not in ("train", "val", "all"):
             raise InvalidInputError(f"split must be 'train', 'val' or 'all', got {split!r}")
+        if not 0 <= negative_prob <= 1 or not negative_min_distance > 0:
+            raise InvalidInputError(
+                f"need 0 <= negative_prob <= 1 and negative_min_distance > 0 metres, got {negative_prob}, "
+                f"{negative_min_distance}"
+            )
+        self.negative_prob = negative_prob
+        self.negative_min_distance = negative_min_distance
         self.image_size = image_size
         self.preprocess = preprocess or PreprocessConfig()
         self.num_waypoints = num_waypoints
         self.max_goal_frames = max_goal_frames
         self.trajectories: list[Trajectory] = []
+        groups: list[str | None] = []
         per_root = []
         for root in roots:
             path, spacing = _parse_root(root)
             trajs = [t for t in load_trajectories(path, spacing) if _in_split(t.name, split, val_fraction)]
+            named = frame_groups(path)
+            groups += [named.get(t.name.split("#")[0]) for t in trajs]
             self.trajectories.extend(trajs)
             per_root.append((path, trajs))
         if not self.trajectories:
@@ -281,6 +318,19 @@ class NavDataset:
         self.offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
         # one sample per observation frame: (trajectory index, t)
         self.index = np.concatenate([np.stack([np.full(n, i), np.arange(n)], 1) for i, n in enumerate(lengths)])
+        # for negatives: every frame's position, and the frames of each shared metric frame
+        self.positions = np.concatenate([t.positions for t in self.trajectories]).astype(np.float64)
+        self.groups = groups
+        self.group_frames: dict[str, np.ndarray] = {}
+        for name in {g for g in groups if g is not None}:
+            ids = [i for i, g in enumerate(groups) if g == name]
+            self.group_frames[name] = np.concatenate([self.offsets[i] + np.arange(lengths[i]) for i in ids])
+        if negative_prob > 0 and not self.group_frames:
+            raise InvalidInputError(
+                f"negative_prob {negative_prob} needs trajectories that share a metric frame, and none of "
+                f"{list(map(str, roots))} says so (a dataset.json with a 'world' frame and each trajectory's "
+                "'scene', as `pignav-demo datagen` writes); use negative_prob 0 for these datasets"
+            )
 
     def __len__(self) -> int:
         return len(self.index)
@@ -304,8 +354,15 @@ class NavDataset:
             traj_id, t, g = self.pick_goal(int(i), rng)
             off = self.offsets[traj_id]
             obs.append(self.frames[off + t])
-            goal.append(self.frames[off + g])
-            targets.append(sample_targets(self.trajectories[traj_id], t, g, self.num_waypoints))
+            negative = self._pick_negative(traj_id, off + t, rng) if self.negative_prob > 0 else None
+            if negative is None:
+                goal.append(self.frames[off + g])
+                targets.append({**sample_targets(self.trajectories[traj_id], t, g, self.num_waypoints),
+                                "negative": np.float32(0)})  # fmt: skip
+            else:
+                j, bound = negative
+                goal.append(self.frames[j])
+                targets.append(self._negative_targets(bound / self.trajectories[traj_id].spacing))
         obs_arr, goal_arr = np.stack(obs), np.stack(goal)
         if flip_prob > 0:
             for b in np.flatnonzero(rng.uniform(size=len(targets)) < flip_prob):
@@ -319,6 +376,27 @@ class NavDataset:
         return Batch(obs_t, goal_t, stacked)
 
 
+    def _pick_negative(self, traj_id: int, frame: int, rng: np.random.Generator) -> tuple[int, float] | None:
+        """(frame index, straight-line metres) of a look-alike goal for observation `frame`, or None (a positive
+        sample: not drawn this time, no shared frame, or no frame far enough after a few tries)."""
+        group = self.groups[traj_id]
+        if group is None or rng.uniform() >= self.negative_prob:
+            return None
+        candidates = self.group_frames[group]
+        for j in candidates[rng.integers(0, len(candidates), size=8)]:
+            d = float(np.linalg.norm(self.positions[j] - self.positions[frame]))
+            if d >= self.negative_min_distance:
+                return int(j), d
+        return None
+
+    def _negative_targets(self, bound: float) -> dict[str, np.ndarray]:
+        n = self.num_waypoints
+        zeros = np.zeros((n, 4), np.float32)
+        return {"waypoints": zeros, "relative_pose": np.zeros(4, np.float32),
+                "distance": np.float32(min(bound, 2 * self.max_goal_frames)), "global_path": zeros.copy(),
+                "negative": np.float32(1)}  # fmt: skip
+
+
 def mirror_targets(targets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Targets of the left-right mirrored sample: y and sin(yaw) change sign; x, cos(yaw), distance do not.
 
@@ -326,7 +404,7 @@ def mirror_targets(targets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """
     out = {}
     for name, value in targets.items():
-        if name == "distance":
+        if name in ("distance", "negative"):
             out[name] = value
         else:
             value = np.array(value, copy=True)

@@ -4,7 +4,9 @@ D(p, q) = (x - x')^2 + (y - y')^2 + (cos - cos')^2 + (sin - sin')^2 for poses p,
 
 * waypoints: D summed over the N waypoints;
 * relative_pose: D of the goal pose;
-* distance: squared error of the path distance (normalised units);
+* distance: squared error of the path distance (normalised units); for a negative sample (a look-alike goal
+  elsewhere, whose path distance is unknown but at least its straight-line distance) the squared shortfall
+  below that bound;
 * global_path: D summed over the N global-path poses.
 
 Each term is averaged over the batch; the total is the weighted sum of the enabled terms.
@@ -28,18 +30,32 @@ def pose_distance(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 
 
 def loss_terms(pred: Mapping[str, torch.Tensor], target: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """Per-head losses (batch means) for every head present in `pred`."""
+    """Per-head losses (batch means) for every head present in `pred`.
+
+    Samples with ``target["negative"] == 1`` (a look-alike goal elsewhere; see `pignav_sdk.train.dataset`) count
+    only in the distance term, as a one-sided penalty ``max(0, bound - pred)^2`` below their lower bound; the
+    pose terms average over the other samples.
+    """
+    neg = target.get("negative")
+    neg = None if neg is None or not bool((neg > 0.5).any()) else (neg > 0.5)
     terms = {}
     for name, p in pred.items():
         t = target[name].to(p.dtype)
+        if name == "distance":
+            err = p - t if neg is None else torch.where(neg, torch.clamp(t - p, min=0), p - t)
+            terms[name] = (err**2).mean()
+            continue
         if name in ("waypoints", "global_path"):
-            terms[name] = pose_distance(p, t).sum(dim=-1).mean()  # (B, N) -> (B,) -> ()
+            per_sample = pose_distance(p, t).sum(dim=-1)  # (B, N) -> (B,)
         elif name == "relative_pose":
-            terms[name] = pose_distance(p, t).mean()
-        elif name == "distance":
-            terms[name] = ((p - t) ** 2).mean()
+            per_sample = pose_distance(p, t)
         else:
             raise ConfigError(f"no loss is defined for head {name!r}; known heads: {HEAD_NAMES}")
+        if neg is None:
+            terms[name] = per_sample.mean()
+        else:
+            keep = (~neg).to(per_sample.dtype)
+            terms[name] = (per_sample * keep).sum() / keep.sum().clamp(min=1)
     return terms
 
 

@@ -56,6 +56,8 @@ class TrainConfig:
     max_goal_frames: int = 40
     augment: bool = True
     flip_prob: float = 0.0  # share of samples mirrored left-right, images and labels together
+    negative_prob: float = 0.0  # share of samples whose goal is a look-alike place elsewhere (distance head only)
+    negative_min_distance: float = 3.0  # metres (straight line) such a goal is at least from the observation
     loss_weights: dict[str, float] = field(default_factory=dict)
     steps_per_epoch: int | None = None  # None: one pass over the training frames
     max_steps: int | None = None  # stop (and save) after this many optimizer steps in total
@@ -74,6 +76,10 @@ class TrainConfig:
             raise ConfigError(f"bf16 must be 'auto', 'on' or 'off', got {self.bf16!r}")
         if not 0 <= self.flip_prob <= 1:
             raise ConfigError(f"flip_prob must be in [0, 1], got {self.flip_prob}")
+        if not 0 <= self.negative_prob <= 1:
+            raise ConfigError(f"negative_prob must be in [0, 1], got {self.negative_prob}")
+        if not self.negative_min_distance > 0:
+            raise ConfigError(f"negative_min_distance must be > 0 metres, got {self.negative_min_distance}")
         if not 0 <= self.val_fraction < 1:
             raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
 
@@ -140,6 +146,7 @@ class Trainer:
         self.train_set = NavDataset(
             config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
             max_goal_frames=config.max_goal_frames, split="train", val_fraction=config.val_fraction, progress=progress,
+            negative_prob=config.negative_prob, negative_min_distance=config.negative_min_distance,
         )  # fmt: skip
         self.val_set = None
         if config.val_fraction > 0:

@@ -1,3 +1,4 @@
+import json
 import math
 import pickle
 
@@ -151,3 +152,49 @@ def test_batch_flip_mirrors_images_and_labels(gnm_dataset):
     np.testing.assert_allclose(flipped.targets["waypoints"][..., 1], -plain.targets["waypoints"][..., 1])
     np.testing.assert_allclose(flipped.targets["distance"], plain.targets["distance"])
     assert torch.equal(flipped.obs, plain.obs.flip(-1))
+
+
+def _share_frames(root, scenes):
+    """Declare the trajectories of `root` to share the world frame of their scene (as the simulator's do)."""
+    meta = json.loads((root / "dataset.json").read_text())
+    names = sorted(p.parent.name for p in root.glob("*/traj_data.pkl"))
+    meta.update(frame="world: x east, y north", trajectories=[{"name": n, "scene": scenes[i]}
+                                                               for i, n in enumerate(names)])
+    (root / "dataset.json").write_text(json.dumps(meta))
+
+
+def test_negatives_come_from_the_same_building_and_far_enough(gnm_dataset):
+    _share_frames(gnm_dataset, scenes=[0, 0, 0, 1, 1, 1])
+    ds = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, negative_prob=1.0,
+                    negative_min_distance=2.0, max_goal_frames=8)
+    assert set(ds.group_frames) == {"world:0", "world:1"}
+    rng = np.random.default_rng(0)
+    found = 0
+    for i in range(0, len(ds), 7):
+        traj_id, t = (int(v) for v in ds.index[i])
+        frame = ds.offsets[traj_id] + t
+        pick = ds._pick_negative(traj_id, frame, rng)
+        if pick is None:
+            continue
+        j, d = pick
+        found += 1
+        same_scene = ds.groups[traj_id]
+        owner = int(np.searchsorted(ds.offsets, j, side="right") - 1)
+        assert ds.groups[owner] == same_scene  # a look-alike of the same building, never another scene
+        assert d == pytest.approx(float(np.linalg.norm(ds.positions[j] - ds.positions[frame]))) and d >= 2.0
+    assert found > 10
+    b = ds.batch(np.arange(0, len(ds), 3), np.random.default_rng(1))
+    neg = b.targets["negative"] == 1
+    assert neg.any()
+    assert (b.targets["distance"][neg] * 0.25 >= 2.0 - 1e-5).all()  # a lower bound in spacings, >= 2 m
+    assert (b.targets["distance"][neg] <= 2 * 8).all()  # capped at twice max_goal_frames
+    assert (b.targets["waypoints"][neg] == 0).all() and (b.targets["relative_pose"][neg] == 0).all()
+
+
+def test_negatives_need_a_shared_frame(gnm_dataset):
+    plain = NavDataset([gnm_dataset], image_size=32, split="all", progress=False)
+    assert (plain.batch(np.arange(8), np.random.default_rng(0)).targets["negative"] == 0).all()
+    with pytest.raises(InvalidInputError, match="share a metric frame"):
+        NavDataset([gnm_dataset], image_size=32, split="all", progress=False, negative_prob=0.5)
+    with pytest.raises(InvalidInputError, match="negative_prob"):
+        NavDataset([gnm_dataset], image_size=32, split="all", progress=False, negative_prob=1.5)

@@ -41,3 +41,23 @@ def test_only_present_heads_and_unknown_weight():
     assert set(logged) == {"waypoints"} and float(total) == 0
     with pytest.raises(ConfigError, match="unknown heads"):
         pignav_loss(pred, target, {"speed": 1.0})
+
+
+def test_negatives_count_only_below_their_distance_bound():
+    pred = {"waypoints": torch.zeros(3, 2, 4), "relative_pose": torch.zeros(3, 4),
+            "distance": torch.tensor([1.0, 5.0, 2.0])}
+    target = {
+        "waypoints": torch.stack([torch.ones(2, 4), torch.full((2, 4), 9.0), torch.full((2, 4), 9.0)]),
+        "relative_pose": torch.stack([torch.full((4,), 2.0), torch.full((4,), 9.0), torch.full((4,), 9.0)]),
+        "distance": torch.tensor([3.0, 3.0, 3.0]),
+        "negative": torch.tensor([0.0, 1.0, 1.0]),
+    }
+    terms = loss_terms(pred, target)
+    # positive: (1 - 3)^2 = 4; negative above its bound (5 >= 3): 0; negative below it (2 < 3): 1 -> mean 5/3
+    assert float(terms["distance"]) == pytest.approx(5 / 3)
+    # pose terms over the positive sample only (the negatives' zero targets would give 2 * 4 * 81 each)
+    assert float(terms["waypoints"]) == pytest.approx(8)
+    assert float(terms["relative_pose"]) == pytest.approx(16)
+    # without negatives in the batch, the same as no mask
+    target["negative"] = torch.zeros(3)
+    assert float(loss_terms(pred, target)["distance"]) == pytest.approx((4 + 4 + 1) / 3)

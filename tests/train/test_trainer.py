@@ -73,3 +73,17 @@ def test_cli_train_and_resume_errors(gnm_dataset, tmp_path, capsys):
     assert cli_main(["train", "--data", str(tmp_path / "nope"), "--out", str(tmp_path / "d")]) == 2
     with pytest.raises(SystemExit):
         cli_main(["train", "--help"])
+
+
+def test_training_with_negatives(gnm_dataset, tmp_path):
+    meta = json.loads((gnm_dataset / "dataset.json").read_text())
+    names = sorted(p.parent.name for p in gnm_dataset.glob("*/traj_data.pkl"))
+    meta.update(frame="world", trajectories=[{"name": n, "scene": 0} for n in names])
+    (gnm_dataset / "dataset.json").write_text(json.dumps(meta))
+    tr = Trainer(cfg(gnm_dataset, tmp_path / "run", negative_prob=0.5, negative_min_distance=1.0), TINY,
+                 progress=False)
+    batch = tr.train_set.batch(np.arange(16), np.random.default_rng(0))
+    assert 0 < float(batch.targets["negative"].sum()) < 16
+    assert np.isfinite(tr.train_step(batch)["loss"])
+    with pytest.raises(Exception, match="negative_prob"):
+        cfg(gnm_dataset, tmp_path / "x", negative_prob=2.0)
