@@ -66,6 +66,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "datasets that share a metric frame, as pignav-demo datagen writes; default 0: none)")
     o.add_argument("--negative-min-distance", type=float, default=3.0, metavar="M",
                    help="straight-line metres a negative goal is at least from the observation")
+    o.add_argument("--negative-max-distance", type=float, default=None, metavar="M",
+                   help="metres at which a negative's lower bound is capped (default: --max-goal-frames spacings, "
+                        "the farthest goal a plain sample shows)")
     o.add_argument("--val-fraction", type=float, default=0.05, help="share of trajectories held out")
     o.add_argument("--save-every", type=int, default=500, help="also save OUT/last every N steps")
     o.add_argument("--seed", type=int, default=0, help="random seed (weights, batches, augmentation)")
@@ -97,6 +100,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         seed=args.seed, val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames,
         augment=not args.no_augment, flip_prob=args.flip_prob, loss_weights=weights,
         negative_prob=args.negative_prob, negative_min_distance=args.negative_min_distance,
+        negative_max_distance=args.negative_max_distance,
         steps_per_epoch=args.steps_per_epoch,
         max_steps=args.max_steps, save_every=args.save_every, init=args.init, threads=args.threads,
     )  # fmt: skip

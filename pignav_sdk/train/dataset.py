@@ -21,8 +21,9 @@ robot at t, all in units of the dataset's spacing:
 * ``negative`` (): 0 for these samples. With ``negative_prob`` > 0, that share of the samples takes its goal
   from *another place of the same building* instead (a look-alike: same textures, same furniture), at least
   ``negative_min_distance`` metres away in a straight line. Its only target is the distance head's, and only a
-  lower bound: the straight-line distance (a path is never shorter), capped at twice ``max_goal_frames``; the
-  loss penalises predictions below it (see `pignav_sdk.train.losses`). ``negative`` is 1 and the pose targets
+  lower bound: the straight-line distance (a path is never shorter), capped at ``negative_max_distance``
+  (default: the farthest goal a plain sample shows, ``max_goal_frames`` spacings); the loss penalises predictions
+  below it (see `pignav_sdk.train.losses`). ``negative`` is 1 and the pose targets
   are zeros (the losses skip them). Negatives need to know which trajectories share one metric frame: a
   ``dataset.json`` whose ``"frame"`` starts with ``"world"`` and whose ``"trajectories"`` rows give each one's
   ``"scene"`` says that trajectories of the same scene do (across folders too). The simulator's datasets say
@@ -266,6 +267,8 @@ class NavDataset:
         val_fraction: share of trajectories held out for validation.
         negative_prob: share of samples whose goal is a look-alike place of the same building (module docstring).
         negative_min_distance: metres (straight line) a negative goal is at least from the observation.
+        negative_max_distance: metres at which a negative's lower bound is capped (None: ``max_goal_frames``
+            spacings).
     """
 
     def __init__(
@@ -282,6 +285,7 @@ class NavDataset:
         progress: bool = True,
         negative_prob: float = 0.0,
         negative_min_distance: float = 3.0,
+        negative_max_distance: float | None = None,
     ) -> None:
         if split not in ("train", "val", "all"):
             raise InvalidInputError(f"split must be 'train', 'val' or 'all', got {split!r}")
@@ -291,7 +295,10 @@ class NavDataset:
                 f"{negative_min_distance}"
             )
         self.negative_prob = negative_prob
+        if negative_max_distance is not None and not negative_max_distance > 0:
+            raise InvalidInputError(f"negative_max_distance must be > 0 metres, got {negative_max_distance}")
         self.negative_min_distance = negative_min_distance
+        self.negative_max_distance = negative_max_distance
         self.image_size = image_size
         self.preprocess = preprocess or PreprocessConfig()
         self.num_waypoints = num_waypoints
@@ -362,7 +369,9 @@ class NavDataset:
             else:
                 j, bound = negative
                 goal.append(self.frames[j])
-                targets.append(self._negative_targets(bound / self.trajectories[traj_id].spacing))
+                spacing = self.trajectories[traj_id].spacing
+                cap = self.max_goal_frames if self.negative_max_distance is None else self.negative_max_distance / spacing
+                targets.append(self._negative_targets(min(bound / spacing, cap)))
         obs_arr, goal_arr = np.stack(obs), np.stack(goal)
         if flip_prob > 0:
             for b in np.flatnonzero(rng.uniform(size=len(targets)) < flip_prob):
@@ -390,10 +399,11 @@ class NavDataset:
         return None
 
     def _negative_targets(self, bound: float) -> dict[str, np.ndarray]:
+        """Targets of a negative sample whose distance is at least `bound` spacings."""
         n = self.num_waypoints
         zeros = np.zeros((n, 4), np.float32)
         return {"waypoints": zeros, "relative_pose": np.zeros(4, np.float32),
-                "distance": np.float32(min(bound, 2 * self.max_goal_frames)), "global_path": zeros.copy(),
+                "distance": np.float32(bound), "global_path": zeros.copy(),
                 "negative": np.float32(1)}  # fmt: skip
 
 

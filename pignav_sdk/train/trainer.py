@@ -58,6 +58,7 @@ class TrainConfig:
     flip_prob: float = 0.0  # share of samples mirrored left-right, images and labels together
     negative_prob: float = 0.0  # share of samples whose goal is a look-alike place elsewhere (distance head only)
     negative_min_distance: float = 3.0  # metres (straight line) such a goal is at least from the observation
+    negative_max_distance: float | None = None  # metres: cap of a negative's lower bound (None: max_goal_frames)
     loss_weights: dict[str, float] = field(default_factory=dict)
     steps_per_epoch: int | None = None  # None: one pass over the training frames
     max_steps: int | None = None  # stop (and save) after this many optimizer steps in total
@@ -147,6 +148,7 @@ class Trainer:
             config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
             max_goal_frames=config.max_goal_frames, split="train", val_fraction=config.val_fraction, progress=progress,
             negative_prob=config.negative_prob, negative_min_distance=config.negative_min_distance,
+            negative_max_distance=config.negative_max_distance,
         )  # fmt: skip
         self.val_set = None
         if config.val_fraction > 0:

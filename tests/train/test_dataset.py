@@ -187,7 +187,12 @@ def test_negatives_come_from_the_same_building_and_far_enough(gnm_dataset):
     neg = b.targets["negative"] == 1
     assert neg.any()
     assert (b.targets["distance"][neg] * 0.25 >= 2.0 - 1e-5).all()  # a lower bound in spacings, >= 2 m
-    assert (b.targets["distance"][neg] <= 2 * 8).all()  # capped at twice max_goal_frames
+    assert (b.targets["distance"][neg] <= 8 + 1e-5).all()  # capped at max_goal_frames
+    capped = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, negative_prob=1.0,
+                        negative_min_distance=2.0, max_goal_frames=8, negative_max_distance=2.0)
+    c = capped.batch(np.arange(0, len(ds), 3), np.random.default_rng(1))
+    cneg = c.targets["negative"] == 1
+    assert cneg.any() and np.allclose(c.targets["distance"][cneg], 2.0 / 0.25)  # every bound >= 2 m, capped at 2 m
     assert (b.targets["waypoints"][neg] == 0).all() and (b.targets["relative_pose"][neg] == 0).all()
 
 
