@@ -370,7 +370,9 @@ class NavDataset:
                 j, bound = negative
                 goal.append(self.frames[j])
                 spacing = self.trajectories[traj_id].spacing
-                cap = self.max_goal_frames if self.negative_max_distance is None else self.negative_max_distance / spacing
+                cap = self.max_goal_frames
+                if self.negative_max_distance is not None:
+                    cap = self.negative_max_distance / spacing
                 targets.append(self._negative_targets(min(bound / spacing, cap)))
         obs_arr, goal_arr = np.stack(obs), np.stack(goal)
         if flip_prob > 0:
@@ -383,7 +385,6 @@ class NavDataset:
         goal_t, _ = preprocess_images(goal_arr, self.image_size, self.preprocess)
         stacked = {k: torch.from_numpy(np.stack([t[k] for t in targets])) for k in targets[0]}
         return Batch(obs_t, goal_t, stacked)
-
 
     def _pick_negative(self, traj_id: int, frame: int, rng: np.random.Generator) -> tuple[int, float] | None:
         """(frame index, straight-line metres) of a look-alike goal for observation `frame`, or None (a positive
