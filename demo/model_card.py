@@ -39,6 +39,15 @@ def training_section(meta: dict) -> str:
         f"cosine; bf16 {tc.get('bf16')}; loss weights {tc.get('loss_weights') or 'all 1 (the paper)'}; "
         f"goals up to {tc.get('max_goal_frames')} frames ahead",
     ]
+    if tc.get("negative_prob"):
+        if "negative_max_distance" not in tc:  # trained before the option existed: the cap was fixed then
+            cap = (f"{2 * tc.get('max_goal_frames', 0)} frames (twice the goal range: a run before "
+                   "--negative-max-distance existed, commit c453480)")
+        else:
+            cap = tc["negative_max_distance"]
+            cap = f"{cap} m" if cap else f"{tc.get('max_goal_frames')} frames"
+        lines.append(f"- look-alike negatives for the distance head: {tc['negative_prob']:.0%} of the samples, at "
+                     f"least {tc.get('negative_min_distance')} m away, bound capped at {cap}")
     return "\n".join(lines)
 
 
