@@ -4,7 +4,7 @@
 # the machine these ran on was shared (see the load column).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-out=docs/benchmarks
+out=${OUT:-docs/benchmarks}  # OUT=DIR writes the JSONs elsewhere
 T=${THREADS:-1}
 BUNDLED=(--size tiny --depth 4 --patch-size 8 --image-size 64)  # the bundled pignav-sim shape
 run() { uptime; pignav bench "$@"; sleep "${PAUSE:-15}"; }
