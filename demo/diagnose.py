@@ -199,7 +199,8 @@ def frozen_failures(eval_json: str, last: int = 40) -> dict:
 
 
 def goal_node_errors(eval_json: str, near: float = 1.5) -> dict:
-    """Per level of a topomap eval: goal-node localisation error (m) and SR split at `near` metres."""
+    """Per level of a topomap eval: goal-node localisation error (m) and SR split at `near` metres, and each failed
+    episode's goal-node error and final distance (``failures``)."""
     from pathlib import Path
 
     data = json.loads(open(eval_json).read())
@@ -210,11 +211,17 @@ def goal_node_errors(eval_json: str, near: float = 1.5) -> dict:
     poses = np.asarray([n["pose"] for n in graph["nodes"]], np.float64)
     out: dict[str, dict] = {}
     by_level: dict[str, list] = {}
-    for ep in data["episodes"]:
+    failures: dict[str, list] = {}
+    for i, ep in enumerate(data["episodes"]):
         goal = np.asarray(ep["goal"][:2], np.float64)
         err = float(np.hypot(*(poses[ep["navigator"]["goal_node"], :2] - goal)))
         nearest = float(np.hypot(*(poses[:, :2] - goal).T).min())
         by_level.setdefault(ep["level"], []).append((err, nearest, bool(ep["success"])))
+        if not ep["success"]:
+            final = ep.get("final_distance")
+            failures.setdefault(ep["level"], []).append(
+                {"index": ep.get("index", i), "goal_node_error_m": round(err, 3),
+                 "final_distance_m": None if final is None else round(float(final), 3)})
     for level, rows in by_level.items():
         err, nearest, ok = (np.asarray(c) for c in zip(*rows, strict=True))
         close = err <= near
@@ -222,7 +229,8 @@ def goal_node_errors(eval_json: str, near: float = 1.5) -> dict:
                       "nearest_node_m_median": float(np.median(nearest)),
                       f"goal_node_beyond_{near}m": int((~close).sum()),
                       f"sr_goal_node_within_{near}m": float(ok[close].mean()) if close.any() else None,
-                      f"sr_goal_node_beyond_{near}m": float(ok[~close].mean()) if (~close).any() else None}
+                      f"sr_goal_node_beyond_{near}m": float(ok[~close].mean()) if (~close).any() else None,
+                      "failures": failures.get(level, [])}
     return out
 
 

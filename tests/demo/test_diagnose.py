@@ -104,6 +104,8 @@ def test_goal_node_errors_measure_goal_localisation(tmp_path):
     assert r["episodes"] == 3 and r["goal_node_beyond_1.5m"] == 1
     assert r["goal_node_error_m_median"] == pytest.approx(0.2) and r["nearest_node_m_median"] == pytest.approx(0.1)
     assert r["sr_goal_node_within_1.5m"] == 0.5 and r["sr_goal_node_beyond_1.5m"] == 0.0
+    assert [f["index"] for f in r["failures"]] == [1, 2]
+    assert [f["goal_node_error_m"] for f in r["failures"]] == pytest.approx([3.0, 0.2])
     (tmp_path / "direct.json").write_text(json.dumps({"config": {}, "episodes": []}))
     with pytest.raises(SystemExit):  # a direct-mode eval has no map: a clear error, no traceback
         main(["--goal-nodes", str(tmp_path / "direct.json")])
