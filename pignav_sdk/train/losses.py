@@ -37,7 +37,7 @@ def loss_terms(pred: Mapping[str, torch.Tensor], target: Mapping[str, torch.Tens
     pose terms average over the other samples.
     """
     neg = target.get("negative")
-    neg = None if neg is None or not bool((neg > 0.5).any()) else (neg > 0.5)
+    neg = None if neg is None else neg > 0.5  # all False: the same terms as without the mask
     terms = {}
     for name, p in pred.items():
         t = target[name].to(p.dtype)
