@@ -20,7 +20,7 @@ from .precision import WeightsWatch, bfloat16_copy, int8_copy
 from .preprocess import PreparedImages, preprocess_images
 from .units import distance_to_metric, pose4_to_metric
 
-#: Compute dtypes. ``int8`` is dynamic quantization of the Linear layers (CPU only; `pignav_sdk.precision`).
+#: Compute dtypes. ``int8`` is dynamic quantization of the encoder's Linear layers (CPU only; `pignav_sdk.precision`).
 DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16, "int8": torch.qint8}
 
 
@@ -105,7 +105,7 @@ class Policy:
     `step_batch` on a batch than with many threads calling `step`.
 
     Precision (`dtype`): ``"float32"`` (default) runs `model` as it is. ``"bfloat16"`` (autocast; AMX on
-    recent Intel CPUs) and ``"int8"`` (dynamically quantized Linear layers, CPU only) run a copy of
+    recent Intel CPUs) and ``"int8"`` (dynamically quantized encoder Linear layers, CPU only) run a copy of
     `model` made on first use and remade whenever its weights change in place (training, `load_state_dict`);
     build a new Policy after replacing submodules. `model` itself stays float32.
     Outputs are float32 in every case. `docs/benchmarks.md` gives the speed and the deviations.

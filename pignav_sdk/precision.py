@@ -7,9 +7,12 @@ what training changes) and runs a copy made here when its dtype is ``bfloat16`` 
   bfloat16 autocast exactly like the float32 model would (LayerNorm, embeddings and the residual
   stream stay float32). The numbers are the same as autocast on the float32 model, which casts every
   weight again on every call; casting once saves that traffic (about 0.5 GB per ViT-B step).
-* ``int8``: dynamic quantization of every Linear layer (weights int8 per output channel, activations
-  quantized per call), on oneDNN's AMX / VNNI kernels where the CPU has them. On CPUs with native bfloat16
-  the attention (softmax(QK^T)V) and the patch-embedding convolution run in bfloat16, the rest in float32.
+* ``int8``: dynamic quantization of the encoder's Linear layers (weights int8 per output channel,
+  activations quantized per tensor on each call). Where torch has oneDNN's quantized ops (x86 builds), each
+  layer is an `Int8Linear`: one `onednn::qlinear_pointwise` call on the AMX / VNNI int8 kernels with the
+  dequantization, bias and a following GELU in the matmul's epilogue; elsewhere torch.ao's
+  ``quantize_dynamic``. On CPUs with native bfloat16 the attention (softmax(QK^T)V) and the patch-embedding
+  convolution run in bfloat16, the rest in float32.
 
 `WeightsWatch` tells when the float32 model's weights changed (in-place updates bump a tensor's
 version counter), so that the copy can be rebuilt.
@@ -72,23 +75,28 @@ def _is_exact_gelu(module: nn.Module) -> bool:
     return type(module) is nn.GELU and module.approximate == "none"
 
 
-def _pack_linears(module: nn.Module) -> None:
-    """Replace the Linear layers under `module` by `PackedLinear`s, folding a GELU that follows one into it
-    (`InFloat32` parts are left alone)."""
+def _replace_linears(module: nn.Module, make) -> None:
+    """Replace each Linear layer under `module` by ``make(parent, name, linear, gelu)``, folding an exact GELU
+    that follows it (the next child of an nn.Sequential, or `act` after `fc1` in vit.Mlp) into the replacement
+    (``gelu=True``; the GELU becomes an Identity). `InFloat32` parts are left alone."""
     children = list(module.named_children())
     for i, (name, child) in enumerate(children):
         if isinstance(child, InFloat32):
             continue
         if type(child) is not nn.Linear:
-            _pack_linears(child)
+            _replace_linears(child, make)
             continue
-        # a GELU right after the Linear: the next child of an nn.Sequential, or `act` after `fc1` (vit.Mlp)
         nxt = children[i + 1] if i + 1 < len(children) else None
         fold = nxt is not None and _is_exact_gelu(nxt[1]) and (isinstance(module, nn.Sequential) or
                                                                 (name, nxt[0]) == ("fc1", "act"))  # fmt: skip
-        setattr(module, name, PackedLinear(child, gelu=fold))
+        setattr(module, name, make(module, name, child, fold))
         if fold:
             setattr(module, nxt[0], nn.Identity())
+
+
+def _pack_linears(module: nn.Module) -> None:
+    """Replace the Linear layers under `module` by `PackedLinear`s (a following GELU folded in)."""
+    _replace_linears(module, lambda parent, name, linear, gelu: PackedLinear(linear, gelu=gelu))
 
 
 def _packing_works(device: torch.device) -> bool:
@@ -170,6 +178,68 @@ def _bfloat16_is_fast(device: torch.device) -> bool:
         return False
 
 
+class Int8Linear(nn.Module):
+    """An int8 Linear on oneDNN: weights quantized once per output channel (symmetric, [-127, 127]), the input
+    quantized per tensor (asymmetric uint8, full range) on each call, one ``onednn::qlinear_pointwise`` call.
+
+    ``forward(x)`` approximates ``F.linear(x, weight, bias)`` (followed by the exact GELU with ``gelu=True``,
+    applied to the float32 accumulator in the matmul's epilogue), returned in `out_dtype`. Compared with
+    torch.ao's dynamic quantization on the same CPU this skips a separate GELU pass and uses the full 8-bit
+    range for the activations (about half the error: ``docs/benchmarks/int8_probe.py``). Inference only.
+    """
+
+    def __init__(self, linear: nn.Linear, *, gelu: bool = False, out_dtype: torch.dtype = torch.float32) -> None:
+        super().__init__()
+        self.in_features, self.out_features = linear.in_features, linear.out_features
+        weight = linear.weight.detach().float()
+        scale = weight.abs().amax(1).clamp_min(1e-12) / 127.0
+        qweight = torch.round(weight / scale[:, None]).clamp_(-127, 127).to(torch.int8)
+        self.packed = torch.ops.onednn.qlinear_prepack(qweight, None)
+        self.weight_scale = scale
+        self.weight_zero_point = torch.zeros(self.out_features, dtype=torch.int64)
+        self.bias = None if linear.bias is None else linear.bias.detach().float().clone()
+        self.out_dtype = out_dtype
+        self.post_op, self.algorithm = ("gelu", "none") if gelu else ("none", "")
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        qx = torch.quantize_per_tensor_dynamic(x.float(), torch.quint8, False)
+        return torch.ops.onednn.qlinear_pointwise(
+            qx.int_repr(), qx.q_scale(), qx.q_zero_point(), self.packed, self.weight_scale, self.weight_zero_point,
+            self.bias, 1.0, 0, self.out_dtype, self.post_op, [], self.algorithm)
+
+    def extra_repr(self) -> str:
+        return (f"in_features={self.in_features}, out_features={self.out_features}, "
+                f"post_op={self.post_op}, out_dtype={self.out_dtype}")
+
+
+def _quantize_linears(module: nn.Module, *, qkv_dtype: torch.dtype) -> None:
+    """Replace the Linear layers under `module` by `Int8Linear`s (a following GELU folded in); an attention's
+    ``qkv`` layer returns `qkv_dtype`, the others float32."""
+
+    def make(parent: nn.Module, name: str, linear: nn.Linear, gelu: bool) -> Int8Linear:
+        out_dtype = qkv_dtype if isinstance(parent, Attention) and name == "qkv" else torch.float32
+        return Int8Linear(linear, gelu=gelu, out_dtype=out_dtype)
+
+    _replace_linears(module, make)
+
+
+def _onednn_int8_works() -> bool:
+    """Whether `Int8Linear` runs in this torch build and is close to the float32 layer (x86 CPU builds)."""
+    try:
+        # fork_rng leaves the caller's RNG alone; torch warns once per process that quantized tensors (here
+        # only the transient input of `quantize_per_tensor_dynamic`) are deprecated: the probe takes that warning
+        with torch.random.fork_rng(devices=[]), torch.inference_mode(), warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            torch.manual_seed(0)
+            probe = nn.Linear(64, 48)
+            x = torch.randn(2, 5, 64)
+            expected = nn.functional.gelu(probe(x))
+            got = Int8Linear(probe, gelu=True)(x)
+        return got.shape == expected.shape and float((got - expected).abs().max()) < 0.05
+    except (RuntimeError, AttributeError, TypeError, NotImplementedError):
+        return False
+
+
 def int8_engine() -> str | None:
     """The quantized engine `int8_copy` uses on this machine, or ``None`` if torch has none."""
     supported = torch.backends.quantized.supported_engines
@@ -179,26 +249,20 @@ def int8_engine() -> str | None:
 def int8_copy(model: nn.Module) -> nn.Module:
     """A CPU copy of `model` with the encoder's Linear layers dynamically quantized to int8 (heads float32).
 
-    Weights are quantized per output channel (symmetric), activations per tensor at run time. Where the CPU
-    has native bfloat16, attention and the patch embedding run in bfloat16; everything else is float32.
+    Weights are quantized per output channel (symmetric), activations per tensor at run time: `Int8Linear`
+    (oneDNN, GELU fused) where this torch build has it, torch.ao's ``quantize_dynamic`` otherwise. Where the
+    CPU has native bfloat16, attention and the patch embedding run in bfloat16; everything else is float32.
     """
-    engine = int8_engine()
-    if engine is None:
-        raise ConfigError("this torch build has no quantized CPU engine for dtype='int8'; use 'bfloat16' or 'float32'")
-    from torch.ao.quantization import per_channel_dynamic_qconfig, quantize_dynamic
-
+    fast_bf16 = _bfloat16_is_fast(next(model.parameters()).device)
     fp32 = copy.deepcopy(model).float().cpu().eval()
-    previous = torch.backends.quantized.engine
-    torch.backends.quantized.engine = engine  # the engine only matters when the weights are packed
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # torch.ao.quantization's deprecation notice
-            # the encoder's Linear layers only: the heads' one-row matmuls are faster (and exact) in float32
-            spec = {"blocks" if hasattr(fp32, "blocks") else nn.Linear: per_channel_dynamic_qconfig}
-            fast = quantize_dynamic(fp32, spec, dtype=torch.qint8)
-    finally:
-        torch.backends.quantized.engine = previous
-    if _bfloat16_is_fast(next(model.parameters()).device):
+    if _onednn_int8_works():
+        _heads_in_float32(fp32)  # the heads' one-row matmuls are faster (and exact) in float32
+        with torch.no_grad():
+            _quantize_linears(fp32, qkv_dtype=torch.bfloat16 if fast_bf16 else torch.float32)
+        fast = fp32
+    else:
+        fast = _quantize_dynamic(fp32)
+    if fast_bf16:
         for module in list(fast.modules()):
             if isinstance(module, Attention):
                 module.sdpa_dtype = torch.bfloat16
@@ -208,3 +272,22 @@ def int8_copy(model: nn.Module) -> nn.Module:
     for p in fast.parameters():
         p.requires_grad_(False)
     return fast.eval()
+
+
+def _quantize_dynamic(fp32: nn.Module) -> nn.Module:
+    """torch.ao's dynamic quantization of the encoder's Linear layers (the fallback of `int8_copy`)."""
+    engine = int8_engine()
+    if engine is None:
+        raise ConfigError("this torch build has no quantized CPU engine for dtype='int8'; use 'bfloat16' or 'float32'")
+    from torch.ao.quantization import per_channel_dynamic_qconfig, quantize_dynamic
+
+    previous = torch.backends.quantized.engine
+    torch.backends.quantized.engine = engine  # the engine only matters when the weights are packed
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # torch.ao.quantization's deprecation notice
+            # the encoder's Linear layers only: the heads' one-row matmuls are faster (and exact) in float32
+            spec = {"blocks" if hasattr(fp32, "blocks") else nn.Linear: per_channel_dynamic_qconfig}
+            return quantize_dynamic(fp32, spec, dtype=torch.qint8)
+    finally:
+        torch.backends.quantized.engine = previous

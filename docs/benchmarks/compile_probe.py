@@ -1,11 +1,13 @@
 """Probe: does torch.compile (inductor, freezing) speed up the ViT-B/16 224 px bfloat16 model call?
 
 Times the Policy's packed bf16 eager copy against ``torch.compile`` of either that copy (``packed``, default)
-or of the float32 model under bf16 autocast (``float32``), interleaved (`pignav_sdk.bench.time_interleaved`,
+or of the float32 model under bf16 autocast (``float32``; ``autotune``: the same with inductor's
+``max_autotune`` and its C++ AMX GEMM templates, which fuse bias / GELU / casts into the matmuls),
+interleaved (`pignav_sdk.bench.time_interleaved`,
 about 8 s), 2 threads, random weights and inputs (seed 0); prints the compile time, max |difference| per head
 (normalised units) and the medians.
 
-    python docs/benchmarks/compile_probe.py [packed|float32]
+    python docs/benchmarks/compile_probe.py [packed|float32|autotune]
 """
 
 import sys
@@ -31,6 +33,9 @@ def eager():
 inductor_config.freezing = True
 inductor_config.cpp.weight_prepack = True
 target = sys.argv[1] if len(sys.argv) > 1 else "packed"
+if target == "autotune":
+    inductor_config.max_autotune = True
+    inductor_config.max_autotune_gemm_backends = "CPP,ATEN"
 t0 = time.time()
 cm = torch.compile(m if target == "packed" else pol.model)
 

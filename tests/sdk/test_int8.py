@@ -1,4 +1,5 @@
-"""Reduced-precision inference: dtype='int8' (dynamic quantization) and the bfloat16 weight copy."""
+"""Reduced-precision inference: dtype='int8' (oneDNN int8 linears, or torch.ao dynamic quantization) and the
+bfloat16 weight copy."""
 
 import numpy as np
 import pytest
@@ -51,9 +52,62 @@ def test_int8_close_to_float32_and_really_quantized(lively_policy, pair_batches)
     assert d["waypoints_m_mean_abs"] > 0.05  # the model's outputs are not near zero
     assert 0 < d["waypoints_cm_max"] <= INT8_WAYPOINT_CM
     assert d["distance_m_max"] <= 0.05
-    modules = {type(m).__module__ for m in q._inference_model().modules()}
-    assert any("quantized" in name for name in modules)
+    _assert_encoder_quantized(q._inference_model())
     assert all(type(m) is torch.nn.Linear for m in q.model.modules() if "Linear" in type(m).__name__)
+
+
+def _assert_encoder_quantized(copy):
+    from pignav_sdk.precision import Int8Linear
+
+    encoder = [m for name, m in copy.named_modules() if name.startswith("blocks.") and "Linear" in type(m).__name__]
+    assert encoder, "no Linear layers found in the encoder"
+    for m in encoder:
+        assert isinstance(m, Int8Linear) or "quantized" in type(m).__module__, type(m)
+        if isinstance(m, Int8Linear):
+            assert m.packed.dtype == torch.int8
+    heads = [m for name, m in copy.named_modules() if name.startswith("heads.") and isinstance(m, torch.nn.Linear)]
+    assert heads and all(m.weight.dtype == torch.float32 for m in heads)  # heads stay float32
+
+
+@pytest.mark.parametrize("gelu", [False, True])
+def test_int8_linear_close_to_the_float32_layer(gelu):
+    from pignav_sdk.precision import Int8Linear, _onednn_int8_works
+
+    if not _onednn_int8_works():
+        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    torch.manual_seed(0)
+    linear = torch.nn.Linear(96, 40)
+    x = torch.randn(3, 7, 96)
+    with torch.inference_mode():
+        expected = linear(x)
+        expected = torch.nn.functional.gelu(expected) if gelu else expected
+        got = Int8Linear(linear, gelu=gelu)(x)
+        got16 = Int8Linear(linear, gelu=gelu, out_dtype=torch.bfloat16)(x)
+    assert got.shape == expected.shape and got.dtype == torch.float32 and got16.dtype == torch.bfloat16
+    rel = float((got - expected).abs().max() / expected.abs().max())
+    assert 0 < rel < 0.02  # 8-bit: about 1 % of the output's range; exact would mean nothing was quantized
+    torch.testing.assert_close(got16.float(), got, rtol=0.01, atol=0.01)
+
+
+def test_int8_fallback_without_onednn(lively_policy, pair_batches, monkeypatch):
+    """Where oneDNN's quantized linear is missing, int8 falls back to torch.ao's dynamic quantization; the
+    oneDNN path (full 8-bit range for the activations) is the closer of the two to float32."""
+    import pignav_sdk.precision as precision
+
+    ref = lively_policy()
+    obs, goals = pair_batches
+    a = ref.step_batch(obs, goals)
+    onednn = Policy(ref.model, dtype="int8")
+    onednn_dev = deviation(a, onednn.step_batch(obs, goals))
+    has_onednn = any(isinstance(m, precision.Int8Linear) for m in onednn._inference_model().modules())
+    monkeypatch.setattr(precision, "_onednn_int8_works", lambda: False)
+    fallback = Policy(ref.model, dtype="int8")
+    modules = {type(m).__module__ for m in fallback._inference_model().modules()}
+    assert any("quantized" in name for name in modules)
+    d = deviation(a, fallback.step_batch(obs, goals))
+    assert 0 < d["waypoints_cm_max"] <= INT8_WAYPOINT_CM
+    if has_onednn:
+        assert onednn_dev["waypoints_cm_max"] < d["waypoints_cm_max"]
 
 
 def test_bfloat16_copy_matches_autocast_on_the_float32_model(lively_policy, random_image):
