@@ -20,7 +20,8 @@ matmul FLOPs (`PigNavModel.flops_per_step`); ``achieved_gflops`` = gflop_per_ste
 model p50 (model paths only, preprocessing excluded from both); ``deviation``: how far this dtype's outputs
 are from float32's on the same weights and frames (waypoint and relative-pose positions in cm, yaw in
 degrees, distance in m); ``onnx`` (with ``with_onnx``): onnxruntime's latency on the exported float32 model.
-``machine.loadavg`` is the 1-minute load average before and after the run.
+``machine.loadavg`` is the 1-minute load average before and after the run; ``kernels`` names the Linear
+implementation the run's dtype used (e.g. oneDNN's int8 ``qlinear_pointwise`` or torch.ao's fallback).
 """
 
 from __future__ import annotations
@@ -267,6 +268,20 @@ def _torch_threads(threads: int | None) -> Iterator[None]:
         torch.set_num_threads(previous)
 
 
+def _kernels(policy: Policy) -> str:
+    """Which Linear implementation the policy's inference model runs (for the record of a result)."""
+    from .precision import Int8Linear, PackedLinear
+
+    types = {type(m) for m in policy._inference_model().modules()}
+    if Int8Linear in types:
+        return "int8: oneDNN qlinear_pointwise (Int8Linear)"
+    if any("quantized" in t.__module__ for t in types):
+        return "int8: torch.ao dynamic quantization"
+    if PackedLinear in types:
+        return "bfloat16: oneDNN packed linear (PackedLinear)"
+    return f"{str(policy.dtype).removeprefix('torch.')}: torch nn.Linear"
+
+
 def _machine() -> dict[str, Any]:
     cpu = platform.processor() or platform.machine()
     try:
@@ -381,6 +396,7 @@ def run_benchmark(
                       "patch_size": c.patch_size, "width": c.width, "depth": c.depth, "fusion": c.fusion,
                       "tokens": 1 + 2 * c.num_patches, "params": net.num_parameters()},  # fmt: skip
             "dtype": dtype,
+            "kernels": _kernels(policy),
             "batch": batch,
             "frame": [H, W],
             "setup_ms": setup_ms,

@@ -75,6 +75,7 @@ def test_deviation_in_centimetres():
 def _check_result(r, *, dtype, batch):
     assert TOP_FIELDS <= set(r)
     assert r["dtype"] == dtype and r["batch"] == batch
+    assert r["kernels"].startswith(f"{dtype}: ")  # which Linear implementation ran
     for key in ("step", "preprocess", "model", "reference", "peak"):
         assert TIMING_FIELDS <= set(r["timings"][key]), key
         assert 0 < r["timings"][key]["p50_ms"] <= r["timings"][key]["p90_ms"]
