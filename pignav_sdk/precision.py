@@ -178,9 +178,26 @@ def _bfloat16_is_fast(device: torch.device) -> bool:
         return False
 
 
+def quantize_uint8(x: torch.Tensor) -> tuple[torch.Tensor, float, int]:
+    """Asymmetric per-tensor uint8 quantization of `x` over its full range (which always includes 0):
+    ``(q, scale, zero_point)`` with ``x ~ (q - zero_point) * scale``.
+
+    Two passes over `x` (one `aminmax`, one vectorised `quantize_per_tensor`) and no copy: the uint8 tensor is
+    a view of the quantized tensor's bytes. (``quantize_per_tensor_dynamic`` + ``int_repr`` takes four: separate
+    min and max, then a copy; in a ViT-B int8 step that was 15 ms of about 80.)
+    """
+    lo, hi = torch.aminmax(x.detach().float())
+    lo, hi = min(float(lo), 0.0), max(float(hi), 0.0)
+    scale = max((hi - lo) / 255.0, 1e-8)
+    zero_point = min(255, max(0, round(-lo / scale)))
+    q = torch.quantize_per_tensor(x.float(), scale, zero_point, torch.quint8)
+    u8 = torch.empty((0,), dtype=torch.uint8, device=q.device)
+    return u8.set_(q.untyped_storage(), q.storage_offset(), q.size(), q.stride()), scale, zero_point
+
+
 class Int8Linear(nn.Module):
     """An int8 Linear on oneDNN: weights quantized once per output channel (symmetric, [-127, 127]), the input
-    quantized per tensor (asymmetric uint8, full range) on each call, one ``onednn::qlinear_pointwise`` call.
+    quantized per tensor on each call (`quantize_uint8`), one ``onednn::qlinear_pointwise`` call.
 
     ``forward(x)`` approximates ``F.linear(x, weight, bias)`` (followed by the exact GELU with ``gelu=True``,
     applied to the float32 accumulator in the matmul's epilogue), returned in `out_dtype`. Compared with
@@ -202,9 +219,9 @@ class Int8Linear(nn.Module):
         self.post_op, self.algorithm = ("gelu", "none") if gelu else ("none", "")
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        qx = torch.quantize_per_tensor_dynamic(x.float(), torch.quint8, False)
+        qx, scale, zero_point = quantize_uint8(x)
         return torch.ops.onednn.qlinear_pointwise(
-            qx.int_repr(), qx.q_scale(), qx.q_zero_point(), self.packed, self.weight_scale, self.weight_zero_point,
+            qx, scale, zero_point, self.packed, self.weight_scale, self.weight_zero_point,
             self.bias, 1.0, 0, self.out_dtype, self.post_op, [], self.algorithm)
 
     def extra_repr(self) -> str:
@@ -227,7 +244,7 @@ def _onednn_int8_works() -> bool:
     """Whether `Int8Linear` runs in this torch build and is close to the float32 layer (x86 CPU builds)."""
     try:
         # fork_rng leaves the caller's RNG alone; torch warns once per process that quantized tensors (here
-        # only the transient input of `quantize_per_tensor_dynamic`) are deprecated: the probe takes that warning
+        # only the transient one inside `quantize_uint8`) are deprecated: the probe takes that warning
         with torch.random.fork_rng(devices=[]), torch.inference_mode(), warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             torch.manual_seed(0)

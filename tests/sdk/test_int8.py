@@ -180,3 +180,24 @@ def test_attention_dtype_switch_is_off_by_default(lively_policy, random_image):
         attns[0].sdpa_dtype = None
     assert b.dtype == torch.float32 and not torch.equal(a, b)
     torch.testing.assert_close(a, b, atol=0.05, rtol=0.05)
+
+
+@pytest.mark.parametrize("kind", ["mixed", "positive", "negative", "zeros", "strided"])
+def test_quantize_uint8_round_trips_within_half_a_step(kind):
+    from pignav_sdk.precision import quantize_uint8
+
+    gen = torch.Generator().manual_seed(1)
+    x = {
+        "mixed": torch.randn(6, 9, generator=gen),
+        "positive": torch.rand(4, 5, generator=gen) + 1.0,
+        "negative": -torch.rand(4, 5, generator=gen) - 1.0,
+        "zeros": torch.zeros(3, 4),
+        "strided": torch.randn(3, 5, 8, generator=gen)[:, 1:, ::2],
+    }[kind]
+    q, scale, zero_point = quantize_uint8(x)
+    assert q.dtype == torch.uint8 and q.shape == x.shape and 0 <= zero_point <= 255
+    restored = (q.float() - zero_point) * scale
+    assert float((restored - x).abs().max()) <= scale / 2 + 1e-6
+    lo, hi = min(float(x.min()), 0.0), max(float(x.max()), 0.0)
+    assert scale == pytest.approx(max((hi - lo) / 255, 1e-8))  # the full 8-bit range is used
+    assert (zero_point - 0) * scale == pytest.approx(-lo, abs=scale)  # zero is (nearly) exact
