@@ -21,6 +21,7 @@ version counter), so that the copy can be rebuilt.
 from __future__ import annotations
 
 import copy
+import functools
 import warnings
 from collections.abc import Hashable
 
@@ -186,11 +187,12 @@ def quantize_uint8(x: torch.Tensor) -> tuple[torch.Tensor, float, int]:
     a view of the quantized tensor's bytes. (``quantize_per_tensor_dynamic`` + ``int_repr`` takes four: separate
     min and max, then a copy; in a ViT-B int8 step that was 15 ms of about 80.)
     """
-    lo, hi = torch.aminmax(x.detach().float())
+    x = x.detach().float()  # no copy for a float32 input
+    lo, hi = torch.aminmax(x)
     lo, hi = min(float(lo), 0.0), max(float(hi), 0.0)
     scale = max((hi - lo) / 255.0, 1e-8)
     zero_point = min(255, max(0, round(-lo / scale)))
-    q = torch.quantize_per_tensor(x.float(), scale, zero_point, torch.quint8)
+    q = torch.quantize_per_tensor(x, scale, zero_point, torch.quint8)
     u8 = torch.empty((0,), dtype=torch.uint8, device=q.device)
     return u8.set_(q.untyped_storage(), q.storage_offset(), q.size(), q.stride()), scale, zero_point
 
@@ -240,8 +242,10 @@ def _quantize_linears(module: nn.Module, *, qkv_dtype: torch.dtype) -> None:
     _replace_linears(module, make)
 
 
+@functools.cache
 def _onednn_int8_works() -> bool:
-    """Whether `Int8Linear` runs in this torch build and is close to the float32 layer (x86 CPU builds)."""
+    """Whether `Int8Linear` runs in this torch build and is close to the float32 layer (x86 CPU builds);
+    checked once per process."""
     try:
         # fork_rng leaves the caller's RNG alone; torch warns once per process that quantized tensors (here
         # only the transient one inside `quantize_uint8`) are deprecated: the probe takes that warning

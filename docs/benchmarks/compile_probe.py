@@ -3,9 +3,8 @@
 Times the Policy's packed bf16 eager copy against ``torch.compile`` of either that copy (``packed``, default)
 or of the float32 model under bf16 autocast (``float32``; ``autotune``: the same with inductor's
 ``max_autotune`` and its C++ AMX GEMM templates, which fuse bias / GELU / casts into the matmuls),
-interleaved (`pignav_sdk.bench.time_interleaved`,
-about 8 s), 2 threads, random weights and inputs (seed 0); prints the compile time, max |difference| per head
-(normalised units) and the medians.
+interleaved (`pignav_sdk.bench.time_interleaved`, about 8 s), 2 threads, random weights and inputs (seed 0);
+prints the compile time, max |difference| per head (normalised units) and the medians.
 
     python docs/benchmarks/compile_probe.py [packed|float32|autotune]
 """

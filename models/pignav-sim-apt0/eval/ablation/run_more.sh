@@ -2,7 +2,7 @@
 # Is version 4 under-trained? (session 8) Version 4 (= runs/ng1/last) trained 6000 more steps on its own recipe
 # (same data and negatives, seed 52), then the policy alone on all three levels and the map stack on the hard
 # level; JSONs next to this script (more_*.json). Run from the repository root; needs version 4's datasets
-# (MODEL_CARD.md) under data/. ~34 min training + ~7 + ~10 min evaluations on 2 cores.
+# (MODEL_CARD.md) under data/. ~33 min training + ~7 + ~10 min evaluations on 2 cores.
 set -euo pipefail
 OUT=${OUT:-runs/ng_more}
 pignav train --data data/neargoal_g --data data/neargoal_g --data data/neargoal_g --data data/neargoal_g \
