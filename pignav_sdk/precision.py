@@ -29,7 +29,7 @@ import torch
 from torch import nn
 
 from .errors import ConfigError
-from .modeling.vit import Attention
+from .modeling.vit import Attention, Block
 
 #: Quantized engines in order of preference (oneDNN uses AMX int8 where the CPU has it).
 _INT8_ENGINES = ("onednn", "x86", "fbgemm", "qnnpack")
@@ -226,9 +226,64 @@ class Int8Linear(nn.Module):
             qx, scale, zero_point, self.packed, self.weight_scale, self.weight_zero_point,
             self.bias, 1.0, 0, self.out_dtype, self.post_op, [], self.algorithm)
 
+    def add_to(self, x: torch.Tensor, other: torch.Tensor) -> torch.Tensor:
+        """``other + forward(x)`` (float32 `other`, no GELU), the addition in the matmul's epilogue."""
+        qx, scale, zero_point = quantize_uint8(x)
+        return torch.ops.onednn.qlinear_pointwise.binary(
+            qx, scale, zero_point, self.packed, self.weight_scale, self.weight_zero_point, other,
+            self.bias, 1.0, 0, torch.float32, 1.0, 0, "add", 1.0, "none", [], "")
+
     def extra_repr(self) -> str:
         return (f"in_features={self.in_features}, out_features={self.out_features}, "
                 f"post_op={self.post_op}, out_dtype={self.out_dtype}")
+
+
+class Int8Block(nn.Module):
+    """A transformer `Block` for inference with its four Linear layers as `Int8Linear`s, in fewer passes:
+
+    * the attention's ``1/sqrt(head_dim)`` is folded into the query rows of ``qkv`` (and any LayerScale into
+      ``proj`` / ``fc2``) before the weights are quantized;
+    * attention is ``softmax(q k^T) v`` in `attn_dtype` as three kernels (two batched matmuls and one
+      softmax over the score rows), faster here than the fused flash kernel at ViT-B's 393 tokens (its
+      online softmax does more work per score); the scores are rounded to `attn_dtype` before the softmax;
+    * both residual adds happen in the ``proj`` / ``fc2`` matmul's epilogue (oneDNN binary post-op).
+
+    ``forward(x, first_only=...)`` computes what `Block.forward` does, with int8 matmuls.
+    """
+
+    def __init__(self, block: Block, *, attn_dtype: torch.dtype) -> None:
+        super().__init__()
+        block = copy.deepcopy(block).float()
+        attn, mlp = block.attn, block.mlp
+        C = attn.qkv.in_features
+        self.num_heads, self.attn_dtype = attn.num_heads, attn_dtype
+        with torch.no_grad():
+            scale = (C // attn.num_heads) ** -0.5
+            attn.qkv.weight[:C] *= scale
+            if attn.qkv.bias is not None:
+                attn.qkv.bias[:C] *= scale
+            for ls, linear in ((block.ls1, attn.proj), (block.ls2, mlp.fc2)):
+                if isinstance(ls, nn.Identity):
+                    continue
+                linear.weight.mul_(ls.gamma[:, None])
+                if linear.bias is not None:
+                    linear.bias.mul_(ls.gamma)
+        self.norm1, self.norm2 = block.norm1, block.norm2
+        self.qkv = Int8Linear(attn.qkv, out_dtype=attn_dtype)
+        self.proj = Int8Linear(attn.proj)
+        self.fc1 = Int8Linear(mlp.fc1, gelu=_is_exact_gelu(mlp.act))
+        self.act = nn.Identity() if self.fc1.post_op == "gelu" else mlp.act
+        self.fc2 = Int8Linear(mlp.fc2)
+
+    def forward(self, x: torch.Tensor, *, first_only: bool = False) -> torch.Tensor:
+        B, T, C = x.shape
+        qkv = self.qkv(self.norm1(x)).reshape(B, T, 3, self.num_heads, C // self.num_heads)
+        q, k, v = qkv.permute(2, 0, 3, 1, 4).unbind(0)  # each (B, h, T, d)
+        if first_only:
+            q, x = q[:, :, :1], x[:, :1]
+        y = torch.softmax(q @ k.transpose(-1, -2), dim=-1) @ v
+        x = self.proj.add_to(y.transpose(1, 2).reshape(x.shape), x)
+        return self.fc2.add_to(self.act(self.fc1(self.norm2(x))), x)
 
 
 def _quantize_linears(module: nn.Module, *, qkv_dtype: torch.dtype) -> None:
@@ -278,8 +333,10 @@ def int8_copy(model: nn.Module) -> nn.Module:
     fp32 = copy.deepcopy(model).float().cpu().eval()
     if _onednn_int8_works():
         _heads_in_float32(fp32)  # the heads' one-row matmuls are faster (and exact) in float32
+        attn_dtype = torch.bfloat16 if fast_bf16 else torch.float32
         with torch.no_grad():
-            _quantize_linears(fp32, qkv_dtype=torch.bfloat16 if fast_bf16 else torch.float32)
+            _int8_blocks(fp32, attn_dtype=attn_dtype)
+            _quantize_linears(fp32, qkv_dtype=attn_dtype)  # any Linear left outside the blocks
         fast = fp32
     else:
         fast = _quantize_dynamic(fp32)
@@ -293,6 +350,15 @@ def int8_copy(model: nn.Module) -> nn.Module:
     for p in fast.parameters():
         p.requires_grad_(False)
     return fast.eval()
+
+
+def _int8_blocks(module: nn.Module, *, attn_dtype: torch.dtype) -> None:
+    """Replace every `Block` under `module` by an `Int8Block`."""
+    for name, child in module.named_children():
+        if type(child) is Block:
+            setattr(module, name, Int8Block(child, attn_dtype=attn_dtype))
+        else:
+            _int8_blocks(child, attn_dtype=attn_dtype)
 
 
 def _quantize_dynamic(fp32: nn.Module) -> nn.Module:

@@ -76,8 +76,9 @@ class PigNavModel(nn.Module):
         """(B, T, C) patch tokens -> (B, C) normalised CLS output of the encoder."""
         cls = (self.cls_token + self.pos_embed[:, :1]).expand(patch_tokens.shape[0], -1, -1)
         x = torch.cat([cls, patch_tokens], dim=1)  # (B, 1 + T, C)
-        for block in self.blocks:
-            x = block(x)
+        last = len(self.blocks) - 1
+        for i, block in enumerate(self.blocks):
+            x = block(x, first_only=i == last)  # only the CLS output is read: the last block computes it alone
         return self.norm(x[:, 0])
 
     def forward_early(self, obs: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
@@ -120,12 +121,16 @@ class PigNavModel(nn.Module):
         return sum(p.numel() for p in self.parameters())
 
     def flops_per_step(self) -> int:
-        """Analytic multiply-add count x 2 of one (obs, goal) forward pass, batch 1 (matmuls only)."""
+        """Analytic multiply-add count x 2 of one (obs, goal) forward pass, batch 1 (matmuls only), as
+        computed: the last block runs `qkv` on every token but attention, projection and MLP on CLS alone."""
         c, N, C = self.config, self.config.num_patches, self.config.width
         hidden = int(C * c.mlp_ratio)
         seqs = [(1 + 2 * N)] if c.fusion == "early" else [1 + N, 1 + N]
         flops = 2 * (2 * N) * (3 * c.patch_size**2) * C  # patch embedding
+
+        def block(T: int, queries: int) -> int:
+            return T * C * 3 * C + queries * (C * C + 2 * C * hidden + 2 * T * C)
+
         for T in seqs:
-            per_block = T * C * 3 * C + T * C * C + 2 * T * C * hidden + 2 * T * T * C
-            flops += 2 * c.depth * per_block
+            flops += 2 * ((c.depth - 1) * block(T, T) + block(T, 1))
         return int(flops)

@@ -34,13 +34,17 @@ class Attention(nn.Module):
         self.proj = nn.Linear(width, width)
         self.sdpa_dtype: torch.dtype | None = None  # inference copies may attend in bfloat16 (precision.py)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, *, first_only: bool = False) -> torch.Tensor:
+        """(B, T, C) -> (B, T, C); with `first_only`, (B, 1, C): the first token's output alone (it still
+        attends to every token), what the encoder's last block needs when only the CLS token is read."""
         B, T, C = x.shape
         qkv = self.qkv(x).reshape(B, T, 3, self.num_heads, C // self.num_heads)
         if self.sdpa_dtype is not None:
             qkv = qkv.to(self.sdpa_dtype)
         q, k, v = qkv.permute(2, 0, 3, 1, 4).unbind(0)  # each (B, h, T, d)
-        y = F.scaled_dot_product_attention(q, k, v).transpose(1, 2).reshape(B, T, C)
+        if first_only:
+            q = q[:, :, :1]
+        y = F.scaled_dot_product_attention(q, k, v).transpose(1, 2).reshape(B, q.shape[2], C)
         if self.sdpa_dtype is not None:
             y = y.to(x.dtype)
         return self.proj(y)
@@ -69,7 +73,11 @@ class LayerScale(nn.Module):
 
 
 class Block(nn.Module):
-    """Pre-norm transformer block: x + attn(norm(x)), then x + mlp(norm(x))."""
+    """Pre-norm transformer block: x + attn(norm(x)), then x + mlp(norm(x)).
+
+    ``forward(x, first_only=True)`` returns the first token's output alone, (B, 1, C), exactly as the full
+    call would compute it: the encoder's last block, whose other outputs nobody reads, skips their attention
+    rows, projection and MLP (about 7% of a ViT-B step)."""
 
     def __init__(self, width: int, num_heads: int, mlp_ratio: float, layer_scale: float | None) -> None:
         super().__init__()
@@ -80,8 +88,9 @@ class Block(nn.Module):
         self.mlp = Mlp(width, int(width * mlp_ratio))
         self.ls2 = LayerScale(width, layer_scale) if layer_scale else nn.Identity()
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        x = x + self.ls1(self.attn(self.norm1(x)))
+    def forward(self, x: torch.Tensor, *, first_only: bool = False) -> torch.Tensor:
+        y = self.ls1(self.attn(self.norm1(x), first_only=first_only))
+        x = (x[:, :1] if first_only else x) + y
         return x + self.ls2(self.mlp(self.norm2(x)))
 
 

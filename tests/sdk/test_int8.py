@@ -91,7 +91,8 @@ def test_int8_linear_close_to_the_float32_layer(gelu):
 
 def test_int8_fallback_without_onednn(lively_policy, pair_batches, monkeypatch):
     """Where oneDNN's quantized linear is missing, int8 falls back to torch.ao's dynamic quantization; the
-    oneDNN path (full 8-bit range for the activations) is the closer of the two to float32."""
+    oneDNN path (full 8-bit range for the activations) is the closer of the two to float32 on average (the
+    largest of 60 waypoint errors is a tail figure that either path can win on a random model)."""
     import pignav_sdk.precision as precision
 
     ref = lively_policy()
@@ -107,7 +108,7 @@ def test_int8_fallback_without_onednn(lively_policy, pair_batches, monkeypatch):
     d = deviation(a, fallback.step_batch(obs, goals))
     assert 0 < d["waypoints_cm_max"] <= INT8_WAYPOINT_CM
     if has_onednn:
-        assert onednn_dev["waypoints_cm_max"] < d["waypoints_cm_max"]
+        assert onednn_dev["waypoints_cm_mean"] < d["waypoints_cm_mean"]
 
 
 def test_bfloat16_copy_matches_autocast_on_the_float32_model(lively_policy, random_image):
@@ -201,3 +202,31 @@ def test_quantize_uint8_round_trips_within_half_a_step(kind):
     lo, hi = min(float(x.min()), 0.0), max(float(x.max()), 0.0)
     assert scale == pytest.approx(max((hi - lo) / 255, 1e-8))  # the full 8-bit range is used
     assert (zero_point - 0) * scale == pytest.approx(-lo, abs=scale)  # zero is (nearly) exact
+
+
+@pytest.mark.parametrize("first_only", [False, True])
+@pytest.mark.parametrize("attn_dtype", [torch.float32, torch.bfloat16])
+def test_int8_block_close_to_the_float32_block(first_only, attn_dtype):
+    """`Int8Block` (scale folded into q, LayerScale folded into proj / fc2, residual adds in the matmul
+    epilogue, three-kernel attention) computes what the float32 `Block` does, up to 8-bit rounding."""
+    from pignav_sdk.modeling.vit import Block
+    from pignav_sdk.precision import Int8Block, _onednn_int8_works
+
+    if not _onednn_int8_works():
+        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    torch.manual_seed(0)
+    block = Block(64, 4, 4.0, 0.5).eval()
+    with torch.no_grad():
+        for ls in (block.ls1, block.ls2):
+            ls.gamma.uniform_(0.2, 1.5)  # per-channel, so that folding it into the weights is tested
+    before = {k: v.clone() for k, v in block.state_dict().items()}
+    x = torch.randn(3, 17, 64)
+    with torch.inference_mode():
+        expected = block(x, first_only=first_only)
+        got = Int8Block(block, attn_dtype=attn_dtype)(x, first_only=first_only)
+    assert got.shape == expected.shape == (3, 1 if first_only else 17, 64) and got.dtype == torch.float32
+    residual = x[:, :1] if first_only else x
+    update, got_update = expected - residual, got - residual  # what the block adds to its input
+    rel = float((got_update - update).abs().max() / update.abs().max())
+    assert 0 < rel < 0.05, rel  # 8-bit matmuls (and bf16 attention): a few % of the update's range
+    assert all(torch.equal(v, block.state_dict()[k]) for k, v in before.items())  # the float block is untouched

@@ -165,6 +165,35 @@ def test_base_preset_is_about_100m_parameters():
     assert model.flops_per_step() > 2 * 17e9  # > 2 x ViT-B/16's 17.5 GFLOPs: two images in one sequence
 
 
+@pytest.mark.parametrize("layer_scale", [None, 0.5])
+def test_block_first_only_is_the_first_row_of_the_full_block(layer_scale):
+    torch.manual_seed(0)
+    block = Block(16, 2, 2.0, layer_scale).eval()
+    x = torch.randn(3, 9, 16)
+    with torch.no_grad():
+        full, first = block(x), block(x, first_only=True)
+    assert first.shape == (3, 1, 16)
+    torch.testing.assert_close(first, full[:, :1], rtol=1e-5, atol=1e-6)
+    assert not torch.allclose(first, x[:, :1])  # the block did something
+
+
+@pytest.mark.parametrize("fusion", ["early", "late"])
+def test_flops_per_step_counts_what_the_encoder_computes(tiny_config, fusion):
+    """The analytic count equals torch's FLOP counter over a real encoder pass (the last block's attention,
+    projection and MLP on the CLS token alone; heads excluded, as documented)."""
+    from torch.nn.attention import SDPBackend, sdpa_kernel
+    from torch.utils.flop_counter import FlopCounterMode
+
+    model = PigNavModel(tiny_config(fusion=fusion)).eval()
+    S = model.config.image_size
+    obs, goal = torch.randn(1, 3, S, S), torch.randn(1, 3, S, S)
+    counter = FlopCounterMode(display=False)
+    # the math backend spells attention as matmuls, which the counter counts (it skips the fused CPU kernel)
+    with torch.no_grad(), sdpa_kernel(SDPBackend.MATH), counter:
+        (model.forward_early if fusion == "early" else model.forward_late)(obs, goal)
+    assert model.flops_per_step() == counter.get_total_flops()
+
+
 def test_encoder_state_keys_exclude_heads_and_type_embedding(tiny_config):
     keys = PigNavModel(tiny_config()).encoder_state_keys()
     assert "pos_embed" in keys and "blocks.1.mlp.fc2.weight" in keys and "norm.weight" in keys
