@@ -29,7 +29,7 @@ import torch
 from torch import nn
 
 from .errors import ConfigError
-from .modeling.vit import Attention, Block
+from .modeling.vit import Attention, Block, PatchEmbed
 
 #: Quantized engines in order of preference (oneDNN uses AMX int8 where the CPU has it).
 _INT8_ENGINES = ("onednn", "x86", "fbgemm", "qnnpack")
@@ -70,6 +70,39 @@ class PackedLinear(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         x = x.to(torch.bfloat16)
         return torch.ops.mkldnn._linear_pointwise(x, self.packed, self.bias, self.post_op, [], self.algorithm)
+
+
+class PackedPatchEmbed(nn.Module):
+    """`PatchEmbed` as one `PackedLinear` over the image's patches: its convolution has stride = kernel size
+    (non-overlapping patches), so it is exactly a matmul of each flattened ``3 x p x p`` patch with the
+    kernel; in bfloat16 on AMX this is about twice as fast as oneDNN's bf16 convolution. Returns bfloat16
+    (B, N, C) tokens, as the convolution does under bfloat16 autocast. Inference only."""
+
+    def __init__(self, embed: PatchEmbed) -> None:
+        super().__init__()
+        conv = embed.proj
+        self.patch_size = conv.kernel_size[0]
+        linear = nn.Linear(conv.weight[0].numel(), conv.out_channels, bias=conv.bias is not None)
+        with torch.no_grad():
+            linear.weight.copy_(conv.weight.reshape(conv.out_channels, -1))  # (C, 3 * p * p), channel-major
+            if conv.bias is not None:
+                linear.bias.copy_(conv.bias)
+        self.linear = PackedLinear(linear)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        B, c, H, W = x.shape
+        p = self.patch_size
+        patches = x.reshape(B, c, H // p, p, W // p, p).permute(0, 2, 4, 1, 3, 5)  # row-major over the grid
+        return self.linear(patches.reshape(B, (H // p) * (W // p), c * p * p))
+
+
+def _pack_patch_embeds(module: nn.Module) -> None:
+    """Replace every `PatchEmbed` under `module` by a `PackedPatchEmbed`."""
+    for name, child in module.named_children():
+        if type(child) is PatchEmbed:
+            setattr(module, name, PackedPatchEmbed(child))
+        else:
+            _pack_patch_embeds(child)
 
 
 def _is_exact_gelu(module: nn.Module) -> bool:
@@ -130,6 +163,7 @@ def bfloat16_copy(model: nn.Module, *, pack: bool = True, heads_in_float32: bool
         if heads_in_float32:
             _heads_in_float32(fast)
         if pack and _packing_works(device):
+            _pack_patch_embeds(fast)
             _pack_linears(fast)
         keep = {m for w in fast.modules() if isinstance(w, InFloat32) for m in w.modules()}
         for module in fast.modules():
@@ -341,6 +375,9 @@ def int8_copy(model: nn.Module) -> nn.Module:
     else:
         fast = _quantize_dynamic(fp32)
     if fast_bf16:
+        if _packing_works(torch.device("cpu")):
+            with torch.no_grad():
+                _pack_patch_embeds(fast)
         for module in list(fast.modules()):
             if isinstance(module, Attention):
                 module.sdpa_dtype = torch.bfloat16

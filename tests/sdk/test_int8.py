@@ -167,6 +167,25 @@ def test_packed_linear_is_exactly_a_bf16_linear():
             assert torch.equal(PackedLinear(linear)(x), expected)
 
 
+def test_packed_patch_embed_is_the_convolution_as_a_bf16_matmul():
+    from pignav_sdk.modeling.vit import PatchEmbed
+    from pignav_sdk.precision import PackedPatchEmbed, _packing_works
+
+    if not _packing_works(torch.device("cpu")):
+        pytest.skip("oneDNN bfloat16 packing is not available in this torch build / CPU")
+    torch.manual_seed(0)
+    embed = PatchEmbed(8, 24).eval()
+    x = torch.randn(2, 3, 32, 40)  # a non-square grid: 4 x 5 patches, row-major
+    with torch.inference_mode():
+        expected = embed(x)  # float32 convolution
+        got = PackedPatchEmbed(embed)(x)
+        patch = x[1, :, 8:16, 16:24].reshape(-1)  # grid cell (1, 2) of the second image = token 1 * 5 + 2
+        by_hand = embed.proj.weight.reshape(24, -1) @ patch + embed.proj.bias
+    assert got.shape == expected.shape == (2, 20, 24) and got.dtype == torch.bfloat16
+    torch.testing.assert_close(got.float(), expected, rtol=0.02, atol=0.02)  # bf16 inputs and weights
+    torch.testing.assert_close(expected[1, 7], by_hand, rtol=1e-5, atol=1e-5)
+
+
 def test_attention_dtype_switch_is_off_by_default(lively_policy, random_image):
     from pignav_sdk.modeling.vit import Attention
 
