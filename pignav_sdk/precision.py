@@ -311,12 +311,16 @@ class Int8Block(nn.Module):
 
     def forward(self, x: torch.Tensor, *, first_only: bool = False) -> torch.Tensor:
         B, T, C = x.shape
-        qkv = self.qkv(self.norm1(x)).reshape(B, T, 3, self.num_heads, C // self.num_heads)
-        q, k, v = qkv.permute(2, 0, 3, 1, 4).unbind(0)  # each (B, h, T, d)
+        h, d = self.num_heads, C // self.num_heads
+        qkv = self.qkv(self.norm1(x)).view(B, T, 3, h, d).permute(2, 0, 3, 1, 4)  # (3, B, h, T, d)
+        q, k, v = (t.reshape(B * h, T, d) for t in qkv.unbind(0))  # views when B = 1
         if first_only:
-            q, x = q[:, :, :1], x[:, :1]
-        y = torch.softmax(q @ k.transpose(-1, -2), dim=-1) @ v
-        x = self.proj.add_to(y.transpose(1, 2).reshape(x.shape), x)
+            q, x = q[:, :1], x[:, :1]
+        y = torch.bmm(torch.softmax(torch.bmm(q, k.transpose(1, 2)), dim=-1), v)  # (B * h, Tq, d)
+        Tq = y.shape[1]
+        # one pass from (B, h, Tq, d) in attn_dtype to the (B, Tq, C) float32 that proj quantizes
+        y = torch.empty(B, Tq, h, d).copy_(y.view(B, h, Tq, d).transpose(1, 2)).view(B, Tq, C)
+        x = self.proj.add_to(y, x)
         return self.fc2.add_to(self.act(self.fc1(self.norm2(x))), x)
 
 
