@@ -96,13 +96,19 @@ class PackedPatchEmbed(nn.Module):
         return self.linear(patches.reshape(B, (H // p) * (W // p), c * p * p))
 
 
+def _replace_each(module: nn.Module, kind: type, make) -> None:
+    """Replace every submodule of exactly type `kind` under `module` by ``make(it)``; `InFloat32` parts are
+    left alone."""
+    for name, child in module.named_children():
+        if type(child) is kind:
+            setattr(module, name, make(child))
+        elif not isinstance(child, InFloat32):
+            _replace_each(child, kind, make)
+
+
 def _pack_patch_embeds(module: nn.Module) -> None:
     """Replace every `PatchEmbed` under `module` by a `PackedPatchEmbed`."""
-    for name, child in module.named_children():
-        if type(child) is PatchEmbed:
-            setattr(module, name, PackedPatchEmbed(child))
-        else:
-            _pack_patch_embeds(child)
+    _replace_each(module, PatchEmbed, PackedPatchEmbed)
 
 
 def _is_exact_gelu(module: nn.Module) -> bool:
@@ -149,19 +155,25 @@ def _packing_works(device: torch.device) -> bool:
         return False
 
 
-def bfloat16_copy(model: nn.Module, *, pack: bool = True, heads_in_float32: bool = False) -> nn.Module:
+def bfloat16_copy(
+    model: nn.Module, *, pack: bool = True, heads_in_float32: bool = False, embed_in_float32: bool = False
+) -> nn.Module:
     """A copy of `model` with Linear and Conv2d parameters in bfloat16; run it under bfloat16 autocast.
 
     With `pack`, where oneDNN supports it, Linear layers become `PackedLinear`s (a following exact GELU folded
-    in): faster, and the same numbers as autocast on the float32 model up to the GELU's rounding. With
-    ``pack=False`` the copy computes exactly what autocast on the float32 model does.
-    `heads_in_float32` keeps the heads float32 (what `Policy` does: see docs/benchmarks.md).
+    in) and the patch embedding a `PackedPatchEmbed`: faster, and the same numbers as autocast on the float32
+    model up to rounding. With ``pack=False`` the copy computes exactly what autocast on the float32 model does.
+    `heads_in_float32` keeps the heads float32 and `embed_in_float32` the patch embedding (what `Policy` does:
+    the embedding sees the raw pixels, whose rounding to bfloat16 is about half of the whole copy's deviation
+    from float32 on the bundled checkpoint; see docs/benchmarks.md).
     """
     fast = copy.deepcopy(model)
     device = next(model.parameters()).device
     with torch.no_grad():
         if heads_in_float32:
             _heads_in_float32(fast)
+        if embed_in_float32:
+            _embeds_in_float32(fast)
         if pack and _packing_works(device):
             _pack_patch_embeds(fast)
             _pack_linears(fast)
@@ -172,6 +184,11 @@ def bfloat16_copy(model: nn.Module, *, pack: bool = True, heads_in_float32: bool
     for p in fast.parameters():
         p.requires_grad_(False)
     return fast.eval()
+
+
+def _embeds_in_float32(module: nn.Module) -> None:
+    """Wrap every `PatchEmbed` under `module` in `InFloat32`."""
+    _replace_each(module, PatchEmbed, InFloat32)
 
 
 class InFloat32(nn.Module):
@@ -395,11 +412,7 @@ def int8_copy(model: nn.Module) -> nn.Module:
 
 def _int8_blocks(module: nn.Module, *, attn_dtype: torch.dtype) -> None:
     """Replace every `Block` under `module` by an `Int8Block`."""
-    for name, child in module.named_children():
-        if type(child) is Block:
-            setattr(module, name, Int8Block(child, attn_dtype=attn_dtype))
-        else:
-            _int8_blocks(child, attn_dtype=attn_dtype)
+    _replace_each(module, Block, lambda block: Int8Block(block, attn_dtype=attn_dtype))
 
 
 def _quantize_dynamic(fp32: nn.Module) -> nn.Module:

@@ -119,11 +119,15 @@ def test_bfloat16_copy_matches_autocast_on_the_float32_model(lively_policy, rand
     with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16):
         expected = ref.model(obs, goal)  # what bfloat16 inference did before the weights were cast once
         unpacked = bfloat16_copy(ref.model, pack=False)(obs, goal)
-    got = p16.predict_normalized(obs, goal)
+        packed = bfloat16_copy(ref.model)(obs, goal)  # the Policy's copy also keeps heads and embedding float32
     for name, value in expected.items():
         torch.testing.assert_close(unpacked[name], value, rtol=0, atol=0)  # casting once changes nothing
-        torch.testing.assert_close(got[name], value.float(), rtol=0.02, atol=0.02)  # GELU folded into the matmul
+        torch.testing.assert_close(packed[name], value, rtol=0.02, atol=0.02)  # GELU folded, embedding a matmul
     assert all(p.dtype == torch.float32 for p in p16.model.parameters())  # the policy's model stays float32
+    from pignav_sdk.precision import InFloat32
+
+    fast = p16._inference_model()
+    assert isinstance(fast.patch_embed, InFloat32) and fast.patch_embed.module.proj.weight.dtype == torch.float32
     obs, goals = [random_image(i) for i in range(4)], [random_image(10 + i) for i in range(4)]
     d = deviation(ref.step_batch(obs, goals), p16.step_batch(obs, goals))
     assert 0 < d["waypoints_cm_max"] <= BF16_WAYPOINT_CM
