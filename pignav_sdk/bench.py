@@ -270,15 +270,20 @@ def _torch_threads(threads: int | None) -> Iterator[None]:
 
 def _kernels(policy: Policy) -> str:
     """Which Linear implementation the policy's inference model runs (for the record of a result)."""
-    from .precision import Int8Linear, PackedLinear
+    from .precision import InFloat32, Int8Block, Int8Linear, PackedLinear, PackedPatchEmbed
 
-    types = {type(m) for m in policy._inference_model().modules()}
+    fast = policy._inference_model()
+    types = {type(m) for m in fast.modules()}
+    embed = {PackedPatchEmbed: ", patch embedding packed bf16", InFloat32: ", patch embedding float32"}.get(
+        type(getattr(fast, "patch_embed", None)), "")
+    if Int8Block in types:
+        return f"int8: oneDNN qlinear_pointwise (Int8Block: residual adds fused, three-kernel attention){embed}"
     if Int8Linear in types:
-        return "int8: oneDNN qlinear_pointwise (Int8Linear)"
+        return f"int8: oneDNN qlinear_pointwise (Int8Linear){embed}"
     if any("quantized" in t.__module__ for t in types):
         return "int8: torch.ao dynamic quantization"
     if PackedLinear in types:
-        return "bfloat16: oneDNN packed linear (PackedLinear)"
+        return f"bfloat16: oneDNN packed linear (PackedLinear){embed}"
     return f"{str(policy.dtype).removeprefix('torch.')}: torch nn.Linear"
 
 

@@ -6,13 +6,14 @@ what training changes) and runs a copy made here when its dtype is ``bfloat16`` 
 * ``bfloat16``: every Linear / Conv2d weight and bias is cast to bfloat16 once; the copy runs under
   bfloat16 autocast exactly like the float32 model would (LayerNorm, embeddings and the residual
   stream stay float32). The numbers are the same as autocast on the float32 model, which casts every
-  weight again on every call; casting once saves that traffic (about 0.5 GB per ViT-B step).
+  weight again on every call; casting once saves that traffic (about 0.5 GB per ViT-B step). `Policy`
+  keeps the heads and the patch embedding in float32 (`bfloat16_copy`'s options).
 * ``int8``: dynamic quantization of the encoder's Linear layers (weights int8 per output channel,
   activations quantized per tensor on each call). Where torch has oneDNN's quantized ops (x86 builds), each
-  layer is an `Int8Linear`: one `onednn::qlinear_pointwise` call on the AMX / VNNI int8 kernels with the
-  dequantization, bias and a following GELU in the matmul's epilogue; elsewhere torch.ao's
-  ``quantize_dynamic``. On CPUs with native bfloat16 the attention (softmax(QK^T)V) and the patch-embedding
-  convolution run in bfloat16, the rest in float32.
+  transformer block is an `Int8Block`: four `Int8Linear`s (one `onednn::qlinear_pointwise` call each, on the
+  AMX / VNNI int8 kernels, with dequantization, bias, a following GELU or the residual add in the matmul's
+  epilogue) around a three-kernel bf16 attention; elsewhere torch.ao's ``quantize_dynamic``. On CPUs with
+  native bfloat16 the attention (softmax(QK^T)V) and the patch embedding run in bfloat16, the rest in float32.
 
 `WeightsWatch` tells when the float32 model's weights changed (in-place updates bump a tensor's
 version counter), so that the copy can be rebuilt.
