@@ -1,0 +1,123 @@
+"""Probe: where the int8 copy's deviation from float32 comes from, on a trained checkpoint and real frames.
+
+Builds `Policy(dtype="int8")` copies of a checkpoint and puts one part back in float32 at a time (each kind
+of Linear layer of every `Int8Block`; or the attention with float32 scores, as the fused flash kernel keeps
+them), then prints each copy's deviation from float32 (`pignav_sdk.bench.deviation`, one `step_batch` over
+the frame pairs) and the largest / median per-channel input magnitude of each Linear kind (outlier channels
+would call for per-channel smoothing). Single thread of numbers, no timing.
+
+    python docs/benchmarks/int8_error_probe.py FRAMES_DIR [CHECKPOINT] [PAIRS]
+
+FRAMES_DIR: simulator frames (`docs/benchmarks/s9/run.sh` generates them); CHECKPOINT defaults to
+pignav-sim-apt0, PAIRS to 48.
+"""
+
+import copy
+import sys
+import types
+import warnings
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from pignav_sdk import Policy
+from pignav_sdk.bench import deviation, load_frame_pairs
+from pignav_sdk.precision import Int8Block
+
+warnings.simplefilter("ignore")
+frames, name = sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else "pignav-sim-apt0"
+pairs = int(sys.argv[3]) if len(sys.argv) > 3 else 48
+obs, goals = load_frame_pairs(frames, pairs)
+ref = Policy.from_pretrained(name)
+expected = ref.step_batch(obs, goals)
+LAYERS = ("qkv", "proj", "fc1", "fc2")
+
+
+class Float32Linear(nn.Module):
+    """Stands in for an `Int8Linear` (same forward / add_to interface) with the float32 layer."""
+
+    def __init__(self, linear: nn.Linear, *, gelu: bool, out_dtype: torch.dtype, q_scale: float | None = None):
+        super().__init__()
+        self.linear, self.gelu, self.out_dtype = copy.deepcopy(linear).float(), gelu, out_dtype
+        self.post_op = "gelu" if gelu else "none"
+        if q_scale is not None:  # Int8Block folds 1/sqrt(d) into the query rows
+            with torch.no_grad():
+                C = self.linear.in_features
+                self.linear.weight[:C] *= q_scale
+                self.linear.bias[:C] *= q_scale
+
+    def forward(self, x):
+        y = self.linear(x.float())
+        return (F.gelu(y) if self.gelu else y).to(self.out_dtype)
+
+    def add_to(self, x, other):
+        return other + self.linear(x.float())
+
+
+def forward_float32_scores(self, x, *, first_only=False):
+    """`Int8Block.forward` with the fused attention kernel (float32 scores inside) instead of three kernels."""
+    B, T, C = x.shape
+    qkv = self.qkv(self.norm1(x)).reshape(B, T, 3, self.num_heads, C // self.num_heads)
+    q, k, v = qkv.permute(2, 0, 3, 1, 4).unbind(0)
+    if first_only:
+        q, x = q[:, :, :1], x[:, :1]
+    y = F.scaled_dot_product_attention(q, k, v, scale=1.0)  # the scale is already in q
+    x = self.proj.add_to(y.transpose(1, 2).reshape(x.shape).float(), x)
+    return self.fc2.add_to(self.act(self.fc1(self.norm2(x))), x)
+
+
+def int8_policy(float_layers=(), float32_scores=False):
+    policy = Policy(ref.model, dtype="int8")
+    blocks = [m for m in policy._inference_model().modules() if isinstance(m, Int8Block)]
+    if not blocks:
+        sys.exit("this torch build has no oneDNN int8 linear: nothing to probe")
+    for src, block in zip(ref.model.blocks, blocks, strict=True):
+        d = src.attn.qkv.in_features // src.attn.num_heads
+        layers = {"qkv": src.attn.qkv, "proj": src.attn.proj, "fc1": src.mlp.fc1, "fc2": src.mlp.fc2}
+        for layer in float_layers:
+            setattr(block, layer, Float32Linear(
+                layers[layer], gelu=layer == "fc1", out_dtype=block.qkv.out_dtype if layer == "qkv" else torch.float32,
+                q_scale=d**-0.5 if layer == "qkv" else None))
+        if float32_scores:
+            block.forward = types.MethodType(forward_float32_scores, block)
+    return policy
+
+
+def show(label, policy):
+    d = deviation(expected, policy.step_batch(obs, goals))
+    print(f"{label:<44} waypoints max {d['waypoints_cm_max']:6.3f} cm  mean {d['waypoints_cm_mean']:6.3f} cm  "
+          f"distance max {d['distance_m_max']:.3f} m", flush=True)
+
+
+print(f"{name}, {len(obs)} frame pairs from {frames}")
+show("bfloat16", Policy(ref.model, dtype="bfloat16"))
+show("int8", int8_policy())
+show("int8, attention scores float32", int8_policy(float32_scores=True))
+for layer in LAYERS:
+    show(f"int8, {layer} float32", int8_policy((layer,)))
+show("int8 copy, every Linear float32", int8_policy(LAYERS))
+show("int8 copy, every Linear float32, scores float32", int8_policy(LAYERS, True))
+
+inputs = {}
+
+
+def record(key):
+    def hook(module, args, out):
+        x = args[0]
+        inputs.setdefault(key, []).append(x.reshape(-1, x.shape[-1]).abs().amax(0))  # per-channel max
+
+    return hook
+
+
+hooks = [getattr(b.attn if layer in ("qkv", "proj") else b.mlp, layer).register_forward_hook(record(layer))
+         for b in ref.model.blocks for layer in LAYERS]
+with torch.inference_mode():
+    o, g = ref.preprocess(obs)[0], ref.preprocess(goals)[0]
+    ref.model(o, g)
+for h in hooks:
+    h.remove()
+for layer in LAYERS:
+    channel_max = torch.stack(inputs[layer]).amax(0)
+    print(f"{layer} input: largest channel max {float(channel_max.max()):.2f}, median channel max "
+          f"{float(channel_max.median()):.2f}")
