@@ -538,6 +538,9 @@ def format_result(r: dict[str, Any]) -> str:
             f"(mean {d['waypoints_cm_mean']:.3f} cm, yaw {d['waypoints_yaw_deg_max']:.3f} deg){extra}; "
             f"float32 waypoints |xy| mean {d['waypoints_m_mean_abs']:.3f} m"
         )
+        if r["deviation_frames"] == "synthetic" and r["model"].get("weights") == "checkpoint":
+            lines.append("           (smooth-noise frames understate a trained model's deviation: measure it on "
+                         "your own recordings with --frames DIR)")
     for row in r.get("profile") or []:
         lines.append(f"profile    {row['self_ms']:8.3f} ms {100 * row['share']:5.1f}%  {row['calls']:4d}x  {row['op']}")
     return "\n".join(lines)
