@@ -312,10 +312,13 @@ class EpisodeRunner:
     ``motion`` is an optional hook between the policy and the move (e.g. the guard of
     :class:`pignav_demo.navstack.GuardedMotion`): ``motion.begin_episode(world, episode)`` at each reset, and
     ``motion.move(world, waypoints, step_m, step) -> Move`` each step.
+    ``slide=True`` (a diagnostic, not the benchmark's rule): blocked moves along the waypoints slide along the
+    obstacle (:meth:`World.move_to`).
     """
 
     def __init__(self, world: World, policy, *, planner: Planner | None = None, max_steps: int = MAX_STEPS,
-                 step_m: float = STEP_M, success_radius: float = SUCCESS_RADIUS, motion=None) -> None:
+                 step_m: float = STEP_M, success_radius: float = SUCCESS_RADIUS, motion=None,
+                 slide: bool = False) -> None:
         if not callable(getattr(policy, "step", None)):
             raise BenchmarkError(f"a policy needs a step(obs, goal) method; got {type(policy).__name__}")
         self.world = world
@@ -325,6 +328,7 @@ class EpisodeRunner:
         self.step_m = step_m
         self.success_radius = success_radius
         self.motion = motion
+        self.slide = slide
         self.episode: Episode | None = None
 
     def reset(self, episode: Episode) -> np.ndarray:
@@ -384,7 +388,7 @@ class EpisodeRunner:
         pose = self.world.pose
         moved = 0.0
         for target in step_targets(wps, self.step_m if step_m is None else step_m):
-            res = self.world.move_to(robot_to_world(pose, target[None])[0])
+            res = self.world.move_to(robot_to_world(pose, target[None])[0], slide=self.slide)
             moved += res.distance
             if res.collided:
                 return moved, True
@@ -408,11 +412,12 @@ class EpisodeRunner:
 def evaluate(policy, *, scene: int = 0, levels=("easy", "medium", "hard"), episodes: int = 50, seed: int = 0,
              max_steps: int = MAX_STEPS, image_size: int = 96, plots_dir: str | None = None,
              progress: bool = True, world: World | None = None, mode: str = "direct", guard: bool | None = None,
-             map_dir: str | None = None, model_name: str = "") -> dict:
+             map_dir: str | None = None, model_name: str = "", slide: bool = False) -> dict:
     """Run the benchmark; returns ``{"levels": summarize(...), "episodes": [...], "config": {...}}``.
 
     ``mode`` / ``guard`` / ``map_dir``: the navigation stack around the policy (see
-    :func:`pignav_demo.navstack.build_navstack`); ``config`` records them.
+    :func:`pignav_demo.navstack.build_navstack`); ``config`` records them. ``slide``: the diagnostic motion
+    rule of :class:`EpisodeRunner` (``config["blocked_move"]`` says which rule ran).
     """
     from .navstack import build_navstack, episode_stats
 
@@ -424,7 +429,7 @@ def evaluate(policy, *, scene: int = 0, levels=("easy", "medium", "hard"), episo
         planner = Planner(world.grid)
         policy, motion, stack = build_navstack(policy, world, mode=mode, guard=guard, map_dir=map_dir,
                                                model_name=model_name, planner=planner, progress=progress)
-        runner = EpisodeRunner(world, policy, planner=planner, max_steps=max_steps, motion=motion)
+        runner = EpisodeRunner(world, policy, planner=planner, max_steps=max_steps, motion=motion, slide=slide)
         eps = [e for lv in levels for e in sample_episodes(planner, scene, lv, episodes, seed)]
         from tqdm import tqdm
 
@@ -445,7 +450,8 @@ def evaluate(policy, *, scene: int = 0, levels=("easy", "medium", "hard"), episo
     return {"levels": summarize(results), "episodes": rows,
             "config": {"scene": scene, "seed": seed, "episodes_per_level": episodes, "max_steps": max_steps,
                        "step_m": STEP_M, "success_radius_m": SUCCESS_RADIUS, "image_size": image_size,
-                       "levels": {k: list(LEVELS[k]) for k in levels}, **stack}}
+                       "levels": {k: list(LEVELS[k]) for k in levels},
+                       "blocked_move": "slide (diagnostic)" if slide else "stop", **stack}}
 
 
 def format_table(levels: dict[str, dict]) -> str:
@@ -469,13 +475,15 @@ def run_eval_cli(args) -> int:
         res = evaluate(policy, scene=args.scene, levels=levels, episodes=args.episodes, seed=args.seed,
                        max_steps=args.max_steps, image_size=size, plots_dir=args.plots, progress=not args.quiet,
                        mode=mode, guard=getattr(args, "guard", None), map_dir=getattr(args, "map_dir", None),
-                       model_name=args.model or DEFAULT_MODEL)
+                       model_name=args.model or DEFAULT_MODEL, slide=getattr(args, "slide", False))
     except PlanningError as exc:
         raise BenchmarkError(str(exc)) from None
     res["config"]["model"] = args.model or DEFAULT_MODEL
     from .navstack import describe
 
     print(describe(res["config"]))
+    if res["config"]["blocked_move"] != "stop":
+        print("blocked moves SLIDE along obstacles (--slide): a diagnostic, not the benchmark's rule")
     print(format_table(res["levels"]))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)

@@ -83,6 +83,10 @@ def _add_eval(sub) -> None:
                         "(default: on in topomap mode, off in direct mode)")
     p.add_argument("--map-dir", default=None, metavar="DIR",
                    help="topomap cache folder (default $PIGNAV_MAP_DIR or ~/.cache/pignav/topomaps)")
+    p.add_argument("--slide", action="store_true",
+                   help="DIAGNOSTIC, not the benchmark's rule: a blocked move slides along the obstacle (Habitat's "
+                        "allow_sliding) instead of stopping; shows how much of a policy's failures is being "
+                        "pinned against walls (the JSON's config.blocked_move records it)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 

@@ -291,33 +291,67 @@ class World:
         p.resetBasePositionAndOrientation(self.robot_id, [pose[0], pose[1], 0.0],
                                           p.getQuaternionFromEuler([0, 0, pose[2]]), physicsClientId=self._client)
 
-    def move_to(self, target, *, step_m: float = 0.01) -> MoveResult:
+    def move_to(self, target, *, step_m: float = 0.01, slide: bool = False) -> MoveResult:
         """Drive in a straight line from the current pose to ``target = (x, y, yaw)`` (world frame).
 
         The yaw turns linearly along the way (a pure rotation when the position does not change). The
         segment is checked every ``step_m`` metres; when blocked, the robot stops at the last free point
         (keeping the yaw reached there) and ``collided`` is True.
+
+        ``slide=True`` is a *diagnostic* alternative (Habitat's ``allow_sliding``; not the benchmark's rule):
+        a blocked move goes on along the obstacle, the rest of the displacement projected onto the tangent of
+        the obstacle (the direction of no clearance change at the stopping point), as far as that is free,
+        and the yaw reaches the target's (a circle turns freely). ``collided`` is still True.
         """
         self._check_open()
         target = _as_pose(target, "target")
         start = self._pose.copy()
         d = float(np.hypot(*(target[:2] - start[:2])))
         dyaw = float(wrap_angle(target[2] - start[2]))
-        n = max(1, int(math.ceil(d / step_m)))
-        ts = np.arange(1, n + 1) / n
-        xs = start[0] + ts * (target[0] - start[0])
-        ys = start[1] + ts * (target[1] - start[1])
-        free = self.grid.clearance_at(xs, ys) > self.robot_radius
-        if d == 0.0 or free.all():
+        t = self._free_fraction(start[:2], target[:2], step_m)
+        if d == 0.0 or t == 1.0:
             self._pose = np.array([target[0], target[1], float(wrap_angle(target[2]))])
             self._place_robot(self._pose)
             return MoveResult(self.pose, False, d)
-        k = int(np.argmin(free))  # first blocked sample
-        t = ts[k - 1] if k > 0 else 0.0
-        self._pose = np.array([start[0] + t * (target[0] - start[0]), start[1] + t * (target[1] - start[1]),
-                               float(wrap_angle(start[2] + t * dyaw))])
+        stop = start[:2] + t * (target[:2] - start[:2])
+        moved, yaw = t * d, float(wrap_angle(start[2] + t * dyaw))
+        if slide:
+            tangent = self._slide_direction(stop, target[:2] - stop)
+            if tangent is not None:
+                u = self._free_fraction(stop, stop + tangent, step_m)
+                stop, moved = stop + u * tangent, moved + u * float(np.hypot(*tangent))
+            yaw = float(wrap_angle(target[2]))
+        self._pose = np.array([stop[0], stop[1], yaw])
         self._place_robot(self._pose)
-        return MoveResult(self.pose, True, t * d)
+        return MoveResult(self.pose, True, moved)
+
+    def _free_fraction(self, a: np.ndarray, b: np.ndarray, step_m: float) -> float:
+        """The largest sampled fraction t of the segment a -> b whose points are all free (1.0: all of it)."""
+        n = max(1, int(math.ceil(float(np.hypot(*(b - a))) / step_m)))
+        ts = np.arange(1, n + 1) / n
+        free = self.grid.clearance_at(a[0] + ts * (b[0] - a[0]), a[1] + ts * (b[1] - a[1])) > self.robot_radius
+        if free.all():
+            return 1.0
+        k = int(np.argmin(free))  # first blocked sample
+        return float(ts[k - 1]) if k > 0 else 0.0
+
+    def _slide_direction(self, at: np.ndarray, rest: np.ndarray) -> np.ndarray | None:
+        """`rest` without its component into the obstacle at `at` (clearance gradient by central differences
+        over one grid cell); None when nothing is left to slide."""
+        h = self.grid.resolution
+        g = np.array([
+            self.grid.clearance_at(np.array([at[0] + h]), np.array([at[1]]))[0]
+            - self.grid.clearance_at(np.array([at[0] - h]), np.array([at[1]]))[0],
+            self.grid.clearance_at(np.array([at[0]]), np.array([at[1] + h]))[0]
+            - self.grid.clearance_at(np.array([at[0]]), np.array([at[1] - h]))[0],
+        ], dtype=float)
+        norm = float(np.hypot(*g))
+        if norm == 0.0:
+            return None
+        n = g / norm  # points away from the obstacle
+        into = float(rest @ n)
+        tangent = rest - into * n if into < 0 else rest
+        return tangent if float(np.hypot(*tangent)) > 1e-6 else None
 
     def move_relative(self, dx: float, dy: float, dyaw: float) -> MoveResult:
         """:meth:`move_to` a target given in the robot frame (x forward, y left, metres; dyaw radians)."""

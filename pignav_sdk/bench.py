@@ -392,7 +392,8 @@ def run_benchmark(
 
         say(f"timing {', '.join(fns)} for about {seconds:.0f} s ...")
         timings = time_interleaved(fns, seconds=seconds, rounds=rounds)
-        gflop = net.flops_per_step() / 1e9
+        runs = policy._inference_model()  # the copy that runs (bf16 / int8) may compute less than `net`
+        gflop = (runs if hasattr(runs, "flops_per_step") else net).flops_per_step() / 1e9
         step_s = timings["step"]["p50_ms"] / 1000.0
         peak = peak_gflop / (timings["peak"]["p50_ms"] / 1000.0)
         c = policy.config

@@ -169,6 +169,7 @@ def bfloat16_copy(
     from float32 on the bundled checkpoint; see docs/benchmarks.md).
     """
     fast = copy.deepcopy(model)
+    _cls_only_last_block(fast)
     device = next(model.parameters()).device
     with torch.no_grad():
         if heads_in_float32:
@@ -190,6 +191,12 @@ def bfloat16_copy(
 def _embeds_in_float32(module: nn.Module) -> None:
     """Wrap every `PatchEmbed` under `module` in `InFloat32`."""
     _replace_each(module, PatchEmbed, InFloat32)
+
+
+def _cls_only_last_block(model: nn.Module) -> None:
+    """Let a `PigNavModel` copy's last block compute the CLS token alone (`PigNavModel.cls_only_last_block`)."""
+    if hasattr(model, "cls_only_last_block"):
+        model.cls_only_last_block = True
 
 
 class InFloat32(nn.Module):
@@ -387,6 +394,7 @@ def int8_copy(model: nn.Module) -> nn.Module:
     """
     fast_bf16 = _bfloat16_is_fast(next(model.parameters()).device)
     fp32 = copy.deepcopy(model).float().cpu().eval()
+    _cls_only_last_block(fp32)
     if _onednn_int8_works():
         _heads_in_float32(fp32)  # the heads' one-row matmuls are faster (and exact) in float32
         attn_dtype = torch.bfloat16 if fast_bf16 else torch.float32

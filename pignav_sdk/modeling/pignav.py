@@ -50,6 +50,11 @@ class PigNavModel(nn.Module):
             "global_path": lambda: PoseSequenceHead(feature_dim, hidden, N),
         }
         self.heads = nn.ModuleDict({name: heads[name]() for name in config.heads})
+        #: The last block computes the CLS token alone (the heads read nothing else): the same function, about
+        #: 7% less work for ViT-B, but float32 rounding differs in the last bits, which closed-loop
+        #: episodes amplify. Off here, so float32 results stay those the committed benchmark JSONs were made
+        #: with; the bf16 / int8 inference copies (`pignav_sdk.precision`) turn it on.
+        self.cls_only_last_block = False
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
@@ -76,9 +81,9 @@ class PigNavModel(nn.Module):
         """(B, T, C) patch tokens -> (B, C) normalised CLS output of the encoder."""
         cls = (self.cls_token + self.pos_embed[:, :1]).expand(patch_tokens.shape[0], -1, -1)
         x = torch.cat([cls, patch_tokens], dim=1)  # (B, 1 + T, C)
-        last = len(self.blocks) - 1
+        last = len(self.blocks) - 1 if self.cls_only_last_block else -1
         for i, block in enumerate(self.blocks):
-            x = block(x, first_only=i == last)  # only the CLS output is read: the last block computes it alone
+            x = block(x, first_only=i == last)  # only the CLS output is read
         return self.norm(x[:, 0])
 
     def forward_early(self, obs: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
@@ -122,7 +127,8 @@ class PigNavModel(nn.Module):
 
     def flops_per_step(self) -> int:
         """Analytic multiply-add count x 2 of one (obs, goal) forward pass, batch 1 (matmuls only), as
-        computed: the last block runs `qkv` on every token but attention, projection and MLP on CLS alone."""
+        computed: with `cls_only_last_block` the last block runs `qkv` on every token but attention,
+        projection and MLP on CLS alone."""
         c, N, C = self.config, self.config.num_patches, self.config.width
         hidden = int(C * c.mlp_ratio)
         seqs = [(1 + 2 * N)] if c.fusion == "early" else [1 + N, 1 + N]
@@ -132,5 +138,6 @@ class PigNavModel(nn.Module):
             return T * C * 3 * C + queries * (C * C + 2 * C * hidden + 2 * T * C)
 
         for T in seqs:
-            flops += 2 * ((c.depth - 1) * block(T, T) + block(T, 1))
+            last = block(T, 1) if self.cls_only_last_block else block(T, T)
+            flops += 2 * ((c.depth - 1) * block(T, T) + last)
         return int(flops)

@@ -66,7 +66,18 @@ def test_oracle_scores_perfectly(world):
         assert res["levels"][level]["sr"] == 1.0
         assert res["levels"][level]["spl"] >= 0.95
         assert res["levels"][level]["collisions"] == 0
+    assert res["config"]["blocked_move"] == "stop"  # the benchmark's rule unless --slide
     json.dumps(res)  # serialisable
+
+
+def test_slide_diagnostic_stays_free_and_is_recorded(world):
+    res = evaluate(RandomPolicy(seed=0), scene=0, levels=("hard",), episodes=1, max_steps=30, progress=False,
+                   world=world, slide=True)
+    assert res["config"]["blocked_move"] == "slide (diagnostic)"
+    runner = EpisodeRunner(world, RandomPolicy(seed=0), max_steps=30, slide=True)
+    r = runner.run(sample_episodes(runner.planner, 0, "hard", 1, seed=0)[0])
+    assert r.collisions > 0  # a random walk hits walls, and slides along them
+    assert all(world.is_free(*p[:2]) for p in r.trajectory)
 
 
 def test_random_policy_runs_and_collisions_do_not_end_episode(world, planner):

@@ -68,6 +68,34 @@ def test_cannot_pass_through_wall(world):
     assert world.pose[1] < y_wall
 
 
+def test_slide_goes_along_the_wall_stop_does_not(world):
+    """The default rule stops a move into a wall; the diagnostic ``slide`` rule keeps the part of the move
+    along the wall (and the target's heading), never entering it."""
+    d = world.scene.description
+    corridor = d.rooms[0]
+    y_wall, ymid = corridor.rect[3], (corridor.rect[1] + corridor.rect[3]) / 2
+    for x in np.arange(corridor.rect[0] + 0.8, corridor.rect[2] - 1.2, 0.1):
+        if not world.is_free(x, ymid):
+            continue
+        world.set_pose((x, ymid, np.pi / 2))
+        pressed = world.move_to((x, y_wall + 1.0, np.pi / 2))  # drive north until the wall stops the robot
+        y = pressed.pose[1]
+        if pressed.collided and all(world.is_free(x + dx, y) for dx in np.arange(0.0, 0.45, 0.05)):
+            break  # a straight, free stretch of wall east of x
+    start = world.pose
+    target = (start[0] + 0.3, start[1] + 0.3, np.pi / 4)  # 45 degrees into the wall
+    stopped = world.move_to(target)
+    assert stopped.collided and stopped.distance < 0.02  # pressed against the wall: no progress
+    np.testing.assert_allclose(stopped.pose[:2], start[:2], atol=0.02)
+    world.set_pose(start)
+    slid = world.move_to(target, slide=True)
+    assert slid.collided  # still a blocked move
+    assert 0.25 < slid.pose[0] - start[0] <= 0.3 + 1e-9  # the eastward part of the move, along the wall
+    assert abs(slid.pose[1] - start[1]) < 0.03 and world.is_free(*slid.pose[:2])
+    assert slid.pose[2] == pytest.approx(np.pi / 4)  # a circle turns freely
+    assert slid.distance == pytest.approx(np.hypot(*(slid.pose[:2] - start[:2])), abs=0.03)
+
+
 def test_free_move_and_set_pose_errors(world):
     pose = _corridor_pose(world)
     world.set_pose(pose)

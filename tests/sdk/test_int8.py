@@ -128,6 +128,8 @@ def test_bfloat16_copy_matches_autocast_on_the_float32_model(lively_policy, rand
 
     fast = p16._inference_model()
     assert isinstance(fast.patch_embed, InFloat32) and fast.patch_embed.module.proj.weight.dtype == torch.float32
+    assert fast.cls_only_last_block and not ref.model.cls_only_last_block  # copies skip the unread rows
+    assert Policy(ref.model, dtype="int8")._inference_model().cls_only_last_block
     obs, goals = [random_image(i) for i in range(4)], [random_image(10 + i) for i in range(4)]
     d = deviation(ref.step_batch(obs, goals), p16.step_batch(obs, goals))
     assert 0 < d["waypoints_cm_max"] <= BF16_WAYPOINT_CM

@@ -177,14 +177,16 @@ def test_block_first_only_is_the_first_row_of_the_full_block(layer_scale):
     assert not torch.allclose(first, x[:, :1])  # the block did something
 
 
+@pytest.mark.parametrize("cls_only", [False, True])
 @pytest.mark.parametrize("fusion", ["early", "late"])
-def test_flops_per_step_counts_what_the_encoder_computes(tiny_config, fusion):
-    """The analytic count equals torch's FLOP counter over a real encoder pass (the last block's attention,
-    projection and MLP on the CLS token alone; heads excluded, as documented)."""
+def test_flops_per_step_counts_what_the_encoder_computes(tiny_config, fusion, cls_only):
+    """The analytic count equals torch's FLOP counter over a real encoder pass (with `cls_only_last_block`,
+    the last block's attention, projection and MLP on the CLS token alone; heads excluded, as documented)."""
     from torch.nn.attention import SDPBackend, sdpa_kernel
     from torch.utils.flop_counter import FlopCounterMode
 
     model = PigNavModel(tiny_config(fusion=fusion)).eval()
+    model.cls_only_last_block = cls_only
     S = model.config.image_size
     obs, goal = torch.randn(1, 3, S, S), torch.randn(1, 3, S, S)
     counter = FlopCounterMode(display=False)
@@ -192,6 +194,19 @@ def test_flops_per_step_counts_what_the_encoder_computes(tiny_config, fusion):
     with torch.no_grad(), sdpa_kernel(SDPBackend.MATH), counter:
         (model.forward_early if fusion == "early" else model.forward_late)(obs, goal)
     assert model.flops_per_step() == counter.get_total_flops()
+
+
+def test_cls_only_last_block_is_the_same_function_and_off_by_default(tiny_config):
+    model = PigNavModel(tiny_config(layer_scale=0.5)).eval()
+    assert model.cls_only_last_block is False  # float32 numerics as before, bit for bit
+    S = model.config.image_size
+    obs, goal = torch.randn(3, 3, S, S), torch.randn(3, 3, S, S)
+    with torch.no_grad():
+        full = model(obs, goal)
+        model.cls_only_last_block = True
+        fast = model(obs, goal)
+    for name in full:
+        torch.testing.assert_close(fast[name], full[name], rtol=1e-5, atol=1e-6)
 
 
 def test_encoder_state_keys_exclude_heads_and_type_embedding(tiny_config):
