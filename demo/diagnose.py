@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 import numpy as np
 
@@ -183,18 +184,32 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
     return out
 
 
-def frozen_failures(eval_json: str, last: int = 40) -> dict:
-    """Per level: episodes, failures, and failures whose last `last` poses are all the same."""
+def frozen_failures(eval_json: str, last: int = 40, stuck_m: float = 0.5) -> dict:
+    """Per level: episodes, failures, failures whose last `last` poses are all the same (``failed_frozen``) or
+    all within `stuck_m` of one another's positions (``failed_stuck``: e.g. sliding to and fro in a corner);
+    when the episodes carry them, the failures' median distance driven (m) and the share of their steps whose
+    move was blocked."""
     data = json.loads(open(eval_json).read())
     out: dict[str, dict] = {}
+    driven: dict[str, list] = {}
+    blocked: dict[str, list] = {}
     for ep in data["episodes"]:
-        row = out.setdefault(ep["level"], {"episodes": 0, "failed": 0, "failed_frozen": 0})
+        row = out.setdefault(ep["level"], {"episodes": 0, "failed": 0, "failed_frozen": 0, "failed_stuck": 0})
         row["episodes"] += 1
         if ep["success"]:
             continue
         row["failed"] += 1
         tail = np.asarray(ep["trajectory"], np.float64)[-last:]
         row["failed_frozen"] += int(len(tail) == last and np.ptp(tail, axis=0).max() < 1e-6)
+        row["failed_stuck"] += int(len(tail) == last and np.ptp(tail[:, :2], axis=0).max() <= stuck_m)
+        if "path_length" in ep and "collisions" in ep and "steps" in ep:
+            driven.setdefault(ep["level"], []).append(ep["path_length"])
+            blocked.setdefault(ep["level"], []).append((ep["collisions"], ep["steps"]))
+    for level, row in out.items():
+        if driven.get(level):
+            row["failed_driven_m_median"] = round(float(np.median(driven[level])), 3)
+            hits, steps = np.sum(blocked[level], axis=0)
+            row["failed_blocked_share"] = round(float(hits / max(steps, 1)), 3)
     return out
 
 
@@ -440,7 +455,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="benchmark level for --pinned (default easy)")
     ap.add_argument("--frozen", default=None, metavar="EVAL_JSON",
                     help="only count the failed episodes of a `pignav-demo eval --json` file that ended frozen "
-                         "(same pose for the last 40 steps), and exit")
+                         "(same pose for the last 40 steps) or stuck (within 0.5 m), with their distance driven "
+                         "and share of blocked moves, and exit")
     ap.add_argument("--goal-nodes", default=None, metavar="EVAL_JSON",
                     help="only report, for a `--mode topomap` eval file (its map still cached), how far the goal "
                          "node lies from each true goal, and exit")
@@ -464,9 +480,13 @@ def main(argv: list[str] | None = None) -> int:
     ):
         if path:
             try:
-                print(json.dumps(fn(path), indent=1))
+                text = json.dumps(fn(path), indent=1)
             except (OSError, ValueError, KeyError) as e:
                 ap.error(f"{flag} needs {needs}: {e}")
+            print(text)
+            if args.json:
+                Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+                Path(args.json).write_text(text + "\n")
             return 0
     from pignav_sdk import Policy
 

@@ -70,15 +70,23 @@ def test_frozen_failures_counts_robots_that_ended_still(tmp_path):
     from pignav_demo.diagnose import frozen_failures, main
 
     still = [[1.0, 2.0, 0.5]] * 60
-    moving = [[0.01 * i, 0.0, 0.0] for i in range(60)]
+    moving = [[0.01 * i, 0.0, 0.0] for i in range(60)]  # 0.39 m over the last 40 steps: stuck, not frozen
+    driving = [[0.1 * i, 0.0, 0.0] for i in range(60)]
     eps = [{"level": "easy", "success": False, "trajectory": still},
            {"level": "easy", "success": False, "trajectory": moving},
+           {"level": "easy", "success": False, "trajectory": driving},
            {"level": "easy", "success": True, "trajectory": still},
            {"level": "hard", "success": False, "trajectory": still[:10]}]  # too short to tell
     f = tmp_path / "eval.json"
     f.write_text(json.dumps({"episodes": eps}))
-    assert frozen_failures(str(f)) == {"easy": {"episodes": 3, "failed": 2, "failed_frozen": 1},
-                                       "hard": {"episodes": 1, "failed": 1, "failed_frozen": 0}}
+    assert frozen_failures(str(f)) == {"easy": {"episodes": 4, "failed": 3, "failed_frozen": 1, "failed_stuck": 2},
+                                       "hard": {"episodes": 1, "failed": 1, "failed_frozen": 0, "failed_stuck": 0}}
+    for ep, (length, hits) in zip(eps, [(0.5, 59), (0.6, 10), (5.9, 0), (3.0, 0), (0.1, 9)], strict=True):
+        ep.update(path_length=length, collisions=hits, steps=len(ep["trajectory"]))
+    f.write_text(json.dumps({"episodes": eps}))
+    easy = frozen_failures(str(f))["easy"]
+    assert easy["failed_driven_m_median"] == 0.6  # of the three failures
+    assert easy["failed_blocked_share"] == round(69 / 180, 3)
     assert main(["--frozen", str(f)]) == 0
     import pytest
 
