@@ -303,8 +303,9 @@ class Int8Block(nn.Module):
     * the attention's ``1/sqrt(head_dim)`` is folded into the query rows of ``qkv`` (and any LayerScale into
       ``proj`` / ``fc2``) before the weights are quantized;
     * attention is ``softmax(q k^T) v`` in `attn_dtype` as three kernels (two batched matmuls and one
-      softmax over the score rows), faster here than the fused flash kernel at ViT-B's 393 tokens (its
-      online softmax does more work per score); the scores are rounded to `attn_dtype` before the softmax;
+      softmax over the score rows): 1.3-1.4 ms per ViT-B layer on this project's 2-core machine against 1.7
+      for the fused flash kernel; the scores are rounded to `attn_dtype` before the softmax (flash keeps
+      them float32), which costs some accuracy (docs/benchmarks.md, "Session 9");
     * both residual adds happen in the ``proj`` / ``fc2`` matmul's epilogue (oneDNN binary post-op).
 
     ``forward(x, first_only=...)`` computes what `Block.forward` does, with int8 matmuls.
@@ -344,7 +345,7 @@ class Int8Block(nn.Module):
         y = torch.bmm(torch.softmax(torch.bmm(q, k.transpose(1, 2)), dim=-1), v)  # (B * h, Tq, d)
         Tq = y.shape[1]
         # one pass from (B, h, Tq, d) in attn_dtype to the (B, Tq, C) float32 that proj quantizes
-        y = torch.empty(B, Tq, h, d).copy_(y.view(B, h, Tq, d).transpose(1, 2)).view(B, Tq, C)
+        y = torch.empty(B, Tq, h, d, dtype=torch.float32).copy_(y.view(B, h, Tq, d).transpose(1, 2)).view(B, Tq, C)
         x = self.proj.add_to(y, x)
         return self.fc2.add_to(self.act(self.fc1(self.norm2(x))), x)
 
