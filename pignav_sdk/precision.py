@@ -76,7 +76,8 @@ class PackedLinear(nn.Module):
 class PackedPatchEmbed(nn.Module):
     """`PatchEmbed` as one `PackedLinear` over the image's patches: its convolution has stride = kernel size
     (non-overlapping patches), so it is exactly a matmul of each flattened ``3 x p x p`` patch with the
-    kernel; in bfloat16 on AMX this is about twice as fast as oneDNN's bf16 convolution. Returns bfloat16
+    kernel; in bfloat16 on AMX this is about three times as fast as oneDNN's bf16 convolution (ViT-B's
+    224 px image: 0.22 against 0.67 ms, docs/benchmarks/kernel_probe.py). Returns bfloat16
     (B, N, C) tokens, as the convolution does under bfloat16 autocast. Inference only."""
 
     def __init__(self, embed: PatchEmbed) -> None:
@@ -303,9 +304,10 @@ class Int8Block(nn.Module):
     * the attention's ``1/sqrt(head_dim)`` is folded into the query rows of ``qkv`` (and any LayerScale into
       ``proj`` / ``fc2``) before the weights are quantized;
     * attention is ``softmax(q k^T) v`` in `attn_dtype` as three kernels (two batched matmuls and one
-      softmax over the score rows): 1.3-1.4 ms per ViT-B layer on this project's 2-core machine against 1.7
-      for the fused flash kernel; the scores are rounded to `attn_dtype` before the softmax (flash keeps
-      them float32), which costs some accuracy (docs/benchmarks.md, "Session 9");
+      softmax over the score rows): an int8 ViT-B model call 62.5 against 68.3 ms with the fused flash
+      kernel on this project's 2-core machine (docs/benchmarks/kernel_probe.py); the scores are rounded to
+      `attn_dtype` before the softmax (flash keeps them float32), which costs some accuracy
+      (docs/benchmarks.md, "Session 9");
     * both residual adds happen in the ``proj`` / ``fc2`` matmul's epilogue (oneDNN binary post-op).
 
     ``forward(x, first_only=...)`` computes what `Block.forward` does, with int8 matmuls.
