@@ -304,7 +304,7 @@ class Int8Block(nn.Module):
     * the attention's ``1/sqrt(head_dim)`` is folded into the query rows of ``qkv`` (and any LayerScale into
       ``proj`` / ``fc2``) before the weights are quantized;
     * attention is ``softmax(q k^T) v`` in `attn_dtype` as three kernels (two batched matmuls and one
-      softmax over the score rows): an int8 ViT-B model call 62.5 against 68.3 ms with the fused flash
+      softmax over the score rows): an int8 ViT-B model call 61.6 against 68.0 ms with the fused flash
       kernel on this project's 2-core machine (docs/benchmarks/kernel_probe.py); the scores are rounded to
       `attn_dtype` before the softmax (flash keeps them float32), which costs some accuracy
       (docs/benchmarks.md, "Session 9");

@@ -3,9 +3,7 @@
 * attention inside the int8 ViT-B/16 model: `Int8Block`'s three kernels (bmm, softmax, bmm; the scale folded
   into q; scores rounded to bf16) against the same blocks calling the fused flash kernel
   (`F.scaled_dot_product_attention`, float32 scores inside), whole model calls interleaved; max |difference|
-  of the outputs (normalised units). Timed in the model, not alone: alone, the three kernels' 3.7 MB score
-  tensor is a fresh allocation each call (glibc maps and unmaps it, page faults included) and they measure
-  about 2x slower than inside a model step, whose larger buffers keep such blocks in the heap;
+  of the outputs (normalised units); then the two attention variants alone, one layer;
 * the patch embedding of one 224 px image: oneDNN's bf16 convolution (as autocast runs it) against
   `PackedPatchEmbed` (one packed bf16 matmul over the flattened patches), and float32 for scale.
 
@@ -55,6 +53,26 @@ print("int8 ViT-B, max |three kernels - flash| (normalised):", diff)
 t = time_interleaved({"three kernels": lambda: three.predict_normalized(obs, goal),
                       "flash": lambda: flash.predict_normalized(obs, goal)}, seconds=15.0, warmup=3)
 print("int8 ViT-B model call, median ms:", {k: round(v["p50_ms"], 2) for k, v in t.items()})
+
+# the same two attention variants alone, one layer (qkv output layout, 12 heads, 393 tokens)
+T, H, d = 393, 12, 64
+qkv = torch.randn(1, T, 3, H, d).bfloat16()
+
+
+def alone_flash():
+    with torch.inference_mode():
+        q, k, v = qkv.permute(2, 0, 3, 1, 4).unbind(0)
+        return F.scaled_dot_product_attention(q, k, v, scale=1.0)
+
+
+def alone_three():
+    with torch.inference_mode():
+        q, k, v = (t.reshape(H, T, d) for t in qkv.permute(2, 0, 3, 1, 4).unbind(0))
+        return torch.bmm(torch.softmax(torch.bmm(q, k.transpose(1, 2)), dim=-1), v)
+
+
+t = time_interleaved({"three kernels": alone_three, "flash": alone_flash}, seconds=6.0, warmup=3)
+print("attention alone, one layer, median ms:", {k: round(v["p50_ms"], 3) for k, v in t.items()})
 
 embed = PatchEmbed(16, 768).eval()
 packed = PackedPatchEmbed(embed)
