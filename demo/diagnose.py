@@ -213,6 +213,49 @@ def frozen_failures(eval_json: str, last: int = 40, stuck_m: float = 0.5) -> dic
     return out
 
 
+def failure_headings(eval_json: str, ahead_m: float = 1.0, apart_deg: float = 45.0) -> dict:
+    """Per level, at the last pose of each failed episode of an eval file: how far the robot's heading is from
+    the straight line to the goal and from its route (the shortest path's point `ahead_m` metres on), medians
+    in degrees; and, where those two directions are more than `apart_deg` apart (a wall in between), how many
+    robots face closer to the straight line (homing through the wall) than to the route."""
+    import math
+
+    from .expert import Planner, PlanningError
+    from .robot import World, wrap_angle
+
+    data = json.loads(open(eval_json).read())
+    out: dict[str, dict] = {}
+    angles: dict[str, list] = {}
+    with World(data["config"]["scene"], image_size=16) as world:
+        planner = Planner(world.grid)
+        for ep in data["episodes"]:
+            if ep["success"]:
+                continue
+            x, y, yaw = ep["trajectory"][-1]
+            goal = np.asarray(ep["goal"][:2], np.float64)
+            row = out.setdefault(ep["level"], {"failed": 0, "apart": 0, "apart_facing_goal_line": 0})
+            row["failed"] += 1
+            try:
+                path = planner.shortest_path((x, y), goal)
+            except PlanningError:
+                continue
+            along = np.r_[0.0, np.cumsum(np.hypot(*np.diff(path, axis=0).T))]
+            ahead = path[min(int(np.searchsorted(along, ahead_m)), len(path) - 1)]
+            to_goal = math.atan2(goal[1] - y, goal[0] - x)
+            to_route = math.atan2(ahead[1] - y, ahead[0] - x)
+            off_goal, off_route = (abs(math.degrees(float(wrap_angle(yaw - a)))) for a in (to_goal, to_route))
+            angles.setdefault(ep["level"], []).append((off_goal, off_route))
+            if abs(math.degrees(float(wrap_angle(to_goal - to_route)))) > apart_deg:
+                row["apart"] += 1
+                row["apart_facing_goal_line"] += int(off_goal < off_route)
+    for level, row in out.items():
+        if angles.get(level):
+            a = np.asarray(angles[level])
+            row["heading_off_goal_line_deg_median"] = round(float(np.median(a[:, 0])), 1)
+            row["heading_off_route_deg_median"] = round(float(np.median(a[:, 1])), 1)
+    return out
+
+
 def goal_node_errors(eval_json: str, near: float = 1.5) -> dict:
     """Per level of a topomap eval: goal-node localisation error (m) and SR split at `near` metres, and each failed
     episode's goal-node error and final distance (``failures``)."""
@@ -457,6 +500,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="only count the failed episodes of a `pignav-demo eval --json` file that ended frozen "
                          "(same pose for the last 40 steps) or stuck (within 0.5 m), with their distance driven "
                          "and share of blocked moves, and exit")
+    ap.add_argument("--headings", default=None, metavar="EVAL_JSON",
+                    help="only measure, at the last pose of each failed episode of a `pignav-demo eval --json` "
+                         "file, the heading's angle to the straight line to the goal and to the route, and exit")
     ap.add_argument("--goal-nodes", default=None, metavar="EVAL_JSON",
                     help="only report, for a `--mode topomap` eval file (its map still cached), how far the goal "
                          "node lies from each true goal, and exit")
@@ -477,6 +523,7 @@ def main(argv: list[str] | None = None) -> int:
         ("--goal-nodes", args.goal_nodes, goal_node_errors, "a `pignav-demo eval --mode topomap --json` file whose map "
                                                             "is cached"),
         ("--frozen", args.frozen, frozen_failures, "a `pignav-demo eval --json` file"),
+        ("--headings", args.headings, failure_headings, "a `pignav-demo eval --json` file"),
     ):
         if path:
             try:

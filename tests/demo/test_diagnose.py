@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 from pignav_demo.diagnose import goal_sensitivity
 
@@ -146,3 +147,25 @@ def test_map_scores_compare_one_direction_with_both(tmp_path):
         assert row["states"] == 2 and row["predicted_median_m"] >= 0 and 0 <= row["share_predicted_below_0.25m"] <= 1
     far = res["far_goal_predicted_near"]
     assert 0 <= far["states_goal_beyond_4m"] <= res["robot"]["states"]
+
+
+def test_failure_headings_measure_where_stuck_robots_face(tmp_path):
+    import json
+
+    from pignav_demo.diagnose import failure_headings
+    from pignav_demo.scene import generate_scene
+
+    corridor = generate_scene(0).description.rooms[0]
+    assert corridor.kind == "corridor"
+    y = (corridor.rect[1] + corridor.rect[3]) / 2
+    x0, x1 = corridor.rect[0] + 1.5, corridor.rect[0] + 4.0  # a straight, free stretch of the corridor
+    goal = [x1, y, 0.0]
+    eps = [{"level": "easy", "success": False, "goal": goal, "trajectory": [[x0, y, 0.0]]},  # faces the goal
+           {"level": "easy", "success": False, "goal": goal, "trajectory": [[x0, y, np.pi]]},  # faces away
+           {"level": "easy", "success": True, "goal": goal, "trajectory": [[x1, y, 0.0]]}]
+    f = tmp_path / "eval.json"
+    f.write_text(json.dumps({"config": {"scene": 0}, "episodes": eps}))
+    res = failure_headings(str(f))["easy"]
+    assert res["failed"] == 2 and res["apart"] == 0  # route and straight line agree in a straight corridor
+    assert res["heading_off_goal_line_deg_median"] == pytest.approx(90, abs=5)  # median of ~0 and ~180
+    assert res["heading_off_route_deg_median"] == pytest.approx(90, abs=10)
