@@ -186,7 +186,8 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
 
 def frozen_failures(eval_json: str, last: int = 40, stuck_m: float = 0.5) -> dict:
     """Per level: episodes, failures, failures whose last `last` poses are all the same (``failed_frozen``) or
-    all within `stuck_m` of one another's positions (``failed_stuck``: e.g. sliding to and fro in a corner);
+    whose last `last` positions are all within `stuck_m` of one another (``failed_stuck``: e.g. sliding to and
+    fro in a corner);
     when the episodes carry them, the failures' median distance driven (m) and the share of their steps whose
     move was blocked."""
     data = json.loads(open(eval_json).read())
@@ -201,7 +202,8 @@ def frozen_failures(eval_json: str, last: int = 40, stuck_m: float = 0.5) -> dic
         row["failed"] += 1
         tail = np.asarray(ep["trajectory"], np.float64)[-last:]
         row["failed_frozen"] += int(len(tail) == last and np.ptp(tail, axis=0).max() < 1e-6)
-        row["failed_stuck"] += int(len(tail) == last and np.ptp(tail[:, :2], axis=0).max() <= stuck_m)
+        apart = np.linalg.norm(tail[:, None, :2] - tail[None, :, :2], axis=-1).max() if len(tail) else 0.0
+        row["failed_stuck"] += int(len(tail) == last and apart <= stuck_m)
         if "path_length" in ep and "collisions" in ep and "steps" in ep:
             driven.setdefault(ep["level"], []).append(ep["path_length"])
             blocked.setdefault(ep["level"], []).append((ep["collisions"], ep["steps"]))
@@ -231,13 +233,16 @@ def failure_headings(eval_json: str, ahead_m: float = 1.0, apart_deg: float = 45
         for ep in data["episodes"]:
             if ep["success"]:
                 continue
+            if not ep.get("trajectory"):
+                raise ValueError(f"episode {ep.get('level')} {ep.get('index')} has no trajectory")
             x, y, yaw = ep["trajectory"][-1]
             goal = np.asarray(ep["goal"][:2], np.float64)
-            row = out.setdefault(ep["level"], {"failed": 0, "apart": 0, "apart_facing_goal_line": 0})
+            row = out.setdefault(ep["level"], {"failed": 0, "unplanned": 0, "apart": 0, "apart_facing_goal_line": 0})
             row["failed"] += 1
             try:
                 path = planner.shortest_path((x, y), goal)
             except PlanningError:
+                row["unplanned"] += 1  # no route from where the robot ended: left out of the angles
                 continue
             along = np.r_[0.0, np.cumsum(np.hypot(*np.diff(path, axis=0).T))]
             ahead = path[min(int(np.searchsorted(along, ahead_m)), len(path) - 1)]
@@ -518,7 +523,7 @@ def main(argv: list[str] | None = None) -> int:
                          "the goals of the first N episodes of --level (default 0: skip), and exit")
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
-    # the two checks of an eval file: no model needed
+    # the checks of an eval file: no model needed
     for flag, path, fn, needs in (
         ("--goal-nodes", args.goal_nodes, goal_node_errors, "a `pignav-demo eval --mode topomap --json` file whose map "
                                                             "is cached"),

@@ -289,6 +289,7 @@ class Int8Linear(nn.Module):
     def add_to(self, x: torch.Tensor, other: torch.Tensor) -> torch.Tensor:
         """``other + forward(x)`` (float32 `other`, no GELU), the addition in the matmul's epilogue."""
         qx, scale, zero_point = quantize_uint8(x)
+        other = other.float().contiguous()  # the post-op reads `other` densely (no copy when it already is)
         return torch.ops.onednn.qlinear_pointwise.binary(
             qx, scale, zero_point, self.packed, self.weight_scale, self.weight_zero_point, other,
             self.bias, 1.0, 0, torch.float32, 1.0, 0, "add", 1.0, "none", [], "")
@@ -377,7 +378,10 @@ def _onednn_int8_works() -> bool:
             x = torch.randn(2, 5, 64)
             expected = nn.functional.gelu(probe(x))
             got = Int8Linear(probe, gelu=True)(x)
-        return got.shape == expected.shape and float((got - expected).abs().max()) < 0.05
+            other = torch.randn(2, 5, 48)
+            added = Int8Linear(probe).add_to(x, other)  # the residual post-op `Int8Block` uses
+        return (got.shape == expected.shape and float((got - expected).abs().max()) < 0.05
+                and float((added - other - probe(x)).abs().max()) < 0.05)
     except (RuntimeError, AttributeError, TypeError, NotImplementedError):
         return False
 
@@ -391,9 +395,11 @@ def int8_engine() -> str | None:
 def int8_copy(model: nn.Module) -> nn.Module:
     """A CPU copy of `model` with the encoder's Linear layers dynamically quantized to int8 (heads float32).
 
-    Weights are quantized per output channel (symmetric), activations per tensor at run time: `Int8Linear`
-    (oneDNN, GELU fused) where this torch build has it, torch.ao's ``quantize_dynamic`` otherwise. Where the
-    CPU has native bfloat16, attention and the patch embedding run in bfloat16; everything else is float32.
+    Weights are quantized per output channel (symmetric), activations per tensor at run time: each transformer
+    block an `Int8Block` (oneDNN `Int8Linear`s, GELU and residual adds fused) where this torch build has
+    oneDNN's quantized ops, torch.ao's ``quantize_dynamic`` otherwise. Where the CPU has native bfloat16,
+    attention and the patch embedding run in bfloat16 (else float32); everything else is float32. The last
+    block computes the CLS token alone (`PigNavModel.cls_only_last_block`).
     """
     fast_bf16 = _bfloat16_is_fast(next(model.parameters()).device)
     fp32 = copy.deepcopy(model).float().cpu().eval()

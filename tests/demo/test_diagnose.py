@@ -160,12 +160,24 @@ def test_failure_headings_measure_where_stuck_robots_face(tmp_path):
     y = (corridor.rect[1] + corridor.rect[3]) / 2
     x0, x1 = corridor.rect[0] + 1.5, corridor.rect[0] + 4.0  # a straight, free stretch of the corridor
     goal = [x1, y, 0.0]
+    ten = np.radians(10)
     eps = [{"level": "easy", "success": False, "goal": goal, "trajectory": [[x0, y, 0.0]]},  # faces the goal
+           {"level": "easy", "success": False, "goal": goal, "trajectory": [[x0, y, ten]]},  # 10 deg off
            {"level": "easy", "success": False, "goal": goal, "trajectory": [[x0, y, np.pi]]},  # faces away
-           {"level": "easy", "success": True, "goal": goal, "trajectory": [[x1, y, 0.0]]}]
+           {"level": "easy", "success": True, "goal": goal, "trajectory": [[x1, y, 0.0]]},
+           # in the corridor below the kitchen (its door is ~3 m east): the goal line goes north through the
+           # wall, the route east along the corridor; one robot faces the wall, one the route
+           {"level": "medium", "success": False, "goal": [7.0, 7.0, 0.0], "trajectory": [[7.0, 4.25, np.pi / 2]]},
+           {"level": "medium", "success": False, "goal": [7.0, 7.0, 0.0], "trajectory": [[7.0, 4.25, 0.0]]}]
     f = tmp_path / "eval.json"
     f.write_text(json.dumps({"config": {"scene": 0}, "episodes": eps}))
-    res = failure_headings(str(f))["easy"]
-    assert res["failed"] == 2 and res["apart"] == 0  # route and straight line agree in a straight corridor
-    assert res["heading_off_goal_line_deg_median"] == pytest.approx(90, abs=5)  # median of ~0 and ~180
-    assert res["heading_off_route_deg_median"] == pytest.approx(90, abs=10)
+    res = failure_headings(str(f))
+    easy, medium = res["easy"], res["medium"]
+    assert easy["failed"] == 3 and easy["apart"] == 0 and easy["unplanned"] == 0  # straight corridor: they agree
+    assert easy["heading_off_goal_line_deg_median"] == pytest.approx(10, abs=1)  # median of 0, 10, 180
+    assert easy["heading_off_route_deg_median"] == pytest.approx(10, abs=5)
+    assert medium["apart"] == 2 and medium["apart_facing_goal_line"] == 1  # only the one facing the wall
+    eps[0]["trajectory"] = []
+    f.write_text(json.dumps({"config": {"scene": 0}, "episodes": eps}))
+    with pytest.raises(ValueError, match="no trajectory"):
+        failure_headings(str(f))

@@ -255,3 +255,31 @@ def test_int8_block_close_to_the_float32_block(first_only, attn_dtype):
     rel = float((got_update - update).abs().max() / update.abs().max())
     assert 0 < rel < 0.05, rel  # 8-bit matmuls (and bf16 attention): a few % of the update's range
     assert all(torch.equal(v, block.state_dict()[k]) for k, v in before.items())  # the float block is untouched
+
+
+def test_int8_add_to_takes_non_contiguous_residuals():
+    """`Int8Linear.add_to` = residual + layer(x) whatever the residual's memory layout (oneDNN's post-op reads
+    it densely: a strided view must not be read as if it were packed)."""
+    from pignav_sdk.precision import Int8Linear, _onednn_int8_works
+
+    if not _onednn_int8_works():
+        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    torch.manual_seed(0)
+    linear = torch.nn.Linear(32, 24)
+    x = torch.randn(3, 5, 32)
+    layer = Int8Linear(linear)
+    for other in (torch.randn(3, 9, 24)[:, :5], torch.randn(3, 24, 5).transpose(1, 2)):  # strided views
+        assert not other.is_contiguous()
+        with torch.inference_mode():
+            got, expected = layer.add_to(x, other), other + linear(x)
+        assert float((got - expected).abs().max() / expected.abs().max()) < 0.02
+
+
+def test_int8_policy_runs_int8_blocks(lively_policy):
+    from pignav_sdk.precision import Int8Block, _onednn_int8_works
+
+    if not _onednn_int8_works():
+        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    fast = Policy(lively_policy().model, dtype="int8")._inference_model()
+    blocks = [m for m in fast.modules() if isinstance(m, Int8Block)]
+    assert len(blocks) == fast.config.depth and fast.cls_only_last_block
