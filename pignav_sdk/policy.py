@@ -264,7 +264,7 @@ class Policy:
                     if self.dtype == torch.qint8:
                         copy_ = int8_copy(self.model)
                     else:  # the heads' one-row matmuls: faster and ~50x closer to float32 in float32;
-                        # the patch embedding: the pixels' rounding to bf16 is half of the copy's deviation
+                        # the patch embedding: the pixels' rounding to bf16 is ~40% of the copy's deviation
                         copy_ = bfloat16_copy(self.model, heads_in_float32=True, embed_in_float32=True)
                     fast = self._fast = (WeightsWatch(self.model), copy_)
         return fast[1]

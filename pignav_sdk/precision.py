@@ -12,8 +12,8 @@ what training changes) and runs a copy made here when its dtype is ``bfloat16`` 
   activations quantized per tensor on each call). Where torch has oneDNN's quantized ops (x86 builds), each
   transformer block is an `Int8Block`: four `Int8Linear`s (one `onednn::qlinear_pointwise` call each, on the
   AMX / VNNI int8 kernels, with dequantization, bias, a following GELU or the residual add in the matmul's
-  epilogue) around a three-kernel bf16 attention; elsewhere torch.ao's ``quantize_dynamic``. On CPUs with
-  native bfloat16 the attention (softmax(QK^T)V) and the patch embedding run in bfloat16, the rest in float32.
+  epilogue) around a three-kernel attention; elsewhere torch.ao's ``quantize_dynamic``. On CPUs with native
+  bfloat16 the attention (softmax(QK^T)V) and the patch embedding run in bfloat16, the rest in float32.
 
 `WeightsWatch` tells when the float32 model's weights changed (in-place updates bump a tensor's
 version counter), so that the copy can be rebuilt.
@@ -166,7 +166,7 @@ def bfloat16_copy(
     in) and the patch embedding a `PackedPatchEmbed`: faster, and the same numbers as autocast on the float32
     model up to rounding. With ``pack=False`` the copy computes exactly what autocast on the float32 model does.
     `heads_in_float32` keeps the heads float32 and `embed_in_float32` the patch embedding (what `Policy` does:
-    the embedding sees the raw pixels, whose rounding to bfloat16 is about half of the whole copy's deviation
+    the embedding sees the raw pixels, whose rounding to bfloat16 is about 40% of the whole copy's deviation
     from float32 on the bundled checkpoint; see docs/benchmarks.md).
     """
     fast = copy.deepcopy(model)

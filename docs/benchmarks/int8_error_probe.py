@@ -1,5 +1,8 @@
 """Probe: where the int8 copy's deviation from float32 comes from, on a trained checkpoint and real frames.
 
+(Also the bf16 copy with its patch embedding in bf16, as before session 9, against the Policy's, which keeps it
+float32.)
+
 Builds `Policy(dtype="int8")` copies of a checkpoint and puts one part back in float32 at a time (each kind
 of Linear layer of every `Int8Block`; or the attention with float32 scores, as the fused flash kernel keeps
 them), then prints each copy's deviation from float32 (`pignav_sdk.bench.deviation`, one `step_batch` over
@@ -23,7 +26,7 @@ from torch import nn
 
 from pignav_sdk import Policy
 from pignav_sdk.bench import deviation, load_frame_pairs
-from pignav_sdk.precision import Int8Block
+from pignav_sdk.precision import Int8Block, WeightsWatch, bfloat16_copy
 
 warnings.simplefilter("ignore")
 frames, name = sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else "pignav-sim-apt0"
@@ -92,6 +95,9 @@ def show(label, policy):
 
 print(f"{name}, {len(obs)} frame pairs from {frames}")
 show("bfloat16", Policy(ref.model, dtype="bfloat16"))
+bf16_embed = Policy(ref.model, dtype="bfloat16")
+bf16_embed._fast = (WeightsWatch(ref.model), bfloat16_copy(ref.model, heads_in_float32=True))  # bf16 embedding too
+show("bfloat16, patch embedding bf16 too", bf16_embed)
 show("int8", int8_policy())
 show("int8, attention scores float32", int8_policy(float32_scores=True))
 for layer in LAYERS:

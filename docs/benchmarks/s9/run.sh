@@ -18,4 +18,4 @@ for dtype in bfloat16 int8; do
     --json "$OUT/bundled-v4-$dtype-t2-b64.json"
 done
 pignav bench --size base --dtype int8 --threads 2 --seconds 5 --no-reference --profile --json "$OUT/profile-base-int8-t2.json"
-pignav bench --table "$OUT"/base-*-r*.json "$OUT"/bundled-v4-*.json
+pignav bench --table "$OUT"/base-*-r*.json "$OUT"/bundled-v4-*-t2-b64.json
