@@ -27,6 +27,7 @@ import warnings
 from collections.abc import Hashable
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from .errors import ConfigError
@@ -305,14 +306,18 @@ class Int8Block(nn.Module):
     * the attention's ``1/sqrt(head_dim)`` is folded into the query rows of ``qkv`` (and any LayerScale into
       ``proj`` / ``fc2``) before the weights are quantized;
     * attention is ``softmax(q k^T) v`` in `attn_dtype` as three kernels (two batched matmuls and one
-      softmax over the score rows): an int8 ViT-B model call 61.6 against 68.0 ms with the fused flash
+      softmax over the score rows): an int8 ViT-B model call 62.3 against 68.4 ms with the fused flash
       kernel on this project's 2-core machine (docs/benchmarks/kernel_probe.py); the scores are rounded to
       `attn_dtype` before the softmax (flash keeps them float32), which costs some accuracy
       (docs/benchmarks.md, "Session 9");
     * both residual adds happen in the ``proj`` / ``fc2`` matmul's epilogue (oneDNN binary post-op).
 
-    ``forward(x, first_only=...)`` computes what `Block.forward` does, with int8 matmuls.
+    ``forward(x, first_only=...)`` computes what `Block.forward` does, with int8 matmuls. Setting
+    ``fused_attention = True`` swaps in the fused flash kernel (float32 scores inside: closer to float32,
+    slower here; docs/benchmarks/kernel_probe.py and int8_error_probe.py compare the two).
     """
+
+    fused_attention: bool = False
 
     def __init__(self, block: Block, *, attn_dtype: torch.dtype) -> None:
         super().__init__()
@@ -345,7 +350,11 @@ class Int8Block(nn.Module):
         q, k, v = (t.reshape(B * h, T, d) for t in qkv.unbind(0))  # views when B = 1
         if first_only:
             q, x = q[:, :1], x[:, :1]
-        y = torch.bmm(torch.softmax(torch.bmm(q, k.transpose(1, 2)), dim=-1), v)  # (B * h, Tq, d)
+        if self.fused_attention:  # 4-d inputs: the fused CPU kernel takes (B, h, T, d) only
+            q4, k4, v4 = (t.unflatten(0, (B, h)) for t in (q, k, v))
+            y = F.scaled_dot_product_attention(q4, k4, v4, scale=1.0).flatten(0, 1)  # the scale is already in q
+        else:
+            y = torch.bmm(torch.softmax(torch.bmm(q, k.transpose(1, 2)), dim=-1), v)  # (B * h, Tq, d)
         Tq = y.shape[1]
         # one pass from (B, h, Tq, d) in attn_dtype to the (B, Tq, C) float32 that proj quantizes
         y = torch.empty(B, Tq, h, d, dtype=torch.float32).copy_(y.view(B, h, Tq, d).transpose(1, 2)).view(B, Tq, C)

@@ -17,7 +17,6 @@ pignav-sim-apt0, PAIRS to 48.
 
 import copy
 import sys
-import types
 import warnings
 
 import torch
@@ -58,18 +57,6 @@ class Float32Linear(nn.Module):
         return other + self.linear(x.float())
 
 
-def forward_float32_scores(self, x, *, first_only=False):
-    """`Int8Block.forward` with the fused attention kernel (float32 scores inside) instead of three kernels."""
-    B, T, C = x.shape
-    qkv = self.qkv(self.norm1(x)).reshape(B, T, 3, self.num_heads, C // self.num_heads)
-    q, k, v = qkv.permute(2, 0, 3, 1, 4).unbind(0)
-    if first_only:
-        q, x = q[:, :, :1], x[:, :1]
-    y = F.scaled_dot_product_attention(q, k, v, scale=1.0)  # the scale is already in q
-    x = self.proj.add_to(y.transpose(1, 2).reshape(x.shape).float(), x)
-    return self.fc2.add_to(self.act(self.fc1(self.norm2(x))), x)
-
-
 def int8_policy(float_layers=(), float32_scores=False):
     policy = Policy(ref.model, dtype="int8")
     blocks = [m for m in policy._inference_model().modules() if isinstance(m, Int8Block)]
@@ -82,8 +69,7 @@ def int8_policy(float_layers=(), float32_scores=False):
             setattr(block, layer, Float32Linear(
                 layers[layer], gelu=layer == "fc1", out_dtype=block.qkv.out_dtype if layer == "qkv" else torch.float32,
                 q_scale=d**-0.5 if layer == "qkv" else None))
-        if float32_scores:
-            block.forward = types.MethodType(forward_float32_scores, block)
+        block.fused_attention = float32_scores  # the fused flash kernel keeps the scores in float32
     return policy
 
 

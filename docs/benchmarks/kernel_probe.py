@@ -12,7 +12,6 @@ Interleaved (`pignav_sdk.bench.time_interleaved`); prints medians in ms.
     python docs/benchmarks/kernel_probe.py
 """
 
-import types
 import warnings
 
 import torch
@@ -27,25 +26,13 @@ torch.set_num_threads(2)
 torch.manual_seed(0)
 
 
-def forward_flash(self, x, *, first_only=False):
-    """`Int8Block.forward` with the fused flash kernel for the attention."""
-    B, T, C = x.shape
-    qkv = self.qkv(self.norm1(x)).reshape(B, T, 3, self.num_heads, C // self.num_heads)
-    q, k, v = qkv.permute(2, 0, 3, 1, 4).unbind(0)
-    if first_only:
-        q, x = q[:, :, :1], x[:, :1]
-    y = F.scaled_dot_product_attention(q, k, v, scale=1.0)  # the scale is already in q
-    x = self.proj.add_to(y.transpose(1, 2).reshape(x.shape).float(), x)
-    return self.fc2.add_to(self.act(self.fc1(self.norm2(x))), x)
-
-
 three, _ = load_policy("base", image_size=224, dtype="int8")
 flash, _ = load_policy("base", image_size=224, dtype="int8")
 blocks = [m for m in flash._inference_model().modules() if isinstance(m, Int8Block)]
 if not blocks:
     raise SystemExit("this torch build has no oneDNN int8 linear: nothing to compare")
 for block in blocks:
-    block.forward = types.MethodType(forward_flash, block)
+    block.fused_attention = True
 obs, goal = torch.rand(1, 3, 224, 224), torch.rand(1, 3, 224, 224)
 a, b = three.predict_normalized(obs, goal), flash.predict_normalized(obs, goal)
 diff = {k: round(float((a[k] - b[k]).abs().max()), 4) for k in a}

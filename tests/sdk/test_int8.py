@@ -229,9 +229,10 @@ def test_quantize_uint8_round_trips_within_half_a_step(kind):
     assert (zero_point - 0) * scale == pytest.approx(-lo, abs=scale)  # zero is (nearly) exact
 
 
+@pytest.mark.parametrize("fused_attention", [False, True])
 @pytest.mark.parametrize("first_only", [False, True])
 @pytest.mark.parametrize("attn_dtype", [torch.float32, torch.bfloat16])
-def test_int8_block_close_to_the_float32_block(first_only, attn_dtype):
+def test_int8_block_close_to_the_float32_block(first_only, attn_dtype, fused_attention):
     """`Int8Block` (scale folded into q, LayerScale folded into proj / fc2, residual adds in the matmul
     epilogue, three-kernel attention) computes what the float32 `Block` does, up to 8-bit rounding."""
     from pignav_sdk.modeling.vit import Block
@@ -248,7 +249,9 @@ def test_int8_block_close_to_the_float32_block(first_only, attn_dtype):
     x = torch.randn(3, 17, 64)
     with torch.inference_mode():
         expected = block(x, first_only=first_only)
-        got = Int8Block(block, attn_dtype=attn_dtype)(x, first_only=first_only)
+        int8 = Int8Block(block, attn_dtype=attn_dtype)
+        int8.fused_attention = fused_attention
+        got = int8(x, first_only=first_only)
     assert got.shape == expected.shape == (3, 1 if first_only else 17, 64) and got.dtype == torch.float32
     residual = x[:, :1] if first_only else x
     update, got_update = expected - residual, got - residual  # what the block adds to its input
