@@ -339,12 +339,8 @@ class World:
         """`rest` without its component into the obstacle at `at` (clearance gradient by central differences
         over one grid cell); None when nothing is left to slide."""
         h = self.grid.resolution
-        g = np.array([
-            self.grid.clearance_at(np.array([at[0] + h]), np.array([at[1]]))[0]
-            - self.grid.clearance_at(np.array([at[0] - h]), np.array([at[1]]))[0],
-            self.grid.clearance_at(np.array([at[0]]), np.array([at[1] + h]))[0]
-            - self.grid.clearance_at(np.array([at[0]]), np.array([at[1] - h]))[0],
-        ], dtype=float)
+        c = self.grid.clearance_at(at[0] + np.array([h, -h, 0.0, 0.0]), at[1] + np.array([0.0, 0.0, h, -h]))
+        g = np.array([c[0] - c[1], c[2] - c[3]], dtype=float)
         norm = float(np.hypot(*g))
         if norm == 0.0:
             return None
