@@ -41,7 +41,18 @@ def _add_datagen(sub) -> None:
                    help="frames of the shared route a branch keeps before it turns off (default 8)")
     p.add_argument("--no-npy", action="store_true",
                    help="do not write the pre-decoded <traj>/frames.npy arrays (JPEGs only)")
+    _add_clearance(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _add_clearance(p) -> None:
+    p.add_argument("--clearance-weight", type=float, default=0.0, metavar="W",
+                   help="make the expert keep away from walls where there is room: a cell whose clearance beyond "
+                        "the planning margin is under --preferred-clearance costs up to 1+W times its length, "
+                        "and paths are not pulled tight past corners (default 0: shortest paths, grazing door "
+                        "frames at the margin; 3 is what the bundled version 5 data used)")
+    p.add_argument("--preferred-clearance", type=float, default=0.3, metavar="M",
+                   help="with --clearance-weight: metres beyond the margin the expert tries to keep (default 0.3)")
 
 
 def _cmd_datagen(args) -> int:
@@ -51,7 +62,8 @@ def _cmd_datagen(args) -> int:
                         image_size=args.image_size, seed=args.seed, spacing=args.spacing,
                         max_length_m=args.max_length, write_npy=not args.no_npy, branches=args.branches,
                         max_frames=args.max_frames, recovery_prob=args.recovery_prob,
-                        branch_prefix=args.branch_prefix)
+                        branch_prefix=args.branch_prefix, clearance_weight=args.clearance_weight,
+                        preferred_clearance=args.preferred_clearance)
     meta = generate_dataset(cfg, progress=not args.quiet)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0
@@ -202,6 +214,7 @@ def _add_onpolicy(sub) -> None:
     p.add_argument("--workers", type=int, default=1, metavar="W", help="parallel processes (default 1)")
     p.add_argument("--image-size", type=int, default=96, metavar="PX", help="square camera resolution (default 96)")
     p.add_argument("--seed", type=int, default=0, help="base random seed (default 0)")
+    _add_clearance(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -213,7 +226,8 @@ def _cmd_onpolicy(args) -> int:
                        max_frames=args.max_frames, min_length_m=args.min_length, max_length_m=args.max_length,
                        workers=args.workers, image_size=args.image_size, seed=args.seed,
                        handover_at=args.handover_at, resume_after=args.resume_after, rewind=args.rewind,
-                       near_radius=args.near_radius, guard=args.guard)
+                       near_radius=args.near_radius, guard=args.guard, clearance_weight=args.clearance_weight,
+                       preferred_clearance=args.preferred_clearance)
     meta = generate_onpolicy(cfg, progress=not args.quiet)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0

@@ -42,7 +42,16 @@ import numpy as np
 from tqdm import tqdm
 
 from .benchmark import LEVELS, SUCCESS_RADIUS, Episode, EpisodeRunner, load_policy
-from .datagen import DatagenConfig, DatagenError, Trajectory, _sample_task, drive_expert, write_trajectory
+from .datagen import (
+    DatagenConfig,
+    DatagenError,
+    Trajectory,
+    _sample_task,
+    _validate_clearance,
+    drive_expert,
+    expert_planner,
+    write_trajectory,
+)
 from .expert import Planner, path_length
 from .robot import World, wrap_angle
 
@@ -68,6 +77,9 @@ class DaggerConfig:
         rewind: with ``"collision"``, hand over up to this many policy steps before the blocked move.
         near_radius: with ``"near-goal"``, hand over within this many metres of the goal.
         guard: drive the policy through the demo's guard (:class:`pignav_demo.navstack.GuardedMotion`).
+        clearance_weight, preferred_clearance: the expert's clearance-keeping paths for the recorded drives
+            (:class:`pignav_demo.expert.Planner`; weight 0: shortest paths). Tasks and the policy's episodes use
+            the benchmark's planner either way.
     """
 
     model: str
@@ -90,6 +102,8 @@ class DaggerConfig:
     rewind: int = 0
     near_radius: float = 1.5
     guard: bool = False
+    clearance_weight: float = 0.0
+    preferred_clearance: float = 0.3
 
     def validate(self) -> None:
         if not self.scenes or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.scenes):
@@ -111,13 +125,14 @@ class DaggerConfig:
         if not isinstance(self.near_radius, (int, float)) or not SUCCESS_RADIUS < self.near_radius <= 10:
             raise DatagenError(f"near_radius must be in ({SUCCESS_RADIUS}, 10] metres (beyond the benchmark's "
                                f"success radius), got {self.near_radius!r}")
+        _validate_clearance(self.clearance_weight, self.preferred_clearance)
 
 
 _STATE: dict = {}
 
 
 def _setup(cfg: DaggerConfig, scene: int):
-    key = (scene, cfg.image_size, cfg.model)
+    key = (scene, cfg.image_size, cfg.model, cfg.clearance_weight, cfg.preferred_clearance)
     if _STATE.get("key") != key:
         if "world" in _STATE:
             _STATE["world"].close()
@@ -125,7 +140,8 @@ def _setup(cfg: DaggerConfig, scene: int):
 
         torch.set_num_threads(1)  # one process per core
         world = World(scene, image_size=cfg.image_size)
-        _STATE.update(key=key, world=world, planner=Planner(world.grid), policy=load_policy(cfg.model))
+        _STATE.update(key=key, world=world, planner=Planner(world.grid), policy=load_policy(cfg.model),
+                      expert=expert_planner(world.grid, cfg.clearance_weight, cfg.preferred_clearance))
     return _STATE["world"], _STATE["planner"], _STATE["policy"]
 
 
@@ -155,7 +171,7 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
     def hand_over(k: int):
         """Record the expert's drive from the current pose; returns its poses (T, 3)."""
         pose = world.pose
-        positions, yaws, frames, _ = drive_expert(world, planner, dg, rng, goal)
+        positions, yaws, frames, _ = drive_expert(world, _STATE["expert"], dg, rng, goal)
         world.set_pose(pose, check=False)  # back to where the policy was
         if len(positions) >= 2:
             out.append(Trajectory(f"r{scene:04d}_{index:05d}_h{k}", scene, positions, yaws, frames, goal, True,

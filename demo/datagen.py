@@ -76,6 +76,8 @@ class DatagenConfig:
         recovery_prob: probability of a perturbed start, and (independently) of a drift-and-recover segment.
         write_npy: also write ``frames.npy`` per trajectory.
         workers: processes (PyBullet holds the GIL; one World per process).
+        clearance_weight, preferred_clearance: the expert's clearance-keeping paths
+            (:class:`pignav_demo.expert.Planner`; weight 0: shortest paths).
     """
 
     scenes: list[int] = field(default_factory=lambda: [0])
@@ -95,6 +97,8 @@ class DatagenConfig:
     jpeg_quality: int = 95
     branches: int = 1
     branch_prefix: int = 8
+    clearance_weight: float = 0.0
+    preferred_clearance: float = 0.3
 
     def validate(self) -> None:
         for s in self.scenes:
@@ -118,6 +122,19 @@ class DatagenConfig:
             raise DatagenError(f"branches must be an integer >= 1 (1: no branching), got {self.branches!r}")
         if isinstance(self.branch_prefix, bool) or not isinstance(self.branch_prefix, int) or self.branch_prefix < 0:
             raise DatagenError(f"branch_prefix must be an integer >= 0 (frames), got {self.branch_prefix!r}")
+        _validate_clearance(self.clearance_weight, self.preferred_clearance)
+
+
+def _validate_clearance(weight, preferred) -> None:
+    if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not 0 <= weight <= 100:
+        raise DatagenError(f"clearance_weight must be a number in [0, 100] (0: shortest paths), got {weight!r}")
+    if isinstance(preferred, bool) or not isinstance(preferred, (int, float)) or not 0 < preferred <= 2:
+        raise DatagenError(f"preferred_clearance must be in (0, 2] metres, got {preferred!r}")
+
+
+def expert_planner(grid, clearance_weight: float = 0.0, preferred_clearance: float = 0.3) -> Planner:
+    """The planner whose paths the expert drives (clearance-keeping when ``clearance_weight`` > 0)."""
+    return Planner(grid, clearance_weight=clearance_weight, preferred_clearance=preferred_clearance)
 
 
 @dataclass
@@ -277,23 +294,23 @@ def write_trajectory(traj: Trajectory, out: Path, *, write_npy: bool = True, jpe
 
 
 # per-process cache: one World + Planner per scene
-_WORLDS: dict[tuple[int, int], tuple[World, Planner]] = {}
+_WORLDS: dict[tuple, tuple[World, Planner]] = {}
 
 
-def _world_for(scene: int, image_size: int) -> tuple[World, Planner]:
-    key = (scene, image_size)
+def _world_for(scene: int, image_size: int, clearance: tuple[float, float] = (0.0, 0.3)) -> tuple[World, Planner]:
+    key = (scene, image_size, clearance)
     if key not in _WORLDS:
         for k in list(_WORLDS):  # keep one world per process
             _WORLDS.pop(k)[0].close()
         world = World(scene, image_size=image_size)
-        _WORLDS[key] = (world, Planner(world.grid))
+        _WORLDS[key] = (world, expert_planner(world.grid, *clearance))
     return _WORLDS[key]
 
 
 def _job(args: tuple[dict, int, int]) -> list[dict]:
     cfg_d, scene, index = args
     cfg = DatagenConfig(**cfg_d)
-    world, planner = _world_for(scene, cfg.image_size)
+    world, planner = _world_for(scene, cfg.image_size, (cfg.clearance_weight, cfg.preferred_clearance))
     base = generate_trajectory(world, planner, cfg, scene, index)
     if cfg.branches > 1:
         base.name = traj_name(scene, index * cfg.branches)

@@ -8,6 +8,14 @@ y left, at the given pose).
 line-of-sight "string pulling". The length of that smoothed path is the *geodesic distance* used by SPL and
 by the difficulty bins of the benchmark.
 
+With ``clearance_weight`` > 0 (data generation only, ``pignav-demo datagen/onpolicy --clearance``), the paths
+keep away from obstacles where there is room: Dijkstra runs on a cost that grows as a cell's clearance beyond
+the margin falls below ``preferred_clearance``, and string pulling never cuts closer to an obstacle than the
+path it shortens (or than ``preferred_clearance``). A plain string-pulled path grazes every corner and door
+frame at exactly the margin; one that goes through the middle of a doorway leaves a learned policy room for
+error. The benchmark's planner (the default, weight 0) is unchanged, and :meth:`Planner.distance_field` is
+always the plain metric one (difficulty bins, task sampling).
+
 :class:`Expert` turns the path into the next N waypoints ``(x, y, yaw)`` in the robot frame, spaced by
 ``spacing`` metres along the path, from ANY free pose (also off the path, e.g. for DAgger-style relabelling).
 """
@@ -32,10 +40,15 @@ _NEIGHBOURS = [(-1, 0, 1.0), (1, 0, 1.0), (0, -1, 1.0), (0, 1, 1.0),
                (-1, -1, math.sqrt(2)), (-1, 1, math.sqrt(2)), (1, -1, math.sqrt(2)), (1, 1, math.sqrt(2))]
 
 
-def _dijkstra(free: np.ndarray, src: tuple[int, int]) -> np.ndarray:
-    """Octile path length in cells from ``src`` to every cell of the ``free`` mask (inf elsewhere)."""
+def _dijkstra(free: np.ndarray, src: tuple[int, int], cost: np.ndarray | None = None) -> np.ndarray:
+    """Octile path length in cells from ``src`` to every cell of the ``free`` mask (inf elsewhere).
+
+    ``cost``: optional (H, W) per-cell multiplier >= 1; an edge costs its length times the mean of its two
+    cells' costs.
+    """
     h, w = free.shape
     fl = free.ravel().tolist()
+    cl = None if cost is None else cost.ravel().tolist()
     dist = [math.inf] * (h * w)
     s = src[0] * w + src[1]
     dist[s] = 0.0
@@ -51,7 +64,7 @@ def _dijkstra(free: np.ndarray, src: tuple[int, int]) -> np.ndarray:
             if 0 <= rr < h and 0 <= cc < w:
                 u = rr * w + cc
                 if fl[u]:
-                    nd = dv + wt
+                    nd = dv + (wt if cl is None else wt * 0.5 * (cl[v] + cl[u]))
                     if nd < dist[u]:
                         dist[u] = nd
                         push(pq, (nd, u))
@@ -83,13 +96,23 @@ class Planner:
         robot_radius: metres; poses whose clearance is larger are collision-free for the robot.
         margin: extra metres of clearance the planned paths keep.
         cache_size: distance fields (one per goal cell) kept in memory.
+        clearance_weight: 0 (default): shortest paths. > 0: a cell whose clearance beyond the margin is
+            ``e`` < ``preferred_clearance`` costs ``1 + clearance_weight * (1 - e / preferred_clearance)**2``
+            times its length, and string pulling keeps the clearance (see the module docstring).
+        preferred_clearance: metres beyond the margin that a clearance-keeping path tries to keep.
     """
 
     def __init__(self, grid: OccupancyGrid, *, robot_radius: float = ROBOT_RADIUS, margin: float = PLAN_MARGIN,
-                 cache_size: int = 8) -> None:
+                 cache_size: int = 8, clearance_weight: float = 0.0, preferred_clearance: float = 0.3) -> None:
+        if not (isinstance(clearance_weight, (int, float)) and 0 <= clearance_weight <= 100):
+            raise ValueError(f"clearance_weight must be in [0, 100], got {clearance_weight!r} (0: shortest paths)")
+        if not (isinstance(preferred_clearance, (int, float)) and 0 < preferred_clearance <= 2):
+            raise ValueError(f"preferred_clearance must be in (0, 2] metres, got {preferred_clearance!r}")
         self.grid = grid
         self.robot_radius = robot_radius
         self.margin = margin
+        self.clearance_weight = float(clearance_weight)
+        self.preferred_clearance = float(preferred_clearance)
         self.robot_free = grid.clearance > robot_radius
         plan_free = grid.clearance > robot_radius + margin
         n, labels = cv2.connectedComponents(plan_free.astype(np.uint8), connectivity=8)
@@ -100,7 +123,12 @@ class Planner:
         #: episodes and trajectories start and end).
         self.free = labels == (1 + int(np.argmax(sizes)))
         self._cache: OrderedDict[tuple[int, int], np.ndarray] = OrderedDict()
+        self._cost_cache: OrderedDict[tuple[int, int], np.ndarray] = OrderedDict()
         self._cache_size = cache_size
+        self._cost = None
+        if self.clearance_weight > 0:
+            extra = np.clip(grid.clearance - (robot_radius + margin), 0.0, None) / self.preferred_clearance
+            self._cost = 1.0 + self.clearance_weight * np.clip(1.0 - extra, 0.0, 1.0) ** 2
         rows, cols = np.nonzero(self.free)
         self._free_cells = np.stack([rows, cols], 1)
 
@@ -150,16 +178,38 @@ class Planner:
             self._cache.popitem(last=False)
         return field
 
+    def _descent_field(self, goal_xy) -> np.ndarray:
+        """The field paths descend: :meth:`distance_field`, or with a clearance cost its cost-weighted twin."""
+        if self._cost is None:
+            return self.distance_field(goal_xy)
+        key = self.snap(*goal_xy)
+        if key in self._cost_cache:
+            self._cost_cache.move_to_end(key)
+            return self._cost_cache[key]
+        field = _dijkstra(self.free, key, self._cost) * self.grid.resolution
+        self._cost_cache[key] = field
+        if len(self._cost_cache) > self._cache_size:
+            self._cost_cache.popitem(last=False)
+        return field
+
     # ------------------------------------------------------------------------------------------ paths
-    def _los(self, a, b, mask: np.ndarray) -> bool:
+    def _segment_cells(self, a, b):
         d = math.hypot(b[0] - a[0], b[1] - a[1])
         n = max(2, int(d / (self.grid.resolution * 0.5)) + 1)
         t = np.linspace(0.0, 1.0, n)
         r, c = self.grid.world_to_cell(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
-        h, w = mask.shape
+        h, w = self.free.shape
         if (r < 0).any() or (c < 0).any() or (r >= h).any() or (c >= w).any():
-            return False
-        return bool(mask[r, c].all())
+            return None
+        return r, c
+
+    def _los(self, a, b, mask: np.ndarray) -> bool:
+        rc = self._segment_cells(a, b)
+        return rc is not None and bool(mask[rc].all())
+
+    def _min_clearance(self, a, b) -> float:
+        rc = self._segment_cells(a, b)
+        return 0.0 if rc is None else float(self.grid.clearance[rc].min())
 
     def shortest_path(self, start_xy, goal_xy) -> np.ndarray:
         """Smoothed shortest path (N, 2) metres from ``start_xy`` to ``goal_xy`` (both included).
@@ -172,7 +222,7 @@ class Planner:
         """
         start = np.asarray(start_xy, float)[:2]
         goal = np.asarray(goal_xy, float)[:2]
-        field = self.distance_field(goal)
+        field = self._descent_field(goal)
         r, c = self.snap(*start)
         if not np.isfinite(field[r, c]):
             raise PlanningError(f"no path from {start.round(2).tolist()} to {goal.round(2).tolist()}")
@@ -197,13 +247,20 @@ class Planner:
     def _string_pull(self, pts: np.ndarray) -> np.ndarray:
         # Segments are checked on the margin space; a start (goal) outside it connects straight to the
         # nearest planning cell, checked only against the robot's own radius.
+        # With a clearance cost, a shortcut must also keep the clearance of the stretch it replaces (capped
+        # at the preferred clearance): the cost-weighted descent found a path through the middle of a door,
+        # and pulling the string tight would bring it back to the frame.
         start_out = not self.is_plannable(*pts[0])
         goal_out = not self.is_plannable(*pts[-1])
+        keep = self._cost is not None
+        base = self.robot_radius + self.margin
+        cap = base + self.preferred_clearance
         out = [pts[0]]
         i, n = 0, len(pts)
         while i < n - 1:
             j = i + 1
             if not (i == 0 and start_out):
+                need = min(cap, self._min_clearance(pts[i], pts[j])) if keep else 0.0
                 while j + 1 < n:
                     if j + 1 == n - 1 and goal_out:
                         ok = self._los(pts[i], pts[j], self.free) and self._los(pts[j], pts[j + 1], self.robot_free)
@@ -211,6 +268,10 @@ class Planner:
                             break
                     elif not self._los(pts[i], pts[j + 1], self.free):
                         break
+                    elif keep:
+                        need = min(need, self._min_clearance(pts[j], pts[j + 1]))
+                        if self._min_clearance(pts[i], pts[j + 1]) < need - 0.5 * self.grid.resolution:
+                            break
                     j += 1
             out.append(pts[j])
             i = j

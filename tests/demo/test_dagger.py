@@ -119,3 +119,17 @@ def test_onpolicy_near_radius_must_exceed_the_success_radius(tmp_path):
     with pytest.raises(DatagenError, match="near_radius"):
         generate_onpolicy(DaggerConfig(model="random", handover_at="near-goal", near_radius=0.4,
                                        out=str(tmp_path / "x")), progress=False)
+
+
+def test_onpolicy_clearance_expert_labels_the_same_states(tmp_path):
+    cfg = dict(model="random", scenes=[0], rollouts=2, handovers=1, min_steps=3, max_steps=3, image_size=32)
+    tight = generate_onpolicy(DaggerConfig(out=str(tmp_path / "t"), **cfg), progress=False)
+    clear = generate_onpolicy(DaggerConfig(out=str(tmp_path / "c"), clearance_weight=3.0, **cfg), progress=False)
+    assert clear["options"]["clearance_weight"] == 3.0
+    assert [r["name"] for r in tight["trajectories"]] == [r["name"] for r in clear["trajectories"]]
+    t = {x.name.split("#")[0]: x for x in load_trajectories(tmp_path / "t")}
+    c = {x.name.split("#")[0]: x for x in load_trajectories(tmp_path / "c")}
+    for name in t:  # the policy drove the same way to the hand-over: the same first state
+        np.testing.assert_allclose(t[name].positions[0], c[name].positions[0])
+    with pytest.raises(DatagenError, match="preferred_clearance"):
+        DaggerConfig(model="random", preferred_clearance=3.0, out=str(tmp_path / "x")).validate()

@@ -104,3 +104,31 @@ def test_branch_options_are_validated(tmp_path):
         DatagenConfig(out=str(tmp_path / "x"), branches=0).validate()
     with pytest.raises(DatagenError, match="branch_prefix"):
         DatagenConfig(out=str(tmp_path / "x"), branch_prefix=-1).validate()
+
+
+def test_clearance_expert_changes_the_drives_not_the_tasks(tmp_path):
+    cfg = dict(scenes=[0], trajectories=3, image_size=32, max_length_m=10.0, seed=5, recovery_prob=0.0,
+               heading_noise_deg=0.0)
+    tight = generate_dataset(DatagenConfig(out=str(tmp_path / "t"), **cfg), progress=False)
+    clear = generate_dataset(DatagenConfig(out=str(tmp_path / "c"), clearance_weight=3.0, **cfg), progress=False)
+    assert clear["options"]["clearance_weight"] == 3.0 and tight["options"]["clearance_weight"] == 0.0
+    from pignav_demo.scene import ROBOT_RADIUS, generate_scene
+
+    grid = generate_scene(0).occupancy()
+    differ, near = 0, {"t": 0.0, "c": 0.0}
+    for r in tight["trajectories"]:
+        pt, _, _ = read_gnm_trajectory(tmp_path / "t" / r["name"])
+        pc, _, _ = read_gnm_trajectory(tmp_path / "c" / r["name"])
+        np.testing.assert_allclose(pt[0], pc[0])  # same task: the same start...
+        differ += int(len(pt) != len(pc) or not np.allclose(pt, pc))
+        for key, pos in (("t", pt), ("c", pc)):
+            near[key] += float(np.mean(grid.clearance_at(pos[:, 0], pos[:, 1]) < ROBOT_RADIUS + 0.15))
+    assert differ >= 1  # ...driven along other paths
+    assert near["c"] <= near["t"]
+
+
+def test_clearance_options_are_validated(tmp_path):
+    with pytest.raises(DatagenError, match="clearance_weight"):
+        DatagenConfig(out=str(tmp_path / "x"), clearance_weight=-2).validate()
+    with pytest.raises(DatagenError, match="preferred_clearance"):
+        DatagenConfig(out=str(tmp_path / "x"), preferred_clearance=0).validate()
