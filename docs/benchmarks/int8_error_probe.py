@@ -7,7 +7,11 @@ Builds `Policy(dtype="int8")` copies of a checkpoint and puts one part back in f
 of Linear layer of every `Int8Block`; or the attention with float32 scores, as the fused flash kernel keeps
 them), then prints each copy's deviation from float32 (`pignav_sdk.bench.deviation`, one `step_batch` over
 the frame pairs) and the largest / median per-channel input magnitude of each Linear kind (outlier channels
-would call for per-channel smoothing). Single thread of numbers, no timing.
+would call for per-channel smoothing). Then the bound that any int8 scheme of this kind has on this model:
+float32 copies whose Linear layers fake-quantize (round to the int8 grid and back, all arithmetic float32)
+their weights only (per output channel, as `Int8Linear` does), and also their inputs per tensor (as oneDNN's
+int8 matmul takes them), per image of the batch, or per token (the finest scale a dynamic scheme could use).
+Single thread of numbers, no timing.
 
     python docs/benchmarks/int8_error_probe.py FRAMES_DIR [CHECKPOINT] [PAIRS]
 
@@ -113,3 +117,40 @@ for layer in LAYERS:
     channel_max = torch.stack(inputs[layer]).amax(0)
     print(f"{layer} input: largest channel max {float(channel_max.max()):.2f}, median channel max "
           f"{float(channel_max.median()):.2f}")
+
+
+class FakeQuantLinear(nn.Module):
+    """float32 Linear whose weight is rounded to int8 per output channel and whose input to uint8 with one
+    scale per tensor / per image / per token (``per=None``: the input stays float32)."""
+
+    def __init__(self, linear: nn.Linear, per: str | None):
+        super().__init__()
+        w = linear.weight.detach().float()
+        scale = w.abs().amax(1, keepdim=True).clamp_min(1e-12) / 127.0
+        self.weight = nn.Parameter(torch.round(w / scale).clamp(-127, 127) * scale, requires_grad=False)
+        self.bias, self.per = linear.bias, per
+
+    def forward(self, x):
+        if self.per is not None:
+            dims = {"tensor": tuple(range(x.dim())), "image": tuple(range(1, x.dim())), "token": (-1,)}[self.per]
+            lo = x.amin(dims, keepdim=True).clamp_max(0)
+            hi = x.amax(dims, keepdim=True).clamp_min(0)
+            scale = ((hi - lo) / 255.0).clamp_min(1e-8)
+            zero = torch.round(-lo / scale)
+            x = (torch.clamp(torch.round(x / scale) + zero, 0, 255) - zero) * scale
+        return F.linear(x, self.weight, self.bias)
+
+
+def fake_quant_policy(per):
+    model = copy.deepcopy(ref.model)
+    for b in model.blocks:
+        for parent, layer in ((b.attn, "qkv"), (b.attn, "proj"), (b.mlp, "fc1"), (b.mlp, "fc2")):
+            setattr(parent, layer, FakeQuantLinear(getattr(parent, layer), per))
+    return Policy(model)
+
+
+print("float32 copies, every Linear fake-quantized (int8 weights per output channel):")
+show("  weights only", fake_quant_policy(None))
+show("  + inputs per tensor (the whole batch)", fake_quant_policy("tensor"))
+show("  + inputs per image", fake_quant_policy("image"))
+show("  + inputs per token", fake_quant_policy("token"))
