@@ -1,8 +1,9 @@
 """Regenerate the pictures of docs/benchmark.md: ``python -m pignav_demo.make_figures [--out docs/img]``.
 
 Writes ``scene_topdown.png`` (seed 0 map), ``scene_camera.png`` (camera frames at a few poses, 128 px),
-``scene_birdseye.png`` (a rendered bird's-eye view without ceilings) and ``benchmark_episode_*.png`` (oracle
-and random episodes of scene 0, one per level).
+``scene_birdseye.png`` (a rendered bird's-eye view without ceilings), ``benchmark_episode_*.png`` (oracle
+and random episodes of scene 0, one per level) and ``expert_clearance.png`` (the shortest-path expert against
+the clearance-keeping one, ``--clearance-weight 3``; ``--only expert_clearance`` makes just that one).
 """
 
 from __future__ import annotations
@@ -17,9 +18,14 @@ import numpy as np
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/img", help="output folder (default docs/img)")
+    ap.add_argument("--only", choices=("expert_clearance",), help="make only this figure")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    expert_clearance_figure(out / "expert_clearance.png")
+    if args.only:
+        print(f"wrote {out / 'expert_clearance.png'}")
+        return 0
 
     from .benchmark import LEVELS, EpisodeRunner, OraclePolicy, RandomPolicy, sample_episodes
     from .expert import Planner
@@ -47,6 +53,22 @@ def main(argv: list[str] | None = None) -> int:
                 plot_episode(world.scene, runner.run(ep), out / f"benchmark_episode_{name}_{level}.png")
     print(f"wrote figures to {out}")
     return 0
+
+
+def expert_clearance_figure(path: Path, *, tasks: int = 14) -> None:
+    """Scene 0: the benchmark's shortest paths and the clearance-keeping expert's for the same random tasks."""
+    from .expert import Planner
+    from .plots import plot_expert_paths
+    from .scene import generate_scene
+
+    scene = generate_scene(0)
+    grid = scene.occupancy()
+    tight = Planner(grid)
+    rng = np.random.default_rng(0)
+    pairs = [(tight.sample_free(rng), tight.sample_free(rng)) for _ in range(tasks)]
+    plot_expert_paths(scene, pairs, {"shortest (benchmark)": tight,
+                                     "clearance-keeping (--clearance-weight 3)": Planner(grid, clearance_weight=3.0)},
+                      path)
 
 
 if __name__ == "__main__":
