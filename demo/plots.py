@@ -79,23 +79,28 @@ def plot_expert_paths(scene: Scene, pairs, planners: dict, path: str | Path) -> 
     """Save a top-down map with each planner's path for each (start, goal) pair; ``planners``: label -> Planner.
 
     The legend gives each planner's share of path length within 0.15 m of touching an obstacle (robot circle
-    against the occupancy grid's clearance).
+    against the occupancy grid's clearance) and its median path length over the first planner's.
     """
     from .expert import path_length, resample
 
     fig, ax = plt.subplots(figsize=(8, 5.5), dpi=110)
     draw_scene(scene, ax, labels=False)
+    first_lengths = None
     for (label, planner), color in zip(planners.items(), ("tab:red", "tab:green", "tab:blue"), strict=False):
-        near, total = 0.0, 0.0
-        for k, (a, b) in enumerate(pairs):
+        near, total, lengths = 0.0, 0.0, []
+        for a, b in pairs:
             p = planner.shortest_path(a, b)
             d = path_length(p)
+            lengths.append(d)
             pts = resample(p, np.linspace(0, d, int(d / 0.02) + 2))
             near += float(np.sum(planner.grid.clearance_at(pts[:, 0], pts[:, 1]) < planner.robot_radius + 0.15))
             total += len(pts)
-            ax.plot(p[:, 0], p[:, 1], "-", color=color, lw=1.4, zorder=3, alpha=0.85,
-                    label=f"{label}: {100 * near / max(total, 1):.0f}% of path within 0.15 m of touching"
-                    if k == len(pairs) - 1 else None)
+            ax.plot(p[:, 0], p[:, 1], "-", color=color, lw=1.4, zorder=3, alpha=0.85)
+        first_lengths = lengths if first_lengths is None else first_lengths
+        ratio = float(np.median(np.asarray(lengths) / np.maximum(first_lengths, 1e-9)))
+        ax.plot([], [], "-", color=color, lw=1.4,
+                label=f"{label}: {100 * near / max(total, 1):.0f}% of path within 0.15 m of touching, "
+                      f"length x{ratio:.2f} (median)")
     for a, b in pairs:
         ax.plot(*a[:2], "o", color="0.2", ms=3, zorder=4)
         ax.plot(*b[:2], "*", color="0.2", ms=6, zorder=4)
