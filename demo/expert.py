@@ -8,7 +8,7 @@ y left, at the given pose).
 line-of-sight "string pulling". The length of that smoothed path is the *geodesic distance* used by SPL and
 by the difficulty bins of the benchmark.
 
-With ``clearance_weight`` > 0 (data generation only, ``pignav-demo datagen/onpolicy --clearance``), the paths
+With ``clearance_weight`` > 0 (data generation only, ``pignav-demo datagen|onpolicy --clearance-weight``), the paths
 keep away from obstacles where there is room: Dijkstra runs on a cost that grows as a cell's clearance beyond
 the margin falls below ``preferred_clearance``, and string pulling never cuts closer to an obstacle than the
 path it shortens (or than ``preferred_clearance``). A plain string-pulled path grazes every corner and door
@@ -104,9 +104,12 @@ class Planner:
 
     def __init__(self, grid: OccupancyGrid, *, robot_radius: float = ROBOT_RADIUS, margin: float = PLAN_MARGIN,
                  cache_size: int = 8, clearance_weight: float = 0.0, preferred_clearance: float = 0.3) -> None:
-        if not (isinstance(clearance_weight, (int, float)) and 0 <= clearance_weight <= 100):
+        def number(v) -> bool:
+            return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+        if not (number(clearance_weight) and 0 <= clearance_weight <= 100):
             raise ValueError(f"clearance_weight must be in [0, 100], got {clearance_weight!r} (0: shortest paths)")
-        if not (isinstance(preferred_clearance, (int, float)) and 0 < preferred_clearance <= 2):
+        if not (number(preferred_clearance) and 0 < preferred_clearance <= 2):
             raise ValueError(f"preferred_clearance must be in (0, 2] metres, got {preferred_clearance!r}")
         self.grid = grid
         self.robot_radius = robot_radius
@@ -253,8 +256,7 @@ class Planner:
         start_out = not self.is_plannable(*pts[0])
         goal_out = not self.is_plannable(*pts[-1])
         keep = self._cost is not None
-        base = self.robot_radius + self.margin
-        cap = base + self.preferred_clearance
+        cap = self.robot_radius + self.margin + self.preferred_clearance
         out = [pts[0]]
         i, n = 0, len(pts)
         while i < n - 1:

@@ -124,7 +124,7 @@ def test_clearance_planner_keeps_metric_fields_and_more_clearance(planner):
     assert near_clear < 0.5 * near_tight
 
 
-@pytest.mark.parametrize("kwargs", [{"clearance_weight": -1.0}, {"clearance_weight": "3"},
+@pytest.mark.parametrize("kwargs", [{"clearance_weight": -1.0}, {"clearance_weight": "3"}, {"clearance_weight": True},
                                     {"preferred_clearance": 0.0}, {"preferred_clearance": 5.0}])
 def test_clearance_options_are_checked(planner, kwargs):
     with pytest.raises(ValueError, match="clearance"):
