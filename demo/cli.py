@@ -50,7 +50,7 @@ def _add_clearance(p) -> None:
                    help="make the expert keep away from walls where there is room: a cell whose clearance beyond "
                         "the planning margin is under --preferred-clearance costs up to 1+W times its length, "
                         "and paths are not pulled tight past corners (default 0: shortest paths, grazing door "
-                        "frames at the margin; 3 is what the bundled version 5 data used)")
+                        "frames at the margin; session 10's runs in models/pignav-sim-apt0/eval/clearance/ used 3)")
     p.add_argument("--preferred-clearance", type=float, default=0.3, metavar="M",
                    help="with --clearance-weight: metres beyond the margin the expert tries to keep (default 0.3)")
 

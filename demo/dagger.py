@@ -49,7 +49,6 @@ from .datagen import (
     _sample_task,
     _validate_clearance,
     drive_expert,
-    expert_planner,
     write_trajectory,
 )
 from .expert import Planner, path_length
@@ -141,7 +140,8 @@ def _setup(cfg: DaggerConfig, scene: int):
         torch.set_num_threads(1)  # one process per core
         world = World(scene, image_size=cfg.image_size)
         _STATE.update(key=key, world=world, planner=Planner(world.grid), policy=load_policy(cfg.model),
-                      expert=expert_planner(world.grid, cfg.clearance_weight, cfg.preferred_clearance))
+                      expert=Planner(world.grid, clearance_weight=cfg.clearance_weight,
+                                     preferred_clearance=cfg.preferred_clearance))
     return _STATE["world"], _STATE["planner"], _STATE["policy"]
 
 

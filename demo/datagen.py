@@ -48,7 +48,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from .expert import Expert, Planner, PlanningError, path_length
+from .expert import Expert, Planner, PlanningError, check_clearance_options, path_length
 from .robot import World, wrap_angle
 
 GENERATOR_VERSION = "pignav_demo.datagen/1"
@@ -126,15 +126,10 @@ class DatagenConfig:
 
 
 def _validate_clearance(weight, preferred) -> None:
-    if isinstance(weight, bool) or not isinstance(weight, (int, float)) or not 0 <= weight <= 100:
-        raise DatagenError(f"clearance_weight must be a number in [0, 100] (0: shortest paths), got {weight!r}")
-    if isinstance(preferred, bool) or not isinstance(preferred, (int, float)) or not 0 < preferred <= 2:
-        raise DatagenError(f"preferred_clearance must be in (0, 2] metres, got {preferred!r}")
-
-
-def expert_planner(grid, clearance_weight: float = 0.0, preferred_clearance: float = 0.3) -> Planner:
-    """The planner whose paths the expert drives (clearance-keeping when ``clearance_weight`` > 0)."""
-    return Planner(grid, clearance_weight=clearance_weight, preferred_clearance=preferred_clearance)
+    try:
+        check_clearance_options(weight, preferred)
+    except ValueError as e:
+        raise DatagenError(str(e)) from None
 
 
 @dataclass
@@ -303,7 +298,7 @@ def _world_for(scene: int, image_size: int, clearance: tuple[float, float] = (0.
         for k in list(_WORLDS):  # keep one world per process
             _WORLDS.pop(k)[0].close()
         world = World(scene, image_size=image_size)
-        _WORLDS[key] = (world, expert_planner(world.grid, *clearance))
+        _WORLDS[key] = (world, Planner(world.grid, clearance_weight=clearance[0], preferred_clearance=clearance[1]))
     return _WORLDS[key]
 
 

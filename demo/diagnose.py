@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -181,6 +182,38 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
         "angle_expert_to_wall_deg_median": float(np.median(_angle_deg(exp, wall))),
         "angle_policy_to_expert_deg_median": float(np.median(_angle_deg(pol, exp))),
     })
+    return out
+
+
+def paired_comparison(base_json: str, other_json: str) -> dict:
+    """Episode by episode, two `pignav-demo eval --json` files of the same episodes: per level (and ``all``) the
+    successes of each, how many episodes only ``other`` solves (``gained``) and only ``base`` solves (``lost``),
+    and the two-sided exact sign test on gained against lost (``sign_test_p``: how likely a split at least that
+    uneven is if neither run were better).
+
+    Raises:
+        ValueError: if the files do not hold the same episodes (level, index and start pose).
+    """
+    runs = [json.loads(open(f).read())["episodes"] for f in (base_json, other_json)]
+    keyed = [{(ep["level"], ep["index"]): ep for ep in eps} for eps in runs]
+    if keyed[0].keys() != keyed[1].keys() or any(
+            not np.allclose(keyed[0][k]["start"], keyed[1][k]["start"]) for k in keyed[0]):
+        raise ValueError("the two files do not hold the same episodes (run both with the same --scene, --seed, "
+                         "--level and --episodes)")
+    out: dict[str, dict] = {}
+    for (level, _), ep in keyed[0].items():
+        for name in (level, "all"):
+            row = out.setdefault(name, {"episodes": 0, "base_success": 0, "other_success": 0, "gained": 0, "lost": 0})
+            a, b = bool(ep["success"]), bool(keyed[1][(level, ep["index"])]["success"])
+            row["episodes"] += 1
+            row["base_success"] += a
+            row["other_success"] += b
+            row["gained"] += b and not a
+            row["lost"] += a and not b
+    for row in out.values():
+        n, k = row["gained"] + row["lost"], max(row["gained"], row["lost"])
+        tail = sum(math.comb(n, i) for i in range(k, n + 1)) / 2**n if n else 1.0
+        row["sign_test_p"] = round(min(1.0, 2 * tail), 3)
     return out
 
 
@@ -508,6 +541,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--headings", default=None, metavar="EVAL_JSON",
                     help="only measure, at the last pose of each failed episode of a `pignav-demo eval --json` "
                          "file, the heading's angle to the straight line to the goal and to the route, and exit")
+    ap.add_argument("--compare", nargs=2, default=None, metavar=("BASE_JSON", "OTHER_JSON"),
+                    help="only compare two `pignav-demo eval --json` files of the same episodes episode by "
+                         "episode (gained, lost, exact sign test per level), and exit")
     ap.add_argument("--goal-nodes", default=None, metavar="EVAL_JSON",
                     help="only report, for a `--mode topomap` eval file (its map still cached), how far the goal "
                          "node lies from each true goal, and exit")
@@ -529,10 +565,11 @@ def main(argv: list[str] | None = None) -> int:
                                                             "is cached"),
         ("--frozen", args.frozen, frozen_failures, "a `pignav-demo eval --json` file"),
         ("--headings", args.headings, failure_headings, "a `pignav-demo eval --json` file"),
+        ("--compare", args.compare, paired_comparison, "two `pignav-demo eval --json` files of the same episodes"),
     ):
         if path:
             try:
-                text = json.dumps(fn(path), indent=1)
+                text = json.dumps(fn(*path) if isinstance(path, list) else fn(path), indent=1)
             except (OSError, ValueError, KeyError) as e:
                 ap.error(f"{flag} needs {needs}: {e}")
             print(text)

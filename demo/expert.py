@@ -88,6 +88,29 @@ def resample(points: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.stack([np.interp(s, cum, pts[:, 0]), np.interp(s, cum, pts[:, 1])], 1)
 
 
+def check_clearance_options(clearance_weight, preferred_clearance) -> None:
+    """Raise ValueError unless 0 <= clearance_weight <= 100 and 0 < preferred_clearance <= 2 (numbers)."""
+
+    def number(v) -> bool:
+        return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+    if not (number(clearance_weight) and 0 <= clearance_weight <= 100):
+        raise ValueError(f"clearance_weight must be a number in [0, 100] (0: shortest paths), got {clearance_weight!r}")
+    if not (number(preferred_clearance) and 0 < preferred_clearance <= 2):
+        raise ValueError(f"preferred_clearance must be in (0, 2] metres, got {preferred_clearance!r}")
+
+
+def _cached(cache: OrderedDict, key, size: int, compute):
+    """``cache[key]``, computed on a miss; least recently used entries beyond ``size`` are dropped."""
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    value = cache[key] = compute()
+    if len(cache) > size:
+        cache.popitem(last=False)
+    return value
+
+
 class Planner:
     """Shortest paths for the robot on an occupancy grid.
 
@@ -104,13 +127,7 @@ class Planner:
 
     def __init__(self, grid: OccupancyGrid, *, robot_radius: float = ROBOT_RADIUS, margin: float = PLAN_MARGIN,
                  cache_size: int = 8, clearance_weight: float = 0.0, preferred_clearance: float = 0.3) -> None:
-        def number(v) -> bool:
-            return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-        if not (number(clearance_weight) and 0 <= clearance_weight <= 100):
-            raise ValueError(f"clearance_weight must be in [0, 100], got {clearance_weight!r} (0: shortest paths)")
-        if not (number(preferred_clearance) and 0 < preferred_clearance <= 2):
-            raise ValueError(f"preferred_clearance must be in (0, 2] metres, got {preferred_clearance!r}")
+        check_clearance_options(clearance_weight, preferred_clearance)
         self.grid = grid
         self.robot_radius = robot_radius
         self.margin = margin
@@ -172,28 +189,16 @@ class Planner:
     def distance_field(self, goal_xy) -> np.ndarray:
         """(H, W) grid of octile path lengths in metres to the goal (inf where unreachable); cached."""
         key = self.snap(*goal_xy)
-        if key in self._cache:
-            self._cache.move_to_end(key)
-            return self._cache[key]
-        field = _dijkstra(self.free, key) * self.grid.resolution
-        self._cache[key] = field
-        if len(self._cache) > self._cache_size:
-            self._cache.popitem(last=False)
-        return field
+        return _cached(self._cache, key, self._cache_size,
+                       lambda: _dijkstra(self.free, key) * self.grid.resolution)
 
     def _descent_field(self, goal_xy) -> np.ndarray:
         """The field paths descend: :meth:`distance_field`, or with a clearance cost its cost-weighted twin."""
         if self._cost is None:
             return self.distance_field(goal_xy)
         key = self.snap(*goal_xy)
-        if key in self._cost_cache:
-            self._cost_cache.move_to_end(key)
-            return self._cost_cache[key]
-        field = _dijkstra(self.free, key, self._cost) * self.grid.resolution
-        self._cost_cache[key] = field
-        if len(self._cost_cache) > self._cache_size:
-            self._cost_cache.popitem(last=False)
-        return field
+        return _cached(self._cost_cache, key, self._cache_size,
+                       lambda: _dijkstra(self.free, key, self._cost) * self.grid.resolution)
 
     # ------------------------------------------------------------------------------------------ paths
     def _segment_cells(self, a, b):

@@ -96,7 +96,8 @@ def plot_expert_paths(scene: Scene, pairs, planners: dict, path: str | Path) -> 
             near += float(np.sum(planner.grid.clearance_at(pts[:, 0], pts[:, 1]) < planner.robot_radius + 0.15))
             total += len(pts)
             ax.plot(p[:, 0], p[:, 1], "-", color=color, lw=1.4, zorder=3, alpha=0.85)
-        first_lengths = lengths if first_lengths is None else first_lengths
+        if first_lengths is None:
+            first_lengths = lengths
         ratio = float(np.median(np.asarray(lengths) / np.maximum(first_lengths, 1e-9)))
         ax.plot([], [], "-", color=color, lw=1.4,
                 label=f"{label}: {100 * near / max(total, 1):.0f}% of path within 0.15 m of touching, "

@@ -131,5 +131,8 @@ def test_onpolicy_clearance_expert_labels_the_same_states(tmp_path):
     c = {x.name.split("#")[0]: x for x in load_trajectories(tmp_path / "c")}
     for name in t:  # the policy drove the same way to the hand-over: the same first state
         np.testing.assert_allclose(t[name].positions[0], c[name].positions[0])
+    # ...and the recorded drives from there are the clearance-keeping expert's, not the benchmark planner's
+    assert any(len(t[n].positions) != len(c[n].positions) or not np.allclose(t[n].positions, c[n].positions)
+               for n in t)
     with pytest.raises(DatagenError, match="preferred_clearance"):
         DaggerConfig(model="random", preferred_clearance=3.0, out=str(tmp_path / "x")).validate()

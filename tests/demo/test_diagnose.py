@@ -181,3 +181,28 @@ def test_failure_headings_measure_where_stuck_robots_face(tmp_path):
     f.write_text(json.dumps({"config": {"scene": 0}, "episodes": eps}))
     with pytest.raises(ValueError, match="no trajectory"):
         failure_headings(str(f))
+
+
+def test_paired_comparison_counts_gains_losses_and_the_sign_test(tmp_path):
+    import json
+
+    from pignav_demo.diagnose import main, paired_comparison
+
+    def write(name, successes):
+        eps = [{"level": lv, "index": i, "start": [float(i), 0.0, 0.0], "success": ok}
+               for lv, oks in successes.items() for i, ok in enumerate(oks)]
+        (tmp_path / name).write_text(json.dumps({"episodes": eps}))
+        return str(tmp_path / name)
+
+    base = write("a.json", {"easy": [True, False, False, False, True], "hard": [False, True]})
+    other = write("b.json", {"easy": [True, True, True, True, False], "hard": [False, True]})
+    res = paired_comparison(base, other)
+    assert res["easy"] == {"episodes": 5, "base_success": 2, "other_success": 4, "gained": 3, "lost": 1,
+                           "sign_test_p": 0.625}  # 2 * P(X >= 3), X ~ Bin(4, 1/2) = 2 * 5/16
+    assert res["hard"]["gained"] == res["hard"]["lost"] == 0 and res["hard"]["sign_test_p"] == 1.0
+    assert res["all"]["episodes"] == 7 and res["all"]["gained"] == 3
+    other_eps = write("c.json", {"easy": [True] * 4})
+    with pytest.raises(ValueError, match="same episodes"):
+        paired_comparison(base, other_eps)
+    with pytest.raises(SystemExit):  # the CLI turns it into a one-line usage error
+        main(["--compare", base, other_eps])
