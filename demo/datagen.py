@@ -344,8 +344,11 @@ def generate_dataset(cfg: DatagenConfig, *, progress: bool = True) -> dict:
             bar.update(1)
     else:
         with ProcessPoolExecutor(max_workers=cfg.workers) as pool:
-            # chunks keep a worker on one scene (one World per process)
-            for r in pool.map(_job, jobs, chunksize=max(1, len(jobs) // (4 * cfg.workers))):
+            # jobs come in scene order, `trajectories` per scene: a chunk of at most that many keeps a worker on
+            # one scene (one World per process, each scene built once on many-scene runs), and small chunks keep
+            # the bar moving (results arrive a chunk at a time)
+            chunk = max(1, min(cfg.trajectories, 64, len(jobs) // (4 * cfg.workers)))
+            for r in pool.map(_job, jobs, chunksize=chunk):
                 results.extend(r)
                 bar.update(1)
     bar.close()

@@ -57,6 +57,16 @@ def test_deterministic_and_worker_independent(dataset, tmp_path):
     assert _files(out) == _files(again)
 
 
+def test_many_scenes_same_with_workers(tmp_path):
+    # two workers on chunks of one scene each give the dataset one process gives
+    kw = dict(scenes=[3, 4], trajectories=2, image_size=32, seed=2, max_length_m=4.0)
+    one, two = tmp_path / "one", tmp_path / "two"
+    generate_dataset(DatagenConfig(out=str(one), workers=1, **kw), progress=False)
+    generate_dataset(DatagenConfig(out=str(two), workers=2, **kw), progress=False)
+    assert _files(one) == _files(two)
+    assert {p.name[:5] for p in two.iterdir() if p.is_dir()} == {"s0003", "s0004"}
+
+
 def test_refuses_non_empty_out(dataset):
     out, _ = dataset
     with pytest.raises(DatagenError, match="not empty"):
