@@ -191,20 +191,26 @@ def paired_comparison(base_json: str, other_json: str) -> dict:
     and the two-sided exact sign test on gained against lost (``sign_test_p``: how likely a split at least that
     uneven is if neither run were better).
 
+    The episodes both files hold are compared (same level and index): the benchmark draws a level's episodes in
+    sequence, so a run of ``--episodes 20`` holds the first 20 of a run of 50 with the same scene and seed, and
+    the two compare on those 20 (``episodes`` says how many).
+
     Raises:
-        ValueError: if the files do not hold the same episodes (level, index and start pose).
+        ValueError: if the files share no episode, or an episode of the same level and index starts elsewhere
+            (another scene or seed).
     """
     runs = [json.loads(open(f).read())["episodes"] for f in (base_json, other_json)]
     keyed = [{(ep["level"], ep["index"]): ep for ep in eps} for eps in runs]
-    if keyed[0].keys() != keyed[1].keys() or any(
-            not np.allclose(keyed[0][k]["start"], keyed[1][k]["start"]) for k in keyed[0]):
-        raise ValueError("the two files do not hold the same episodes (run both with the same --scene, --seed, "
-                         "--level and --episodes)")
+    common = [k for k in keyed[0] if k in keyed[1]]
+    if not common or any(not np.allclose(keyed[0][k]["start"], keyed[1][k]["start"]) for k in common):
+        raise ValueError("the two files do not hold the same episodes (run both with the same --scene, --seed "
+                         "and --level)")
     out: dict[str, dict] = {}
-    for (level, _), ep in keyed[0].items():
+    for level, index in common:
+        ep = keyed[0][(level, index)]
         for name in (level, "all"):
             row = out.setdefault(name, {"episodes": 0, "base_success": 0, "other_success": 0, "gained": 0, "lost": 0})
-            a, b = bool(ep["success"]), bool(keyed[1][(level, ep["index"])]["success"])
+            a, b = bool(ep["success"]), bool(keyed[1][(level, index)]["success"])
             row["episodes"] += 1
             row["base_success"] += a
             row["other_success"] += b
@@ -542,8 +548,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="only measure, at the last pose of each failed episode of a `pignav-demo eval --json` "
                          "file, the heading's angle to the straight line to the goal and to the route, and exit")
     ap.add_argument("--compare", nargs=2, default=None, metavar=("BASE_JSON", "OTHER_JSON"),
-                    help="only compare two `pignav-demo eval --json` files of the same episodes episode by "
-                         "episode (gained, lost, exact sign test per level), and exit")
+                    help="only compare two `pignav-demo eval --json` files of the same scene and seed episode by "
+                         "episode, on the episodes both hold (gained, lost, exact sign test per level), and exit")
     ap.add_argument("--goal-nodes", default=None, metavar="EVAL_JSON",
                     help="only report, for a `--mode topomap` eval file (its map still cached), how far the goal "
                          "node lies from each true goal, and exit")

@@ -201,8 +201,17 @@ def test_paired_comparison_counts_gains_losses_and_the_sign_test(tmp_path):
                            "sign_test_p": 0.625}  # 2 * P(X >= 3), X ~ Bin(4, 1/2) = 2 * 5/16
     assert res["hard"]["gained"] == res["hard"]["lost"] == 0 and res["hard"]["sign_test_p"] == 1.0
     assert res["all"]["episodes"] == 7 and res["all"]["gained"] == 3
-    other_eps = write("c.json", {"easy": [True] * 4})
-    with pytest.raises(ValueError, match="same episodes"):
-        paired_comparison(base, other_eps)
+    # a shorter run of the same episodes compares on the episodes both hold
+    prefix = write("c.json", {"easy": [True, True, True]})
+    res = paired_comparison(base, prefix)
+    assert set(res) == {"easy", "all"} and res["easy"]["episodes"] == 3
+    assert (res["easy"]["gained"], res["easy"]["lost"]) == (2, 0)
+    elsewhere = tmp_path / "d.json"  # same indices, other starts: another scene or seed
+    elsewhere.write_text(json.dumps({"episodes": [{"level": "easy", "index": 0, "start": [9.0, 9.0, 0.0],
+                                                   "success": True}]}))
+    disjoint = write("e.json", {"medium": [True]})
+    for bad in (str(elsewhere), disjoint):
+        with pytest.raises(ValueError, match="same episodes"):
+            paired_comparison(base, bad)
     with pytest.raises(SystemExit):  # the CLI turns it into a one-line usage error
-        main(["--compare", base, other_eps])
+        main(["--compare", base, disjoint])
