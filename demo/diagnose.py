@@ -206,11 +206,10 @@ def paired_comparison(base_json: str, other_json: str) -> dict:
         raise ValueError("the two files do not hold the same episodes (run both with the same --scene, --seed "
                          "and --level)")
     out: dict[str, dict] = {}
-    for level, index in common:
-        ep = keyed[0][(level, index)]
-        for name in (level, "all"):
+    for key in common:
+        a, b = (bool(k[key]["success"]) for k in keyed)
+        for name in (key[0], "all"):
             row = out.setdefault(name, {"episodes": 0, "base_success": 0, "other_success": 0, "gained": 0, "lost": 0})
-            a, b = bool(ep["success"]), bool(keyed[1][(level, index)]["success"])
             row["episodes"] += 1
             row["base_success"] += a
             row["other_success"] += b

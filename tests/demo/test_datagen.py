@@ -58,7 +58,7 @@ def test_deterministic_and_worker_independent(dataset, tmp_path):
 
 
 def test_many_scenes_same_with_workers(tmp_path):
-    # two workers on chunks of one scene each give the dataset one process gives
+    # two workers, each switching between the two scenes' worlds, give the dataset one process gives
     kw = dict(scenes=[3, 4], trajectories=2, image_size=32, seed=2, max_length_m=4.0)
     one, two = tmp_path / "one", tmp_path / "two"
     generate_dataset(DatagenConfig(out=str(one), workers=1, **kw), progress=False)
