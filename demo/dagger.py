@@ -169,14 +169,14 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
     out = []
 
     def hand_over(k: int):
-        """Record the expert's drive from the current pose; returns its poses (T, 3)."""
+        """Record the expert's drive from the current pose; returns its poses (T, 3) and frames."""
         pose = world.pose
         positions, yaws, frames, _ = drive_expert(world, _STATE["expert"], dg, rng, goal)
         world.set_pose(pose, check=False)  # back to where the policy was
         if len(positions) >= 2:
             out.append(Trajectory(f"r{scene:04d}_{index:05d}_h{k}", scene, positions, yaws, frames, goal, True,
                                   False))
-        return np.concatenate([positions, yaws[:, None]], 1)
+        return np.concatenate([positions, yaws[:, None]], 1), frames
 
     if cfg.handover_at == "steps":
         stops = sorted(int(s) for s in rng.integers(cfg.min_steps, cfg.max_steps + 1, size=cfg.handovers))
@@ -210,10 +210,15 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
         if cfg.rewind:
             back = int(rng.integers(0, cfg.rewind + 1))
             world.set_pose(runner.trajectory[max(0, len(runner.trajectory) - 1 - back)], check=False)
-        poses = hand_over(k)
+        poses, frames = hand_over(k)
         k += 1
         # go on from a few frames into the expert's drive: the next blocked move is a new state
-        world.set_pose(poses[min(cfg.resume_after, len(poses) - 1)], check=False)
+        resume = min(cfg.resume_after, len(poses) - 1)
+        world.set_pose(poses[resume], check=False)
+        for frame in frames[1:resume]:  # a policy with context frames saw the expert drive it there
+            observe = getattr(policy, "observe", None)
+            if observe is not None:
+                observe(frame)
     return out
 
 

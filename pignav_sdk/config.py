@@ -26,6 +26,9 @@ HEAD_NAMES: tuple[str, ...] = ("waypoints", "relative_pose", "distance", "global
 
 FUSIONS = ("early", "late")
 
+#: Most past frames a model may take as context (`PigNavConfig.context_frames`).
+MAX_CONTEXT_FRAMES = 8
+
 
 def _require(ok: bool, message: str) -> None:
     if not ok:
@@ -104,6 +107,11 @@ class PigNavConfig:
         layer_scale: initial LayerScale value (DINOv2-style blocks), or ``None`` for plain blocks.
         metric_waypoint_spacing: metres per normalised unit; the model predicts positions in
             multiples of this spacing and only the SDK converts to metres.
+        context_frames: K >= 0 past frames the model sees beside the observation (the robot's own
+            frames at t-1 .. t-K, one `metric_waypoint_spacing` of travel apart in the training data; ViNT /
+            NoMaD-style context). Each enters as its difference from the observation, patch-embedded and
+            added to the observation's tokens, so a robot that has not moved (a blocked move) sees all
+            zeros. 0 (default) is the paper's model: one observation.
     """
 
     size: str = "tiny"
@@ -120,6 +128,7 @@ class PigNavConfig:
     layer_scale: float | None = None
     metric_waypoint_spacing: float = 0.25
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+    context_frames: int = 0
 
     def __post_init__(self) -> None:
         _require(
@@ -176,6 +185,12 @@ class PigNavConfig:
             "metric_waypoint_spacing must be a finite number > 0 (metres), "
             f"got {self.metric_waypoint_spacing!r}",
         )
+        _require(
+            isinstance(self.context_frames, int) and not isinstance(self.context_frames, bool)
+            and 0 <= self.context_frames <= MAX_CONTEXT_FRAMES,
+            f"context_frames must be an integer in 0..{MAX_CONTEXT_FRAMES} (past frames the model sees), "
+            f"got {self.context_frames!r}",
+        )  # fmt: skip
         if isinstance(self.preprocess, dict):
             object.__setattr__(self, "preprocess", PreprocessConfig.from_dict(self.preprocess))
         _require(
@@ -201,6 +216,8 @@ class PigNavConfig:
         data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         data["heads"] = list(self.heads)
         data["preprocess"] = self.preprocess.to_dict()
+        if self.context_frames == 0:  # the paper's model: config.json as before context existed
+            del data["context_frames"]
         return data
 
     @classmethod

@@ -90,6 +90,11 @@ def export_onnx(
     raises `ExportError` unless ``|ort - torch| <= atol + rtol * |torch|`` everywhere.
     Returns an `ExportReport`. Needs the ``onnx`` extra (onnx, onnxruntime).
     """
+    if policy.config.context_frames:
+        raise ExportError(
+            f"this checkpoint takes {policy.config.context_frames} context frames; ONNX export covers "
+            "checkpoints without context (config.context_frames = 0) only, for now"
+        )
     onnx = _require("onnx")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -97,8 +97,15 @@ class Policy:
     Build one with `Policy.from_pretrained` (a bundled name or a checkpoint directory) or
     `Policy.from_config` (random weights, e.g. before training).
 
+    Context: a checkpoint with ``config.context_frames`` = K > 0 also looks at the robot's last K frames.
+    `step` keeps them itself (the observations of its last K calls; `reset` at each episode start, `observe`
+    for frames seen while something else drove), or takes them as ``context=``; `step_batch` takes them as
+    ``context=`` only (none given: the robot has not moved). Checkpoints without context (the paper's
+    model, K = 0) keep no history at all.
+
     Thread safety: `step` and `step_batch` keep no state between calls (apart from the `num_steps`
-    counter, which is updated under a lock) and only read the model's weights (eval mode,
+    counter, which is updated under a lock, and, for a checkpoint with context frames, `step`'s frame
+    history: give each robot its own Policy, or pass ``context=``) and only read the model's weights (eval mode,
     `torch.inference_mode`, thread-local autocast), so several threads may call them on one Policy
     at once and get the same results as serial calls. Do not change the weights (training,
     `load_state_dict`) while other threads step. Throughput is better with one thread calling
@@ -126,6 +133,7 @@ class Policy:
         self.num_steps = 0
         self._lock = threading.Lock()
         self._fast: tuple[WeightsWatch, torch.nn.Module] | None = None  # bf16 / int8 copy of model
+        self._history: list[torch.Tensor] = []  # the last context_frames observations (3, S, S), newest first
 
     # -- construction ---------------------------------------------------------------------------
 
@@ -203,10 +211,67 @@ class Policy:
 
     # -- inference ------------------------------------------------------------------------------
 
+    @property
+    def context_frames(self) -> int:
+        """K, the past frames the checkpoint looks at besides the observation (0: none, the paper's model)."""
+        return self.config.context_frames
+
     def reset(self) -> None:
-        """Start a new episode. PIG-Nav keeps no memory between steps; this zeroes `num_steps`."""
+        """Start a new episode: zeroes `num_steps` and forgets the frame history (context checkpoints only keep
+        one; the next `step` sees a robot that has not moved yet)."""
         with self._lock:
             self.num_steps = 0
+            self._history = []
+
+    def observe(self, obs: Any, *, color_order: str = "rgb") -> None:
+        """Add a camera frame to the history without predicting, for frames the robot saw while something
+        else drove (a tele-operator, a recovery behaviour), so that the next `step`'s context is the robot's
+        real last frames. A no-op for checkpoints without context frames."""
+        if not self.context_frames:
+            return
+        x, batched = self.preprocess(obs, name="obs", color_order=color_order)
+        if batched:
+            raise InvalidInputError(f"observe takes one frame, got a batch of {x.shape[0]}")
+        self._remember(x[0])
+
+    def _remember(self, frame: torch.Tensor) -> None:
+        with self._lock:
+            self._history = [frame, *self._history][: self.context_frames]
+
+    def _context(self, obs_t: torch.Tensor, context: Any, color_order: str, batch: int | None) -> torch.Tensor | None:
+        """The (B, K, 3, S, S) context tensor for `predict_normalized`: from `context` (K frames, newest first;
+        batched: a (B, K, ...) stack or a list of B such), or from the history for `step` (`batch` None)."""
+        K = self.context_frames
+        if not K:
+            if context is not None:
+                raise InvalidInputError(
+                    "context: this checkpoint takes no context frames (config.context_frames = 0); leave it out"
+                )
+            return None
+        if context is None:
+            if batch is not None:
+                return None  # the model's own default: the robot has not moved
+            with self._lock:
+                past = list(self._history)
+            past += [past[-1] if past else obs_t[0]] * (K - len(past))  # before the first frame: standing still
+            return torch.stack(past)[None]
+        if isinstance(context, torch.Tensor) and context.ndim == (5 if batch is not None else 4):
+            frames = list(context.flatten(0, 1)) if batch is not None else list(context)
+        elif isinstance(context, np.ndarray) and context.ndim == (5 if batch is not None else 4):
+            frames = list(context.reshape(-1, *context.shape[-3:]))
+        elif isinstance(context, list | tuple):
+            frames = [f for item in context for f in item] if batch is not None else list(context)
+        else:
+            frames = None
+        n = K if batch is None else K * batch
+        if frames is None or len(frames) != n:
+            want = f"{K} frames (t-1 .. t-{K}, newest first)" if batch is None else f"{batch} x {K} frames"
+            got = type(context).__name__ if frames is None else f"{len(frames)} frames"
+            raise InvalidInputError(f"context: this checkpoint takes {want}, got {got}")
+        x, _ = preprocess_images(
+            frames, self.config.image_size, self.config.preprocess, name="context", color_order=color_order
+        )
+        return x.to(self.device).reshape(1 if batch is None else batch, K, *x.shape[1:])
 
     def preprocess(
         self, images: Any, *, name: str = "image", color_order: str = "rgb"
@@ -241,15 +306,18 @@ class Policy:
         )
         return PreparedImages(x, self.config.image_size, self.config.preprocess, batched)
 
-    def predict_normalized(self, obs: torch.Tensor, goal: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Preprocessed (B, 3, S, S) tensors -> the model's raw outputs (normalised units, float32)."""
+    def predict_normalized(
+        self, obs: torch.Tensor, goal: torch.Tensor, context: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
+        """Preprocessed (B, 3, S, S) tensors (and (B, K, 3, S, S) context, for a checkpoint with context
+        frames) -> the model's raw outputs (normalised units, float32)."""
         model = self._inference_model()
         with torch.inference_mode():
             if self.dtype == torch.bfloat16:
                 with torch.autocast(self.device.type, dtype=torch.bfloat16):
-                    out = model(obs, goal)
+                    out = model(obs, goal, context)
             else:
-                out = model(obs, goal)
+                out = model(obs, goal, context)
             return {k: v.float() for k, v in out.items()}
 
     def _inference_model(self) -> torch.nn.Module:
@@ -269,14 +337,19 @@ class Policy:
                     fast = self._fast = (WeightsWatch(self.model), copy_)
         return fast[1]
 
-    def step(self, obs: Any, goal: Any, *, color_order: str = "rgb") -> StepOutput:
+    def step(self, obs: Any, goal: Any, *, context: Any = None, color_order: str = "rgb") -> StepOutput:
         """Predict for one observation and one goal image.
 
         Args:
             obs: the robot's current camera frame (any accepted image form; RGB uint8 H x W x 3 is
                 canonical, see `pignav_sdk.preprocess`).
             goal: an image taken at the goal.
-            color_order: ``"bgr"`` for frames straight from OpenCV.
+            context: only for a checkpoint with ``context_frames`` = K > 0: the robot's frames at t-1 .. t-K
+                (a list of K images, newest first), instead of the policy's own history (the observations
+                of its last K `step` / `observe` calls since `reset`; where there are fewer, the oldest is
+                repeated, as the training data pads a trajectory's start: a robot that stood still before
+                it). Either way, `obs` joins the history.
+            color_order: ``"bgr"`` for frames straight from OpenCV (obs, goal and context alike).
 
         Returns:
             A single-step `StepOutput` (metres, radians, robot frame at observation time).
@@ -288,16 +361,23 @@ class Policy:
                 f"step takes one obs and one goal image, got a batch of {obs_t.shape[0]} obs and "
                 f"{goal_t.shape[0]} goals; use step_batch for batches"
             )
-        out = self._to_output(self.predict_normalized(obs_t, goal_t))[0]
+        context_t = self._context(obs_t, context, color_order, None)
+        out = self._to_output(self.predict_normalized(obs_t, goal_t, context_t))[0]
+        if self.context_frames:
+            self._remember(obs_t[0])
         with self._lock:
             self.num_steps += 1
         return out
 
-    def step_batch(self, obs: Any, goal: Any, *, color_order: str = "rgb") -> StepOutput:
+    def step_batch(self, obs: Any, goal: Any, *, context: Any = None, color_order: str = "rgb") -> StepOutput:
         """Predict for a batch: B observations and B goals, or one of either against B of the other.
 
         One observation against many goals (and vice versa) is what topological-map localisation
         needs; the single image is broadcast without being preprocessed twice.
+
+        `context` (checkpoints with ``context_frames`` = K > 0 only): the observations' frames t-1 .. t-K, a
+        (Bo, K, ...) stack or a list of Bo lists of K images (Bo: the number of observations); broadcast with
+        them. None: the robots have not moved. `step_batch` neither reads nor adds to `step`'s history.
 
         Returns:
             A batched `StepOutput`: every field has a leading dimension B.
@@ -305,16 +385,19 @@ class Policy:
         obs_t, _ = self.preprocess(obs, name="obs", color_order=color_order)
         goal_t, _ = self.preprocess(goal, name="goal", color_order=color_order)
         Bo, Bg = obs_t.shape[0], goal_t.shape[0]
+        context_t = self._context(obs_t, context, color_order, Bo)
         if Bo != Bg:
             if Bo == 1:
                 obs_t = obs_t.expand(Bg, -1, -1, -1)
+                if context_t is not None:
+                    context_t = context_t.expand(Bg, -1, -1, -1, -1)
             elif Bg == 1:
                 goal_t = goal_t.expand(Bo, -1, -1, -1)
             else:
                 raise InvalidInputError(
                     f"step_batch got {Bo} observations and {Bg} goals; pass equal numbers, or one of either"
                 )
-        return self._to_output(self.predict_normalized(obs_t, goal_t))
+        return self._to_output(self.predict_normalized(obs_t, goal_t, context_t))
 
     def _to_output(self, out: dict[str, torch.Tensor]) -> StepOutput:
         s = self.metric_waypoint_spacing

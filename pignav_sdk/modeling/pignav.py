@@ -6,6 +6,12 @@ the positional embedding of its grid cell plus a learnable *image-type* embeddin
 
 Late fusion (the paper's ablation): each image goes through the encoder on its own (1 + N tokens, so
 it never attends across images); the two CLS outputs are combined as [obs, goal, obs - goal].
+
+Context (``config.context_frames`` = K > 0, ViNT / NoMaD style): the robot's own last K frames, each as its
+difference from the observation, are stacked along the channels (3K), patch-embedded by their own layer
+(`context_embed`) and added to the observation's patch tokens: the token count and the encoder's cost do not
+change. `context_embed` starts at zero, so a model given context is, before training, exactly the model
+without it, and a frame that has not changed (a blocked move) always contributes nothing but its bias.
 """
 
 from __future__ import annotations
@@ -37,6 +43,8 @@ class PigNavModel(nn.Module):
         self.cls_token = nn.Parameter(torch.zeros(1, 1, C))
         self.pos_embed = nn.Parameter(torch.zeros(1, 1 + config.num_patches, C))  # [CLS] + grid
         self.type_embed = nn.Parameter(torch.zeros(2, C))  # (obs, goal)
+        K = config.context_frames
+        self.context_embed = PatchEmbed(config.patch_size, C, in_channels=3 * K) if K else None
         self.blocks = nn.ModuleList(
             Block(C, config.num_heads, config.mlp_ratio, config.layer_scale) for _ in range(config.depth)
         )
@@ -70,12 +78,25 @@ class PigNavModel(nn.Module):
         w = self.patch_embed.proj.weight
         nn.init.xavier_uniform_(w.view(w.shape[0], -1))
         nn.init.zeros_(self.patch_embed.proj.bias)
+        if self.context_embed is not None:  # context starts switched off: the model is the one without it
+            nn.init.zeros_(self.context_embed.proj.weight)
+            nn.init.zeros_(self.context_embed.proj.bias)
 
     # -- stages ---------------------------------------------------------------------------------
 
     def embed_patches(self, images: torch.Tensor, image_type: int) -> torch.Tensor:
         """(B, 3, S, S) -> (B, N, C) patch tokens with positional and image-type embeddings added."""
         return self.patch_embed(images) + self.pos_embed[:, 1:] + self.type_embed[image_type]
+
+    def embed_observation(self, obs: torch.Tensor, context: torch.Tensor | None) -> torch.Tensor:
+        """The observation's patch tokens, with its context's (if the model takes context) added."""
+        tokens = self.embed_patches(obs, OBS)
+        if self.context_embed is None:
+            return tokens
+        if context is None:  # no history (an episode's first step): the robot has not moved
+            context = obs.unsqueeze(1).expand(-1, self.config.context_frames, -1, -1, -1)
+        diff = (context - obs.unsqueeze(1)).flatten(1, 2)  # (B, 3K, S, S); zeros where nothing moved
+        return tokens + self.context_embed(diff)
 
     def encode(self, patch_tokens: torch.Tensor) -> torch.Tensor:
         """(B, T, C) patch tokens -> (B, C) normalised CLS output of the encoder."""
@@ -86,21 +107,29 @@ class PigNavModel(nn.Module):
             x = block(x, first_only=i == last)  # only the CLS output is read
         return self.norm(x[:, 0])
 
-    def forward_early(self, obs: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+    def forward_early(
+        self, obs: torch.Tensor, goal: torch.Tensor, context: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """One encoder pass over [CLS, obs patches, goal patches]: (B, 1 + 2N, C) -> (B, C)."""
-        tokens = torch.cat([self.embed_patches(obs, OBS), self.embed_patches(goal, GOAL)], dim=1)
+        tokens = torch.cat([self.embed_observation(obs, context), self.embed_patches(goal, GOAL)], dim=1)
         return self.encode(tokens)
 
-    def forward_late(self, obs: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+    def forward_late(
+        self, obs: torch.Tensor, goal: torch.Tensor, context: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """Each image encoded on its own (stacked along the batch): -> (B, 3C) = [obs, goal, obs - goal]."""
-        tokens = torch.cat([self.embed_patches(obs, OBS), self.embed_patches(goal, GOAL)], dim=0)
+        tokens = torch.cat([self.embed_observation(obs, context), self.embed_patches(goal, GOAL)], dim=0)
         cls_obs, cls_goal = self.encode(tokens).unflatten(0, (2, -1)).unbind(0)  # batch size stays symbolic (ONNX)
         return torch.cat([cls_obs, cls_goal, cls_obs - cls_goal], dim=-1)
 
     def forward_heads(self, feature: torch.Tensor) -> dict[str, torch.Tensor]:
         return {name: head(feature) for name, head in self.heads.items()}
 
-    def forward(self, obs: torch.Tensor, goal: torch.Tensor) -> dict[str, torch.Tensor]:
+    def forward(
+        self, obs: torch.Tensor, goal: torch.Tensor, context: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
+        """`context`: (B, K, 3, S, S) preprocessed frames t-1 .. t-K for a model with ``context_frames`` = K
+        (None: the robot has not moved, every context frame is the observation); must be None otherwise."""
         S = self.config.image_size
         for name, x in (("obs", obs), ("goal", goal)):
             if x.ndim != 4 or tuple(x.shape[1:]) != (3, S, S):
@@ -110,17 +139,28 @@ class PigNavModel(nn.Module):
                 )
         if obs.shape[0] != goal.shape[0]:
             raise InvalidInputError(f"obs and goal batch sizes differ: {obs.shape[0]} vs {goal.shape[0]}")
+        K = self.config.context_frames
+        if context is not None:
+            if not K:
+                raise InvalidInputError(
+                    "context: this model takes no context frames (config.context_frames = 0); pass context=None"
+                )
+            if context.ndim != 5 or tuple(context.shape[1:]) != (K, 3, S, S) or context.shape[0] != obs.shape[0]:
+                raise InvalidInputError(
+                    f"context: PigNavModel takes preprocessed ({obs.shape[0]}, {K}, 3, {S}, {S}) tensors "
+                    f"(frames t-1 .. t-{K}), got {tuple(context.shape)}"
+                )
         if self.config.fusion == "early":
-            feature = self.forward_early(obs, goal)
+            feature = self.forward_early(obs, goal, context)
         else:
-            feature = self.forward_late(obs, goal)
+            feature = self.forward_late(obs, goal, context)
         return self.forward_heads(feature)
 
     # -- bookkeeping ------------------------------------------------------------------------------
 
     def encoder_state_keys(self) -> list[str]:
         """Names of the tensors a pretrained ViT provides (everything but type embedding and heads)."""
-        return [k for k in self.state_dict() if not k.startswith(("heads.", "type_embed"))]
+        return [k for k in self.state_dict() if not k.startswith(("heads.", "type_embed", "context_embed"))]
 
     def num_parameters(self) -> int:
         return sum(p.numel() for p in self.parameters())
@@ -132,7 +172,7 @@ class PigNavModel(nn.Module):
         c, N, C = self.config, self.config.num_patches, self.config.width
         hidden = int(C * c.mlp_ratio)
         seqs = [(1 + 2 * N)] if c.fusion == "early" else [1 + N, 1 + N]
-        flops = 2 * (2 * N) * (3 * c.patch_size**2) * C  # patch embedding
+        flops = 2 * (2 + c.context_frames) * N * (3 * c.patch_size**2) * C  # patch embeddings
 
         def block(T: int, queries: int) -> int:
             return T * C * 3 * C + queries * (C * C + 2 * C * hidden + 2 * T * C)

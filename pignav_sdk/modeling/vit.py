@@ -14,11 +14,11 @@ from torch import nn
 
 
 class PatchEmbed(nn.Module):
-    """(B, 3, H, W) image -> (B, H/p * W/p, C) patch tokens, row-major over the patch grid."""
+    """(B, c, H, W) image (c = 3: RGB) -> (B, H/p * W/p, C) patch tokens, row-major over the patch grid."""
 
-    def __init__(self, patch_size: int, width: int) -> None:
+    def __init__(self, patch_size: int, width: int, in_channels: int = 3) -> None:
         super().__init__()
-        self.proj = nn.Conv2d(3, width, kernel_size=patch_size, stride=patch_size)
+        self.proj = nn.Conv2d(in_channels, width, kernel_size=patch_size, stride=patch_size)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.proj(x).flatten(2).transpose(1, 2)  # (B, N, C)

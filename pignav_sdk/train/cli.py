@@ -41,6 +41,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--heads", default=",".join(HEAD_NAMES),
                    help="comma-separated output heads; 'waypoints' alone is the waypoint-only ablation")
     g.add_argument("--spacing", type=float, default=0.25, help="metric_waypoint_spacing of the model, metres")
+    g.add_argument("--context-frames", type=int, default=None, metavar="K",
+                   help="the robot's last K frames as context beside the observation (ViNT / NoMaD style; "
+                        "0..8). Also works with a checkpoint --init that has none: its new context embedding "
+                        "starts at zero, so training starts from exactly what the checkpoint does (default: "
+                        "the --init checkpoint's own, else 0)")
     o = p.add_argument_group("optimisation")
     o.add_argument("--epochs", type=int, default=10, help="number of epochs")
     o.add_argument("--steps-per-epoch", type=int, default=None,
@@ -103,6 +108,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         negative_max_distance=args.negative_max_distance,
         steps_per_epoch=args.steps_per_epoch,
         max_steps=args.max_steps, save_every=args.save_every, init=args.init, threads=args.threads,
+        context_frames=None if args.resume else args.context_frames,
     )  # fmt: skip
     out = train(cfg, model_config)
     print(f"saved {out}  (load it with Policy.from_pretrained({str(out)!r}))")

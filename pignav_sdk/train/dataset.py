@@ -29,6 +29,11 @@ robot at t, all in units of the dataset's spacing:
   ``"scene"`` says that trajectories of the same scene do (across folders too). The simulator's datasets say
   so; public ones (each trajectory in its own odometry frame) get no negatives.
 
+With ``context_frames`` = K > 0 (a model with `PigNavConfig.context_frames`), a sample also holds the frames at
+t-1 .. t-K (clipped at the segment's first frame: before it, the robot is taken to have stood still). Crops,
+colour jitter and mirroring are drawn once per sample and applied to the observation and its context alike,
+so a robot that has not moved shows the model identical frames in training as in a rollout.
+
 Trajectories are split where one step is more than 5x the trajectory's mean step (the paper's cleaning).
 Frames (from ``<traj>/frames.npy`` when present, else the JPEGs) are decoded once into a uint8 cache
 (``<DIR>/.pignav_cache/``) at the model's input size, so training reads arrays instead of decoding JPEGs.
@@ -245,14 +250,18 @@ def decode_frames(
 
 @dataclass
 class Batch:
-    """A training batch: preprocessed images (B, 3, S, S) and normalised targets."""
+    """A training batch: preprocessed images (B, 3, S, S), normalised targets, and (for a model with context
+    frames) the context (B, K, 3, S, S), frames t-1 .. t-K."""
 
     obs: torch.Tensor
     goal: torch.Tensor
     targets: dict[str, torch.Tensor]
+    context: torch.Tensor | None = None
 
     def to(self, device: torch.device) -> Batch:
-        return Batch(self.obs.to(device), self.goal.to(device), {k: v.to(device) for k, v in self.targets.items()})
+        context = None if self.context is None else self.context.to(device)
+        return Batch(self.obs.to(device), self.goal.to(device), {k: v.to(device) for k, v in self.targets.items()},
+                     context)  # fmt: skip
 
 
 class NavDataset:
@@ -269,6 +278,7 @@ class NavDataset:
         negative_min_distance: metres (straight line) a negative goal is at least from the observation.
         negative_max_distance: metres at which a negative's lower bound is capped (None: ``max_goal_frames``
             spacings).
+        context_frames: K past frames per sample (frames t-1 .. t-K; module docstring); 0: none.
     """
 
     def __init__(
@@ -286,7 +296,11 @@ class NavDataset:
         negative_prob: float = 0.0,
         negative_min_distance: float = 3.0,
         negative_max_distance: float | None = None,
+        context_frames: int = 0,
     ) -> None:
+        if not isinstance(context_frames, int) or context_frames < 0:
+            raise InvalidInputError(f"context_frames must be an integer >= 0, got {context_frames!r}")
+        self.context_frames = context_frames
         if split not in ("train", "val", "all"):
             raise InvalidInputError(f"split must be 'train', 'val' or 'all', got {split!r}")
         if not 0 <= negative_prob <= 1 or not negative_min_distance > 0:
@@ -356,11 +370,14 @@ class NavDataset:
         With `flip_prob` > 0, that share of the samples is mirrored left-right: both images flipped and every
         target pose mirrored (y -> -y, yaw -> -yaw; see `mirror_targets`), a valid sample of a mirrored world.
         """
-        obs, goal, targets = [], [], []
+        obs, goal, targets, context = [], [], [], []
+        K = self.context_frames
         for i in indices:
             traj_id, t, g = self.pick_goal(int(i), rng)
             off = self.offsets[traj_id]
             obs.append(self.frames[off + t])
+            if K:
+                context.append(self.frames[off + np.maximum(t - np.arange(1, K + 1), 0)])
             negative = self._pick_negative(traj_id, off + t, rng) if self.negative_prob > 0 else None
             if negative is None:
                 goal.append(self.frames[off + g])
@@ -374,17 +391,21 @@ class NavDataset:
                 if self.negative_max_distance is not None:
                     cap = self.negative_max_distance / spacing
                 targets.append(self._negative_targets(min(bound / spacing, cap)))
-        obs_arr, goal_arr = np.stack(obs), np.stack(goal)
+        # the observation and its context as one (B, 1 + K, S, S, 3) stack: flipped and augmented alike
+        obs_arr = np.stack(obs)[:, None] if not K else np.concatenate([np.stack(obs)[:, None], np.stack(context)], 1)
+        goal_arr = np.stack(goal)
         if flip_prob > 0:
             for b in np.flatnonzero(rng.uniform(size=len(targets)) < flip_prob):
-                obs_arr[b], goal_arr[b] = obs_arr[b, :, ::-1], goal_arr[b, :, ::-1]
+                obs_arr[b], goal_arr[b] = obs_arr[b, :, :, ::-1], goal_arr[b, :, ::-1]
                 targets[b] = mirror_targets(targets[b])
         if augment:
             obs_arr, goal_arr = augment_images(obs_arr, rng), augment_images(goal_arr, rng)
-        obs_t, _ = preprocess_images(obs_arr, self.image_size, self.preprocess)
-        goal_t, _ = preprocess_images(goal_arr, self.image_size, self.preprocess)
+        B, S = len(targets), self.image_size
+        seq_t, _ = preprocess_images(obs_arr.reshape(-1, *obs_arr.shape[2:]), S, self.preprocess)
+        seq_t = seq_t.reshape(B, 1 + K, 3, S, S)
+        goal_t, _ = preprocess_images(goal_arr, S, self.preprocess)
         stacked = {k: torch.from_numpy(np.stack([t[k] for t in targets])) for k in targets[0]}
-        return Batch(obs_t, goal_t, stacked)
+        return Batch(seq_t[:, 0], goal_t, stacked, seq_t[:, 1:] if K else None)
 
     def _pick_negative(self, traj_id: int, frame: int, rng: np.random.Generator) -> tuple[int, float] | None:
         """(frame index, straight-line metres) of a look-alike goal for observation `frame`, or None (a positive
@@ -428,19 +449,24 @@ def mirror_targets(targets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 def augment_images(images: np.ndarray, rng: np.random.Generator, max_crop: float = 0.1) -> np.ndarray:
     """Navigation-safe augmentation of (B, S, S, 3) uint8: small random crops and colour jitter.
 
-    No flips here: a mirrored image needs mirrored labels (`NavDataset.batch(flip_prob=...)` does both).
+    (B, F, S, S, 3) stacks (an observation and its context frames) get one crop and one jitter per sample,
+    the same for all F frames. No flips here: a mirrored image needs mirrored labels
+    (`NavDataset.batch(flip_prob=...)` does both).
     """
-    B, S = images.shape[:2]
+    if images.ndim == 4:
+        return augment_images(images[:, None], rng, max_crop)[:, 0]
+    B, F, S = images.shape[:3]
     out = np.empty_like(images)
     for b in range(B):
         side = int(round(S * (1 - rng.uniform(0, max_crop))))
         y0, x0 = rng.integers(0, S - side + 1, size=2)
-        out[b] = crop_resize(images[b, y0 : y0 + side, x0 : x0 + side], S, "none")
+        for f in range(F):
+            out[b, f] = crop_resize(images[b, f, y0 : y0 + side, x0 : x0 + side], S, "none")
     x = out.astype(np.float32)
-    brightness = rng.uniform(-25, 25, size=(B, 1, 1, 1))
-    contrast = rng.uniform(0.8, 1.2, size=(B, 1, 1, 1))
-    gains = rng.uniform(0.9, 1.1, size=(B, 1, 1, 3))  # white balance
-    mean = x.mean(axis=(1, 2, 3), keepdims=True)
+    brightness = rng.uniform(-25, 25, size=(B, 1, 1, 1, 1))
+    contrast = rng.uniform(0.8, 1.2, size=(B, 1, 1, 1, 1))
+    gains = rng.uniform(0.9, 1.1, size=(B, 1, 1, 1, 3))  # white balance
+    mean = x.mean(axis=(2, 3, 4), keepdims=True)  # per frame, as for a single image
     x = (x - mean) * contrast + mean + brightness
     x = x * gains
     return np.clip(x, 0, 255).astype(np.uint8)

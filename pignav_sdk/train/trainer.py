@@ -29,7 +29,7 @@ import torch
 from torch.nn.attention import SDPBackend, sdpa_kernel
 
 from ..checkpoint import load_checkpoint, match_state_dict, save_checkpoint
-from ..config import PigNavConfig
+from ..config import MAX_CONTEXT_FRAMES, PigNavConfig
 from ..errors import ConfigError
 from ..modeling.pignav import PigNavModel
 from ..vit_import import load_vit_weights
@@ -65,6 +65,7 @@ class TrainConfig:
     save_every: int = 500  # also save OUT/last every this many steps
     log_every: int = 20
     init: str | None = None  # bundled name, checkpoint dir, or a MAE/timm/DINOv2 .pth/.safetensors
+    context_frames: int | None = None  # give an init checkpoint without context K past frames (None: as it is)
     threads: int | None = None
 
     def __post_init__(self) -> None:
@@ -83,6 +84,12 @@ class TrainConfig:
             raise ConfigError(f"negative_min_distance must be > 0 metres, got {self.negative_min_distance}")
         if not 0 <= self.val_fraction < 1:
             raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
+        if self.context_frames is not None and not (
+            isinstance(self.context_frames, int) and 0 <= self.context_frames <= MAX_CONTEXT_FRAMES
+        ):
+            raise ConfigError(
+                f"context_frames must be an integer in 0..{MAX_CONTEXT_FRAMES}, got {self.context_frames!r}"
+            )
 
 
 def _use_bf16(mode: str, device: torch.device) -> bool:
@@ -101,8 +108,15 @@ def _lr_factor(step: int, warmup: int, total: int) -> float:
     return 0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * progress))
 
 
-def build_model(model_config: PigNavConfig | None, init: str | None) -> tuple[PigNavModel, dict[str, Any]]:
-    """The model to train: from a checkpoint (`init` name/dir), a foreign ViT (`init` .pth), or random."""
+def build_model(
+    model_config: PigNavConfig | None, init: str | None, context_frames: int | None = None
+) -> tuple[PigNavModel, dict[str, Any]]:
+    """The model to train: from a checkpoint (`init` name/dir), a foreign ViT (`init` .pth), or random.
+
+    `context_frames` (with a checkpoint `init` that has none) adds that many context frames to it; the new
+    `context_embed` starts at zero, so the model starts out computing exactly what the checkpoint does."""
+    if model_config is not None and context_frames is not None:
+        model_config = model_config.replace(context_frames=context_frames)
     if init and Path(init).suffix in (".pth", ".pt", ".safetensors", ".bin") and Path(init).is_file():
         if model_config is None:
             raise ConfigError("initialising from a ViT weights file needs a model config (--size etc.)")
@@ -114,11 +128,25 @@ def build_model(model_config: PigNavConfig | None, init: str | None) -> tuple[Pi
         config = ckpt.config
         if model_config is not None and model_config.image_size != config.image_size:
             config = config.replace(image_size=model_config.image_size)
+        state = dict(ckpt.state_dict)
+        added = context_frames is not None and context_frames != config.context_frames
+        if added:
+            if config.context_frames:
+                raise ConfigError(
+                    f"{init} already takes {config.context_frames} context frames; it cannot be changed to "
+                    f"{context_frames} (leave --context-frames out to keep them)"
+                )
+            config = config.replace(context_frames=context_frames)
         model = PigNavModel(config)
+        if added:  # the new context embedding, at its (zero) initialisation
+            state.update({k: v for k, v in model.state_dict().items() if k.startswith("context_embed.")})
         resize = config.image_size != ckpt.config.image_size  # otherwise every tensor must match exactly
-        state = match_state_dict(model, ckpt.state_dict, source=str(ckpt.path), resize_pos_embed_to_model=resize)
+        state = match_state_dict(model, state, source=str(ckpt.path), resize_pos_embed_to_model=resize)
         model.load_state_dict(state)
-        return model, {"init": str(init), "init_sha256": ckpt.sha256}
+        prov = {"init": str(init), "init_sha256": ckpt.sha256}
+        if added:
+            prov["context_frames_added"] = context_frames
+        return model, prov
     if model_config is None:
         raise ConfigError("give a model config or an init checkpoint")
     return PigNavModel(model_config), {"init": "random"}
@@ -141,14 +169,14 @@ class Trainer:
             self.model, self.provenance = build_model(None, str(resume_dir))
             self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
         else:
-            self.model, self.provenance = build_model(model_config, config.init)
+            self.model, self.provenance = build_model(model_config, config.init, config.context_frames)
         self.model.to(self.device)
         mc = self.model.config
         self.train_set = NavDataset(
             config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
             max_goal_frames=config.max_goal_frames, split="train", val_fraction=config.val_fraction, progress=progress,
             negative_prob=config.negative_prob, negative_min_distance=config.negative_min_distance,
-            negative_max_distance=config.negative_max_distance,
+            negative_max_distance=config.negative_max_distance, context_frames=mc.context_frames,
         )  # fmt: skip
         self.val_set = None
         if config.val_fraction > 0:
@@ -156,7 +184,7 @@ class Trainer:
                 self.val_set = NavDataset(
                     config.data, image_size=mc.image_size, preprocess=mc.preprocess,
                     num_waypoints=mc.num_waypoints, max_goal_frames=config.max_goal_frames, split="val",
-                    val_fraction=config.val_fraction, progress=progress,
+                    val_fraction=config.val_fraction, progress=progress, context_frames=mc.context_frames,
                 )  # fmt: skip
             except Exception as exc:  # too few trajectories to hold any out
                 if "no trajectories" not in str(exc):
@@ -223,7 +251,7 @@ class Trainer:
             group["lr"] = self.cfg.lr * _lr_factor(self.global_step, self.cfg.warmup_steps, self.total_steps)
         with self._attention_backend():
             with self._autocast():
-                pred = self.model(batch.obs, batch.goal)
+                pred = self.model(batch.obs, batch.goal, batch.context)
             pred = {k: v.float() for k, v in pred.items()}
             loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights)
             self.optimizer.zero_grad(set_to_none=True)
@@ -247,7 +275,7 @@ class Trainer:
             idx = order[start : start + self.cfg.batch_size]
             batch = self.val_set.batch(idx, rng).to(self.device)
             with self._autocast():
-                pred = self.model(batch.obs, batch.goal)
+                pred = self.model(batch.obs, batch.goal, batch.context)
             pred = {k: v.float() for k, v in pred.items()}
             loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights)
             spacing = self.model.config.metric_waypoint_spacing

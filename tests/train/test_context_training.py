@@ -1,0 +1,62 @@
+"""Training with context frames: samples hold frames t-1 .. t-K, augmented with their observation, and a
+checkpoint without context can be given some."""
+
+import numpy as np
+import pytest
+import torch
+
+from pignav_sdk import ConfigError, PigNavConfig, Policy
+from pignav_sdk.train import TrainConfig, Trainer
+from pignav_sdk.train.dataset import NavDataset, augment_images
+
+TINY = PigNavConfig(size="custom", width=32, depth=2, num_heads=2, image_size=32, patch_size=8, head_hidden=32)
+
+
+def test_context_frames_are_the_previous_ones_clipped_at_the_start(gnm_dataset):
+    ds = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, context_frames=2)
+    plain = NavDataset([gnm_dataset], image_size=32, split="all", progress=False)
+    # samples 0, 1, 5 of the first trajectory: t = 0, 1, 5 -> context (0, 0), (0, 0), (4, 3)
+    b = ds.batch(np.array([0, 1, 5]), np.random.default_rng(0))
+    ref = plain.batch(np.array([0, 1, 5]), np.random.default_rng(0))
+    assert torch.equal(b.obs, ref.obs) and torch.equal(b.goal, ref.goal)  # context adds, changes nothing else
+    assert plain.batch(np.array([0]), np.random.default_rng(0)).context is None
+    frames = plain.batch(np.arange(6), np.random.default_rng(0)).obs  # frames 0..5 as observations
+    assert b.context.shape == (3, 2, 3, 32, 32)
+    for row, (k1, k2) in enumerate([(0, 0), (0, 0), (4, 3)]):
+        assert torch.equal(b.context[row, 0], frames[k1]) and torch.equal(b.context[row, 1], frames[k2])
+
+
+def test_augmentation_and_flips_treat_a_sample_alike(gnm_dataset):
+    ds = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, context_frames=2)
+    b = ds.batch(np.array([0, 30, 60]), np.random.default_rng(3), augment=True, flip_prob=1.0)
+    # t = 0: the robot has not moved yet, so its context is its observation, after crop, jitter and flip too
+    assert torch.equal(b.context[:, 0], b.obs) and torch.equal(b.context[:, 1], b.obs)
+    # one crop and one jitter for a whole (1 + K)-frame stack; the single-image form is unchanged
+    rng = np.random.default_rng(0)
+    img = rng.integers(0, 255, (2, 32, 32, 3), dtype=np.uint8)
+    stack = augment_images(np.stack([img, img], 1), np.random.default_rng(1))
+    assert np.array_equal(stack[:, 0], stack[:, 1])
+    assert np.array_equal(stack[:, 0], augment_images(img, np.random.default_rng(1)))
+
+
+def test_finetune_adds_context_to_a_checkpoint(gnm_dataset, tmp_path):
+    base = Policy.from_config(TINY, seed=3)
+    base.save_pretrained(tmp_path / "base")
+    kw = dict(data=[str(gnm_dataset)], epochs=1, steps_per_epoch=2, batch_size=8, warmup_steps=1,
+              val_fraction=0.0, bf16="off", save_every=1000, init=str(tmp_path / "base"), context_frames=2)
+    tr = Trainer(TrainConfig(out=str(tmp_path / "run"), **kw), progress=False)
+    assert tr.model.config.context_frames == 2 and tr.provenance["context_frames_added"] == 2
+    assert not tr.model.context_embed.proj.weight.any()
+    batch = tr.train_set.batch(np.arange(8, 16), np.random.default_rng(0))
+    with torch.no_grad():  # before training: exactly the checkpoint
+        assert torch.equal(tr.model(batch.obs, batch.goal, batch.context)["waypoints"],
+                           base.model(batch.obs, batch.goal)["waypoints"])
+    out = tr.run()
+    trained = Policy.from_pretrained(out)
+    assert trained.context_frames == 2 and trained.model.context_embed.proj.weight.abs().sum() > 0
+    # resuming keeps the model's own context (a second run of 2 more steps continues from step 2)
+    tr2 = Trainer(TrainConfig(out=str(tmp_path / "run"), **{**kw, "epochs": 2}), progress=False)
+    assert tr2.resuming and tr2.global_step == 2 and tr2.model.config.context_frames == 2
+    with pytest.raises(ConfigError, match="already takes 2 context frames"):
+        Trainer(TrainConfig(out=str(tmp_path / "run3"), **{**kw, "init": str(out), "context_frames": 1}),
+                progress=False)
