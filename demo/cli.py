@@ -211,6 +211,10 @@ def _add_onpolicy(sub) -> None:
     p.add_argument("--rewind", type=int, default=0, metavar="R",
                    help="with --handover-at collision: hand over from up to R steps before the blocked move (drawn "
                         "uniformly from 0..R), while the wall was still in view (default 0: at the blocked move)")
+    p.add_argument("--context-prefix", type=int, default=0, metavar="K",
+                   help="write before each recorded drive the K frames the robot saw before the hand-over (its "
+                        "real past poses, blocked moves included), as context frames for a model trained with "
+                        "`pignav train --context-frames K`; they are never training samples (default 0: none)")
     p.add_argument("--workers", type=int, default=1, metavar="W", help="parallel processes (default 1)")
     p.add_argument("--image-size", type=int, default=96, metavar="PX", help="square camera resolution (default 96)")
     p.add_argument("--seed", type=int, default=0, help="base random seed (default 0)")
@@ -227,7 +231,7 @@ def _cmd_onpolicy(args) -> int:
                        workers=args.workers, image_size=args.image_size, seed=args.seed,
                        handover_at=args.handover_at, resume_after=args.resume_after, rewind=args.rewind,
                        near_radius=args.near_radius, guard=args.guard, clearance_weight=args.clearance_weight,
-                       preferred_clearance=args.preferred_clearance)
+                       preferred_clearance=args.preferred_clearance, context_prefix=args.context_prefix)
     meta = generate_onpolicy(cfg, progress=not args.quiet)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0

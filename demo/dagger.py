@@ -79,6 +79,11 @@ class DaggerConfig:
         clearance_weight, preferred_clearance: the expert's clearance-keeping paths for the recorded drives
             (:class:`pignav_demo.expert.Planner`; weight 0: shortest paths). Tasks and the policy's episodes use
             the benchmark's planner either way.
+        context_prefix: K > 0 writes, before each recorded drive, the K frames the robot saw before the
+            hand-over (rendered again at its real past poses: the policy's steps, blocked ones included, and
+            the expert's frames it resumed after), marked ``"context_prefix": K`` in the sidecar's row: context
+            frames for a model with `PigNavConfig.context_frames`, never samples (`NavDataset` skips them). A
+            drive that starts at the episode's start gets fewer (its row says how many).
     """
 
     model: str
@@ -103,6 +108,7 @@ class DaggerConfig:
     guard: bool = False
     clearance_weight: float = 0.0
     preferred_clearance: float = 0.3
+    context_prefix: int = 0
 
     def validate(self) -> None:
         if not self.scenes or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.scenes):
@@ -125,6 +131,10 @@ class DaggerConfig:
             raise DatagenError(f"near_radius must be in ({SUCCESS_RADIUS}, 10] metres (beyond the benchmark's "
                                f"success radius), got {self.near_radius!r}")
         _validate_clearance(self.clearance_weight, self.preferred_clearance)
+        if isinstance(self.context_prefix, bool) or not isinstance(self.context_prefix, int) or not (
+            0 <= self.context_prefix <= 8
+        ):
+            raise DatagenError(f"context_prefix must be an integer in 0..8, got {self.context_prefix!r}")
 
 
 _STATE: dict = {}
@@ -145,8 +155,9 @@ def _setup(cfg: DaggerConfig, scene: int):
     return _STATE["world"], _STATE["planner"], _STATE["policy"]
 
 
-def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
-    """One rollout: policy driving, with expert drives recorded from `cfg.handovers` of its states."""
+def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[tuple[Trajectory, int]]:
+    """One rollout: policy driving, with expert drives recorded from `cfg.handovers` of its states; each with
+    the number of context frames before it (`DaggerConfig.context_prefix`)."""
     world, planner, policy = _setup(cfg, scene)
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, scene, index, 7]))
     start, goal = _sample_task(planner, rng, cfg.min_length_m, cfg.max_length_m)
@@ -168,21 +179,46 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
     dg = DatagenConfig(scenes=[scene], image_size=cfg.image_size, spacing=cfg.spacing, max_frames=cfg.max_frames)
     out = []
 
-    def hand_over(k: int):
-        """Record the expert's drive from the current pose; returns its poses (T, 3) and frames."""
+    def hand_over(k: int, back: int = 0):
+        """Record the expert's drive from the current pose (`back` steps before the policy's last one);
+        returns its poses (T, 3) and frames."""
         pose = world.pose
+        prefix = past_poses(cfg.context_prefix, back)
+        pre_frames = []
+        for p in prefix:  # the frames the robot saw before this pose, rendered again where it was
+            world.set_pose(p, check=False)
+            pre_frames.append(world.render())
+        world.set_pose(pose, check=False)
         positions, yaws, frames, _ = drive_expert(world, _STATE["expert"], dg, rng, goal)
         world.set_pose(pose, check=False)  # back to where the policy was
         if len(positions) >= 2:
-            out.append(Trajectory(f"r{scene:04d}_{index:05d}_h{k}", scene, positions, yaws, frames, goal, True,
-                                  False))
+            traj = Trajectory(f"r{scene:04d}_{index:05d}_h{k}", scene, positions, yaws, frames, goal, True, False)
+            if prefix:
+                pre = np.asarray(prefix, np.float64)
+                traj.positions = np.concatenate([pre[:, :2], positions])
+                traj.yaws = np.concatenate([pre[:, 2], yaws])
+                traj.frames = np.concatenate([np.stack(pre_frames), frames])
+            out.append((traj, len(prefix)))
         return np.concatenate([positions, yaws[:, None]], 1), frames
+
+    #: every pose the robot has been at, in order (policy steps, blocked ones too, and expert frames it resumed after)
+    track: list[tuple[float, float, float]] = [tuple(world.pose)]
+
+    def past_poses(n: int, back: int = 0) -> list[tuple[float, float, float]]:
+        """The `n` poses before ``track[-1 - back]``, oldest first (fewer at the episode's start)."""
+        end = len(track) - 1 - back
+        return track[max(0, end - n) : end] if n else []
+
+    def policy_step() -> dict:
+        info = runner.step()
+        track.append(tuple(world.pose))
+        return info
 
     if cfg.handover_at == "steps":
         stops = sorted(int(s) for s in rng.integers(cfg.min_steps, cfg.max_steps + 1, size=cfg.handovers))
         for k, stop in enumerate(stops):
             while runner.steps < stop and not runner.done:
-                runner.step()
+                policy_step()
             if runner.done and runner.success:
                 break  # the policy got there by itself: nothing to correct
             hand_over(k)  # and let the policy go on from the same state
@@ -190,7 +226,7 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
     if cfg.handover_at == "near-goal":
         taken: list[tuple[float, float, float]] = []
         while len(taken) < cfg.handovers and not runner.done:
-            moved = runner.step()["moved"]
+            moved = policy_step()["moved"]
             x, y, yaw = world.pose
             if runner.done or runner.steps < cfg.min_steps or math.hypot(x - goal[0], y - goal[1]) > cfg.near_radius:
                 continue
@@ -204,17 +240,21 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[Trajectory]:
         return out
     k = 0
     while k < cfg.handovers and not runner.done:
-        info = runner.step()
+        info = policy_step()
         if not info["collided"] or info["success"] or runner.steps < cfg.min_steps:
             continue
+        back = 0
         if cfg.rewind:
             back = int(rng.integers(0, cfg.rewind + 1))
             world.set_pose(runner.trajectory[max(0, len(runner.trajectory) - 1 - back)], check=False)
-        poses, frames = hand_over(k)
+            back = min(back, len(track) - 1)
+        poses, frames = hand_over(k, back)
         k += 1
         # go on from a few frames into the expert's drive: the next blocked move is a new state
         resume = min(cfg.resume_after, len(poses) - 1)
         world.set_pose(poses[resume], check=False)
+        del track[len(track) - back :]
+        track.extend(tuple(float(v) for v in p) for p in poses[1 : resume + 1])
         for frame in frames[1:resume]:  # a policy with context frames saw the expert drive it there
             observe = getattr(policy, "observe", None)
             if observe is not None:
@@ -226,10 +266,11 @@ def _job(args: tuple[dict, int, int]) -> list[dict]:
     cfg_d, scene, index = args
     cfg = DaggerConfig(**cfg_d)
     rows = []
-    for traj in rollout(cfg, scene, index):
+    for traj, prefix in rollout(cfg, scene, index):
         write_trajectory(traj, Path(cfg.out), write_npy=cfg.write_npy)
         rows.append({"name": traj.name, "scene": scene, "rollout": index, "frames": len(traj.positions),
-                     "length_m": round(path_length(traj.positions), 4)})
+                     "length_m": round(path_length(traj.positions[prefix:]), 4),
+                     **({"context_prefix": prefix} if cfg.context_prefix else {})})
     return rows
 
 

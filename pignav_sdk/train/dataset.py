@@ -30,7 +30,10 @@ robot at t, all in units of the dataset's spacing:
   so; public ones (each trajectory in its own odometry frame) get no negatives.
 
 With ``context_frames`` = K > 0 (a model with `PigNavConfig.context_frames`), a sample also holds the frames at
-t-1 .. t-K (clipped at the segment's first frame: before it, the robot is taken to have stood still). Crops,
+t-1 .. t-K (clipped at the segment's first frame: before it, the robot is taken to have stood still). A
+trajectory whose ``dataset.json`` row says ``"context_prefix": P`` starts with P frames that are context only
+(what the robot saw before a recorded drive began, e.g. `pignav-demo onpolicy --context-prefix`): they are
+never observations of a sample, whatever ``context_frames`` is. Crops,
 colour jitter and mirroring are drawn once per sample and applied to the observation and its context alike,
 so a robot that has not moved shows the model identical frames in training as in a rollout.
 
@@ -108,6 +111,7 @@ class Trajectory:
     spacing: float  # metres per normalised unit
     array: Path | None = None  # <traj>/frames.npy: the same frames as uint8 (T_full, H, W, 3), if present
     start: int = 0  # index of this segment's first frame in the full trajectory
+    first_sample: int = 0  # frames before this one are context only (the sidecar's "context_prefix")
 
     def __len__(self) -> int:
         return len(self.positions)
@@ -151,6 +155,18 @@ def frame_groups(root: Path) -> dict[str, str]:
     return {str(r["name"]): f"world:{r['scene']}" for r in rows if isinstance(r, dict) and "name" in r and "scene" in r}
 
 
+def context_prefixes(root: Path) -> dict[str, int]:
+    """{trajectory folder name: leading context-only frames} from the sidecar's rows (module docstring)."""
+    path = root / "dataset.json"
+    try:
+        meta = json.loads(path.read_text()) if path.is_file() else {}
+    except json.JSONDecodeError:
+        return {}
+    rows = meta.get("trajectories", []) if isinstance(meta, dict) else []
+    return {str(r["name"]): int(r["context_prefix"]) for r in rows
+            if isinstance(r, dict) and "name" in r and r.get("context_prefix")}  # fmt: skip
+
+
 def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Trajectory]:
     """All trajectory segments of one GNM-layout dataset folder, sorted by name."""
     root = Path(root)
@@ -163,6 +179,7 @@ def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Tr
             "(e.g. RECON 0.25, SCAND 0.38, GoStanford 0.12 in visualnav-transformer's data_config.yaml)"
         )
     out = []
+    prefixes = context_prefixes(root)
     for pkl in sorted(root.glob("*/traj_data.pkl")):
         folder = pkl.parent
         pos, yaw = read_traj_data(pkl)
@@ -174,8 +191,12 @@ def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Tr
             )
         array = folder / "frames.npy"
         array = array if array.is_file() else None
+        prefix = prefixes.get(folder.name, 0)
         for k, (a, b) in enumerate(split_at_jumps(pos)):
-            out.append(Trajectory(f"{folder.name}#{k}", pos[a:b], yaw[a:b], frames[a:b], spacing, array, a))
+            if b <= prefix:
+                continue  # context frames only: no sample to draw
+            out.append(Trajectory(f"{folder.name}#{k}", pos[a:b], yaw[a:b], frames[a:b], spacing, array, a,
+                                  max(0, prefix - a)))  # fmt: skip
     if not out:
         raise InvalidInputError(f"{root}: no <traj>/traj_data.pkl found; is this a GNM-layout dataset?")
     return out
@@ -337,8 +358,9 @@ class NavDataset:
         self.frames = arrays[0] if len(arrays) == 1 else np.concatenate(arrays)
         lengths = np.array([len(t) for t in self.trajectories])
         self.offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
-        # one sample per observation frame: (trajectory index, t)
-        self.index = np.concatenate([np.stack([np.full(n, i), np.arange(n)], 1) for i, n in enumerate(lengths)])
+        # one sample per observation frame: (trajectory index, t); a context prefix holds no observations
+        self.index = np.concatenate([np.stack([np.full(n - t.first_sample, i), np.arange(t.first_sample, n)], 1)
+                                     for i, (n, t) in enumerate(zip(lengths, self.trajectories, strict=True))])
         # for negatives: every frame's position, and the frames of each shared metric frame
         self.positions = np.concatenate([t.positions for t in self.trajectories]).astype(np.float64)
         self.groups = groups

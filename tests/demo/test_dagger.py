@@ -136,3 +136,45 @@ def test_onpolicy_clearance_expert_labels_the_same_states(tmp_path):
                for n in t)
     with pytest.raises(DatagenError, match="preferred_clearance"):
         DaggerConfig(model="random", preferred_clearance=3.0, out=str(tmp_path / "x")).validate()
+
+
+def test_onpolicy_context_prefix_holds_the_frames_before_the_hand_over(tmp_path):
+    """--context-prefix K: each drive is the same as without it, preceded by the K frames the robot saw before
+    the hand-over (blocked moves included); training reads those as context only, never as samples."""
+    from pignav_sdk.train import NavDataset
+
+    cfg = dict(model="random", scenes=[0], rollouts=2, handovers=3, max_steps=40, max_frames=6, image_size=32,
+               handover_at="collision")
+    plain = generate_onpolicy(DaggerConfig(out=str(tmp_path / "p"), **cfg), progress=False)
+    ctx = generate_onpolicy(DaggerConfig(out=str(tmp_path / "c"), context_prefix=2, **cfg), progress=False)
+    rows = {r["name"]: r for r in plain["trajectories"]}
+    assert [r["name"] for r in ctx["trajectories"]] == list(rows)
+    for r in ctx["trajectories"]:
+        k = r["context_prefix"]
+        assert 1 <= k <= 2 and r["frames"] == rows[r["name"]]["frames"] + k
+        assert r["length_m"] == rows[r["name"]]["length_m"]  # the drive's own length
+        a = np.load(tmp_path / "p" / r["name"] / "frames.npy")
+        b = np.load(tmp_path / "c" / r["name"] / "frames.npy")
+        assert np.array_equal(b[k:], a)  # the same expert drive after the prefix
+    # the prefix is the robot's past: for a fully blocked move the last prefix frame is the drive's first view
+    assert any(np.array_equal(np.load(tmp_path / "c" / r["name"] / "frames.npy")[r["context_prefix"] - 1],
+                              np.load(tmp_path / "c" / r["name"] / "frames.npy")[r["context_prefix"]])
+               for r in ctx["trajectories"])
+    plain_ds = NavDataset([tmp_path / "p"], image_size=32, split="all", progress=False, cache=False)
+    ctx_ds = NavDataset([tmp_path / "c"], image_size=32, split="all", progress=False, cache=False, context_frames=2)
+    assert len(ctx_ds) == len(plain_ds)  # no prefix frame is a sample
+    first = [i for i, (traj, t) in enumerate(ctx_ds.index) if t == ctx_ds.trajectories[traj].first_sample][:1]
+    b = ctx_ds.batch(np.array(first), np.random.default_rng(0))
+    k = ctx_ds.trajectories[ctx_ds.index[first[0]][0]].first_sample
+    frames = np.load(tmp_path / "c" / ctx["trajectories"][0]["name"] / "frames.npy")
+    ref = NavDataset([tmp_path / "c"], image_size=32, split="all", progress=False, cache=False)
+    assert k == ctx["trajectories"][0]["context_prefix"] and len(frames) > k
+    assert torch_equal_frames(b.context[0, 0], ref, frames[k - 1])
+
+
+def torch_equal_frames(tensor, ds, frame):
+    """Whether a preprocessed context frame is `frame` (uint8, at the dataset's size) preprocessed."""
+    from pignav_sdk.preprocess import preprocess_images
+
+    x, _ = preprocess_images(frame, ds.image_size, ds.preprocess)
+    return bool((tensor == x[0]).all())
