@@ -252,6 +252,7 @@ class TopoNavigator:
         self._next_hop: np.ndarray | None = None  # (N,) next node toward the goal node
         self._pending_reason: str | None = None
         self._steps = 0
+        self._past: list[np.ndarray] = []  # the last frames, newest first, for a policy with context frames
 
     def set_goal(self, goal_image: Any, *, color_order: str = "rgb") -> int:
         """Localise the goal image in the map and plan to it; returns the goal node.
@@ -354,9 +355,16 @@ class TopoNavigator:
             self.set_goal(goal, color_order=color_order)
         if self.goal_image is None:
             raise TopoMapError("no goal: call set_goal(goal_image) first, or pass step(obs, goal_image)")
-        obs = self._prepare(_single(obs, "obs", color_order))
+        frame = _single(obs, "obs", color_order)
+        obs = self._prepare(frame)
         cfg, images = self.config, self.topomap.images
         self._steps += 1
+        K = int(getattr(self.policy, "context_frames", 0) or 0)
+        context = None
+        if K:  # the robot's last frames (the oldest repeated before there are K), as `Policy.step` keeps them
+            past = self._past or [frame]
+            context = [[*past, *[past[-1]] * (K - len(past))][:K]]
+            self._past = [frame, *self._past][:K]
 
         # Localise: the window around the last node (+ the plan just ahead), then the whole map if lost.
         previous = self.current_node
@@ -367,7 +375,7 @@ class TopoNavigator:
             if self.plan is not None and previous in self.plan:
                 ahead = self._plan_ahead(self.plan[self.plan.index(previous) :])
                 candidates += [n for n in ahead if n not in candidates]
-        scored = self._score(obs, self._nodes_input(candidates, with_goal=True))
+        scored = self._score(obs, self._nodes_input(candidates, with_goal=True), context)
         distances = self._symmetric(obs, scored.distances, candidates, with_goal=True)
         goal_distance = float(distances[-1])
         scores = {n: float(d) for n, d in zip(candidates, distances[:-1], strict=True)}
@@ -380,7 +388,7 @@ class TopoNavigator:
             )
             rest = [n for n in range(len(images)) if n not in scores]
             if rest:
-                more = self._score(obs, self._nodes_input(rest))
+                more = self._score(obs, self._nodes_input(rest), context)
                 more_distances = self._symmetric(obs, more.distances, rest)
                 scores.update({n: float(d) for n, d in zip(rest, more_distances, strict=True)})
                 scored.extend(rest, more)
@@ -423,7 +431,9 @@ class TopoNavigator:
             out = scored.output(len(candidates))
         else:
             subgoal, target_key = path[j], "node"
-            out = scored.output_for(candidates, path[j]) or self.policy.step_batch(obs, self._nodes_input([path[j]]))[0]
+            out = scored.output_for(candidates, path[j])
+            if out is None:
+                out = self._step_batch(obs, self._nodes_input([path[j]]), context)[0]
         target_distance = float(out.distance)
         if subgoal is None:
             remaining = target_distance
@@ -503,11 +513,17 @@ class TopoNavigator:
             return forward
         return (forward + self._score_from(self._nodes_input(nodes, with_goal=with_goal), obs)) / 2
 
-    def _score(self, obs: Any, goals: Any) -> _Scored:
+    def _step_batch(self, obs: Any, goals: Any, context: Any = None) -> StepOutput:
+        """``policy.step_batch``, with `context` (the observation's past frames) for a policy that takes them."""
+        if context is None:
+            return self.policy.step_batch(obs, goals)
+        return self.policy.step_batch(obs, goals, context=context)
+
+    def _score(self, obs: Any, goals: Any, context: Any = None) -> _Scored:
         scored = _Scored(self.config.batch_size)
         for s in range(0, len(goals), self.config.batch_size):
             chunk = goals[s : s + self.config.batch_size]
-            out = self.policy.step_batch(obs, chunk)
+            out = self._step_batch(obs, chunk, context)
             scored.add(out, self._distances(out, len(chunk)))
         return scored
 

@@ -332,3 +332,43 @@ def test_reverse_penalty_config():
     for bad in (0.5, 0, -1, math.inf, "2", True):
         with pytest.raises(ConfigError, match="reverse_penalty"):
             NavigatorConfig(reverse_penalty=bad)
+
+
+class ContextPolicy(FakePolicy):
+    """A fake policy that takes two context frames and records which it was given with each observation."""
+
+    context_frames = 2
+
+    def __init__(self, world, **kw):
+        super().__init__(world, **kw)
+        self.seen = []  # (observation id, context ids or None) of every call
+
+    def step_batch(self, obs, goal, context=None):
+        ids = None if context is None else tuple(int(i) for i in self.ids(context[0]))
+        self.seen.append((int(self.ids(obs)[0]), ids))
+        return super().step_batch(obs, goal)
+
+
+def test_navigator_gives_a_context_policy_the_robots_last_frames(corridor):
+    world, topomap = corridor
+    policy = ContextPolicy(world, noise=0.0)
+    nav = TopoNavigator(policy, topomap)
+    nav.set_goal(world.image((9.5, 0.0, 0.0)))
+    frames = [world.image((0.3 * i, 0.0, 0.0)) for i in range(4)]
+    ids = [int(FakePolicy.ids(f)[0]) for f in frames]
+    expected = {ids[0]: (ids[0], ids[0]), ids[1]: (ids[0], ids[0]), ids[2]: (ids[1], ids[0]),
+                ids[3]: (ids[2], ids[1])}  # fmt: skip
+    for f in frames:
+        policy.seen.clear()
+        nav.step(f)
+        with_obs = [ctx for o, ctx in policy.seen if o in expected]
+        assert with_obs and all(ctx == expected[o] for o, ctx in policy.seen if o in expected)
+    # the goal's own scoring (set_goal: the goal image as observation) never gets the robot's frames
+    policy.seen.clear()
+    nav.set_goal(world.image((8.0, 0.0, 0.0)))
+    assert policy.seen and all(ctx is None for _, ctx in policy.seen)
+    nav.reset()  # a new episode: no history
+    policy.seen.clear()
+    nav.set_goal(world.image((9.5, 0.0, 0.0)))
+    nav.step(frames[3])
+    assert (ids[3], (ids[3], ids[3])) in policy.seen
