@@ -214,6 +214,19 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[tuple[Trajectory,
         track.append(tuple(world.pose))
         return info
 
+    def sync_history() -> None:
+        """After a jump (rewind, resume into the expert's drive): give a policy with context frames the frames
+        the robot saw at its last poses before this one, as if it had driven them itself."""
+        K = int(getattr(policy, "context_frames", 0) or 0)
+        if not K:
+            return
+        pose = world.pose
+        policy.reset()  # forgets the frames of the moves undone or driven by the expert
+        for p in past_poses(K):
+            world.set_pose(p, check=False)
+            policy.observe(world.render())
+        world.set_pose(pose, check=False)
+
     if cfg.handover_at == "steps":
         stops = sorted(int(s) for s in rng.integers(cfg.min_steps, cfg.max_steps + 1, size=cfg.handovers))
         for k, stop in enumerate(stops):
@@ -244,21 +257,17 @@ def rollout(cfg: DaggerConfig, scene: int, index: int) -> list[tuple[Trajectory,
         if not info["collided"] or info["success"] or runner.steps < cfg.min_steps:
             continue
         back = 0
-        if cfg.rewind:
-            back = int(rng.integers(0, cfg.rewind + 1))
-            world.set_pose(runner.trajectory[max(0, len(runner.trajectory) - 1 - back)], check=False)
-            back = min(back, len(track) - 1)
-        poses, frames = hand_over(k, back)
+        if cfg.rewind:  # the pose the robot really was at `back` moves ago (expert frames it resumed after count)
+            back = min(int(rng.integers(0, cfg.rewind + 1)), len(track) - 1)
+            world.set_pose(track[len(track) - 1 - back], check=False)
+        poses, _ = hand_over(k, back)
         k += 1
         # go on from a few frames into the expert's drive: the next blocked move is a new state
         resume = min(cfg.resume_after, len(poses) - 1)
-        world.set_pose(poses[resume], check=False)
         del track[len(track) - back :]
         track.extend(tuple(float(v) for v in p) for p in poses[1 : resume + 1])
-        for frame in frames[1:resume]:  # a policy with context frames saw the expert drive it there
-            observe = getattr(policy, "observe", None)
-            if observe is not None:
-                observe(frame)
+        world.set_pose(poses[resume], check=False)
+        sync_history()
     return out
 
 

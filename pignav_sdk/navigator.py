@@ -364,7 +364,7 @@ class TopoNavigator:
         if K:  # the robot's last frames (the oldest repeated before there are K), as `Policy.step` keeps them
             past = self._past or [frame]
             context = [[*past, *[past[-1]] * (K - len(past))][:K]]
-            self._past = [frame, *self._past][:K]
+            self._past = [frame.copy(), *self._past][:K]  # a copy: a camera may refill its buffer in place
 
         # Localise: the window around the last node (+ the plan just ahead), then the whole map if lost.
         previous = self.current_node

@@ -134,6 +134,7 @@ class Policy:
         self._lock = threading.Lock()
         self._fast: tuple[WeightsWatch, torch.nn.Module] | None = None  # bf16 / int8 copy of model
         self._history: list[torch.Tensor] = []  # the last context_frames observations (3, S, S), newest first
+        self._episode = 0  # bumped by reset(): a step still in flight from before it does not join the history
 
     # -- construction ---------------------------------------------------------------------------
 
@@ -222,6 +223,7 @@ class Policy:
         with self._lock:
             self.num_steps = 0
             self._history = []
+            self._episode += 1
 
     def observe(self, obs: Any, *, color_order: str = "rgb") -> None:
         """Add a camera frame to the history without predicting, for frames the robot saw while something
@@ -229,18 +231,22 @@ class Policy:
         real last frames. A no-op for checkpoints without context frames."""
         if not self.context_frames:
             return
+        with self._lock:
+            episode = self._episode
         x, batched = self.preprocess(obs, name="obs", color_order=color_order)
         if batched:
             raise InvalidInputError(f"observe takes one frame, got a batch of {x.shape[0]}")
-        self._remember(x[0])
+        self._remember(x[0], episode)
 
-    def _remember(self, frame: torch.Tensor) -> None:
+    def _remember(self, frame: torch.Tensor, episode: int) -> None:
         with self._lock:
-            self._history = [frame, *self._history][: self.context_frames]
+            if episode == self._episode:  # not a frame of an episode `reset` has ended meanwhile
+                self._history = [frame, *self._history][: self.context_frames]
 
-    def _context(self, obs_t: torch.Tensor, context: Any, color_order: str, batch: int | None) -> torch.Tensor | None:
+    def _context(self, obs_t: torch.Tensor, context: Any, color_order: str, batch: int | None,
+                 past: list[torch.Tensor] | None = None) -> torch.Tensor | None:  # fmt: skip
         """The (B, K, 3, S, S) context tensor for `predict_normalized`: from `context` (K frames, newest first;
-        batched: a (B, K, ...) stack or a list of B such), or from the history for `step` (`batch` None)."""
+        batched: a (B, K, ...) stack or a list of B such), or from `past` (the history) for `step`."""
         K = self.context_frames
         if not K:
             if context is not None:
@@ -251,21 +257,23 @@ class Policy:
         if context is None:
             if batch is not None:
                 return None  # the model's own default: the robot has not moved
-            with self._lock:
-                past = list(self._history)
+            past = list(past or [])
             past += [past[-1] if past else obs_t[0]] * (K - len(past))  # before the first frame: standing still
             return torch.stack(past)[None]
         if isinstance(context, torch.Tensor) and context.ndim == (5 if batch is not None else 4):
             frames = list(context.flatten(0, 1)) if batch is not None else list(context)
         elif isinstance(context, np.ndarray) and context.ndim == (5 if batch is not None else 4):
             frames = list(context.reshape(-1, *context.shape[-3:]))
-        elif isinstance(context, list | tuple):
-            frames = [f for item in context for f in item] if batch is not None else list(context)
+        elif isinstance(context, list | tuple) and batch is None:
+            frames = list(context)
+        elif isinstance(context, list | tuple) and all(isinstance(i, list | tuple) and len(i) == K for i in context):
+            frames = [f for item in context for f in item]
         else:
             frames = None
         n = K if batch is None else K * batch
         if frames is None or len(frames) != n:
-            want = f"{K} frames (t-1 .. t-{K}, newest first)" if batch is None else f"{batch} x {K} frames"
+            want = (f"{K} frames (t-1 .. t-{K}, newest first)" if batch is None
+                    else f"{batch} x {K} frames (a ({batch}, {K}, H, W, 3) array, or {batch} lists of {K} images)")
             got = type(context).__name__ if frames is None else f"{len(frames)} frames"
             raise InvalidInputError(f"context: this checkpoint takes {want}, got {got}")
         x, _ = preprocess_images(
@@ -361,10 +369,12 @@ class Policy:
                 f"step takes one obs and one goal image, got a batch of {obs_t.shape[0]} obs and "
                 f"{goal_t.shape[0]} goals; use step_batch for batches"
             )
-        context_t = self._context(obs_t, context, color_order, None)
+        with self._lock:
+            episode, past = self._episode, list(self._history)
+        context_t = self._context(obs_t, context, color_order, None, past)
         out = self._to_output(self.predict_normalized(obs_t, goal_t, context_t))[0]
         if self.context_frames:
-            self._remember(obs_t[0])
+            self._remember(obs_t[0], episode)
         with self._lock:
             self.num_steps += 1
         return out

@@ -108,7 +108,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         negative_max_distance=args.negative_max_distance,
         steps_per_epoch=args.steps_per_epoch,
         max_steps=args.max_steps, save_every=args.save_every, init=args.init, threads=args.threads,
-        context_frames=None if args.resume else args.context_frames,
+        context_frames=args.context_frames,
     )  # fmt: skip
     out = train(cfg, model_config)
     print(f"saved {out}  (load it with Policy.from_pretrained({str(out)!r}))")

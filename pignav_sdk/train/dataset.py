@@ -163,8 +163,15 @@ def context_prefixes(root: Path) -> dict[str, int]:
     except json.JSONDecodeError:
         return {}
     rows = meta.get("trajectories", []) if isinstance(meta, dict) else []
-    return {str(r["name"]): int(r["context_prefix"]) for r in rows
-            if isinstance(r, dict) and "name" in r and r.get("context_prefix")}  # fmt: skip
+    out = {}
+    for r in rows:
+        if isinstance(r, dict) and "name" in r and r.get("context_prefix"):
+            p = r["context_prefix"]
+            if isinstance(p, bool) or not isinstance(p, int) or p < 0:
+                raise InvalidInputError(f"{path}: trajectory {r['name']!r} has context_prefix {p!r}; expected an "
+                                        "integer >= 0 (leading frames that are context only)")  # fmt: skip
+            out[str(r["name"])] = p
+    return out
 
 
 def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Trajectory]:
@@ -319,8 +326,8 @@ class NavDataset:
         negative_max_distance: float | None = None,
         context_frames: int = 0,
     ) -> None:
-        if not isinstance(context_frames, int) or context_frames < 0:
-            raise InvalidInputError(f"context_frames must be an integer >= 0, got {context_frames!r}")
+        if isinstance(context_frames, bool) or not isinstance(context_frames, int) or not 0 <= context_frames <= 8:
+            raise InvalidInputError(f"context_frames must be an integer in 0..8, got {context_frames!r}")
         self.context_frames = context_frames
         if split not in ("train", "val", "all"):
             raise InvalidInputError(f"split must be 'train', 'val' or 'all', got {split!r}")

@@ -85,8 +85,9 @@ class TrainConfig:
         if not 0 <= self.val_fraction < 1:
             raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
         if self.context_frames is not None and not (
-            isinstance(self.context_frames, int) and 0 <= self.context_frames <= MAX_CONTEXT_FRAMES
-        ):
+            isinstance(self.context_frames, int) and not isinstance(self.context_frames, bool)
+            and 0 <= self.context_frames <= MAX_CONTEXT_FRAMES
+        ):  # fmt: skip
             raise ConfigError(
                 f"context_frames must be an integer in 0..{MAX_CONTEXT_FRAMES}, got {self.context_frames!r}"
             )
@@ -167,6 +168,12 @@ class Trainer:
         torch.manual_seed(config.seed)
         if self.resuming:
             self.model, self.provenance = build_model(None, str(resume_dir))
+            K = self.model.config.context_frames
+            if config.context_frames is not None and config.context_frames != K:
+                raise ConfigError(
+                    f"{resume_dir} takes {K} context frames; a resumed run keeps them (asked for "
+                    f"{config.context_frames}: leave --context-frames out, or give {K})"
+                )
             self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
         else:
             self.model, self.provenance = build_model(model_config, config.init, config.context_frames)

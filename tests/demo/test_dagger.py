@@ -178,3 +178,20 @@ def torch_equal_frames(tensor, ds, frame):
 
     x, _ = preprocess_images(frame, ds.image_size, ds.preprocess)
     return bool((tensor == x[0]).all())
+
+
+def test_onpolicy_context_prefix_is_the_robots_real_path_after_rewinds_and_resumes(tmp_path):
+    """With rewinds and resumes into the expert's drives, each prefix still joins its drive without a jump: the
+    poses are the ones the robot drove through, in order (at most one move of 0.25 m apart)."""
+    cfg = dict(model="random", scenes=[0], rollouts=4, handovers=4, max_steps=40, max_frames=6, image_size=32,
+               handover_at="collision", rewind=3, resume_after=2, context_prefix=3)
+    meta = generate_onpolicy(DaggerConfig(out=str(tmp_path / "c"), **cfg), progress=False)
+    assert len(meta["trajectories"]) >= 4
+    import pickle
+
+    for r in meta["trajectories"]:
+        with open(tmp_path / "c" / r["name"] / "traj_data.pkl", "rb") as f:
+            pos = pickle.load(f)["position"]
+        k = r["context_prefix"]
+        steps = np.linalg.norm(np.diff(pos[: k + 1], axis=0), axis=1)
+        assert steps.max(initial=0) <= 0.25 + 1e-6, f"{r['name']}: a jump of {steps.max():.2f} m in its past"

@@ -92,6 +92,19 @@ def test_step_batch_context_and_broadcast(lively_policy, random_image):
     assert np.allclose(standing.waypoints[0], policy.step(f[2], goals[0], context=[f[2], f[2]]).waypoints, atol=1e-5)
     with pytest.raises(InvalidInputError, match="2 x 2 frames"):
         policy.step_batch([f[2], f[2]], goals, context=[[f[1], f[0]]])
+    for bad in ([f[1], f[0]], [None], [[f[1]]]):  # a flat list, not images, too few: clear errors, not tracebacks
+        with pytest.raises(InvalidInputError, match="context"):
+            policy.step_batch([f[2]], goals, context=bad)
+
+
+def test_a_step_in_flight_during_reset_does_not_leak_into_the_new_episode(lively_policy, random_image):
+    policy = context_policy(lively_policy)
+    f, goal = [random_image(i) for i in range(3)], random_image(5)
+    episode = policy._episode
+    policy.reset()  # meanwhile (another thread): a new episode
+    policy._remember(policy.preprocess(f[0])[0][0], episode)  # what the old step would add when it finishes
+    assert policy._history == []
+    assert np.array_equal(policy.step(f[1], goal).waypoints, policy.step(f[1], goal, context=[f[1], f[1]]).waypoints)
 
 
 def test_context_errors(lively_policy, random_image):

@@ -31,12 +31,12 @@ def test_augmentation_and_flips_treat_a_sample_alike(gnm_dataset):
     b = ds.batch(np.array([0, 30, 60]), np.random.default_rng(3), augment=True, flip_prob=1.0)
     # t = 0: the robot has not moved yet, so its context is its observation, after crop, jitter and flip too
     assert torch.equal(b.context[:, 0], b.obs) and torch.equal(b.context[:, 1], b.obs)
-    # one crop and one jitter for a whole (1 + K)-frame stack; the single-image form is unchanged
+    # one crop and one jitter for a whole (1 + K)-frame stack: equal frames stay equal, different ones differ
     rng = np.random.default_rng(0)
-    img = rng.integers(0, 255, (2, 32, 32, 3), dtype=np.uint8)
-    stack = augment_images(np.stack([img, img], 1), np.random.default_rng(1))
-    assert np.array_equal(stack[:, 0], stack[:, 1])
-    assert np.array_equal(stack[:, 0], augment_images(img, np.random.default_rng(1)))
+    img, other = rng.integers(0, 255, (2, 2, 32, 32, 3), dtype=np.uint8)
+    stack = augment_images(np.stack([img, img, other], 1), np.random.default_rng(1))
+    assert np.array_equal(stack[:, 0], stack[:, 1]) and not np.array_equal(stack[:, 0], stack[:, 2])
+    assert not np.array_equal(stack[:, 0], img)  # it did augment
 
 
 def test_finetune_adds_context_to_a_checkpoint(gnm_dataset, tmp_path):
@@ -54,9 +54,12 @@ def test_finetune_adds_context_to_a_checkpoint(gnm_dataset, tmp_path):
     out = tr.run()
     trained = Policy.from_pretrained(out)
     assert trained.context_frames == 2 and trained.model.context_embed.proj.weight.abs().sum() > 0
-    # resuming keeps the model's own context (a second run of 2 more steps continues from step 2)
+    # resuming keeps the model's own context (a second run of 2 more steps continues from step 2); the same
+    # command plus resume works, another K is refused
     tr2 = Trainer(TrainConfig(out=str(tmp_path / "run"), **{**kw, "epochs": 2}), progress=False)
     assert tr2.resuming and tr2.global_step == 2 and tr2.model.config.context_frames == 2
+    with pytest.raises(ConfigError, match="a resumed run keeps them"):
+        Trainer(TrainConfig(out=str(tmp_path / "run"), **{**kw, "context_frames": 3}), progress=False)
     with pytest.raises(ConfigError, match="already takes 2 context frames"):
         Trainer(TrainConfig(out=str(tmp_path / "run3"), **{**kw, "init": str(out), "context_frames": 1}),
                 progress=False)
