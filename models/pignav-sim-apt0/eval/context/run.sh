@@ -4,19 +4,19 @@
 # at version 4's blocked moves. The on-policy drives carry the two frames the robot saw before each hand-over
 # (--context-prefix 2), so the model sees the states it is handed over from as the robot saw them.
 # Run from the repository root; each stage is skipped if its output exists (training resumes after a kill).
-# About 25 + 45 min of data, 45 min of training, 10 min of evaluation on 2 cores.
+# About 35 + 35 min of data, 35 min of training, 10 min of evaluation on 2 cores.
 set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/context
 CL="--clearance-weight 3 --preferred-clearance 0.3"
 bash $HERE/data_expert.sh   # data/turn_cl, data/branch_cl
 ON="pignav-demo onpolicy --model models/pignav-sim-apt0 --scene 0 --max-frames 16 --context-prefix 2 --workers 2 $CL"
-[ -f data/ctx_collide/dataset.json ] || $ON --rollouts 1000 --handovers 4 --handover-at collision --resume-after 3 \
+[ -f data/ctx_collide/dataset.json ] || $ON --rollouts 800 --handovers 4 --handover-at collision --resume-after 3 \
   --out data/ctx_collide --seed 131
-[ -f data/ctx_onpolicy/dataset.json ] || $ON --rollouts 700 --handovers 4 --min-steps 2 --max-steps 40 \
+[ -f data/ctx_onpolicy/dataset.json ] || $ON --rollouts 500 --handovers 4 --min-steps 2 --max-steps 40 \
   --out data/ctx_onpolicy --seed 132
-[ -f data/ctx_neargoal_g/dataset.json ] || $ON --rollouts 600 --handovers 6 --handover-at near-goal --guard \
+[ -f data/ctx_neargoal_g/dataset.json ] || $ON --rollouts 500 --handovers 6 --handover-at near-goal --guard \
   --min-length 2 --max-length 8 --max-steps 60 --out data/ctx_neargoal_g --seed 133
-[ -f data/ctx_neargoal_d/dataset.json ] || $ON --rollouts 500 --handovers 6 --handover-at near-goal \
+[ -f data/ctx_neargoal_d/dataset.json ] || $ON --rollouts 300 --handovers 6 --handover-at near-goal \
   --min-length 2 --max-length 6 --max-steps 60 --out data/ctx_neargoal_d --seed 134
 RESUME=""
 [ -f runs/ctx1/last/trainer_state.json ] && RESUME="--resume"
@@ -24,7 +24,7 @@ RESUME=""
   --data data/ctx_neargoal_g --data data/ctx_neargoal_d --data data/ctx_neargoal_d --data data/ctx_onpolicy \
   --data data/ctx_onpolicy --data data/ctx_onpolicy --data data/ctx_collide --data data/ctx_collide \
   --data data/ctx_collide --data data/turn_cl --data data/branch_cl --init models/pignav-sim-apt0 --context-frames 2 \
-  --out runs/ctx1 --epochs 2 --steps-per-epoch 3000 --batch-size 64 --lr 2e-4 --warmup-steps 200 \
+  --out runs/ctx1 --epochs 2 --steps-per-epoch 2250 --batch-size 64 --lr 2e-4 --warmup-steps 200 \
   --max-goal-frames 16 --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --negative-prob 0.2 \
   --negative-min-distance 3 --negative-max-distance 8 --save-every 500 --seed 71 $RESUME && touch runs/ctx1/done; }
 [ -f $HERE/eval_ctx1_s0.json ] || pignav-demo eval --model runs/ctx1/last --level all --episodes 50 \
