@@ -1,0 +1,67 @@
+"""Session 12: how well does a checkpoint fit the expert at the states it is handed over from (the first frame of
+each drive of data/ctx_collide: the robot just blocked), against later frames of the same drives, and how much
+do its outputs move when its real context is replaced by "has not moved"? Open loop, on the training data itself.
+
+    python models/pignav-sim-apt0/eval/context/handover_fit.py runs/ctx1/last pignav-sim-apt0 \
+        --json models/pignav-sim-apt0/eval/context/handover_fit.json
+"""
+
+import argparse
+import json
+
+import numpy as np
+import torch
+
+from pignav_sdk import Policy
+from pignav_sdk.train import NavDataset
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("models", nargs="+", help="checkpoints (names or directories)")
+    ap.add_argument("--data", default="data/ctx_collide")
+    ap.add_argument("--samples", type=int, default=512)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+    out = {}
+    for name in args.models:
+        policy = Policy.from_pretrained(name)
+        K = policy.config.context_frames
+        ds = NavDataset([args.data], image_size=policy.image_size, preprocess=policy.config.preprocess, split="all",
+                        progress=False, context_frames=max(K, 2), max_goal_frames=16)  # fmt: skip
+        first = np.array([i for i, (tr, t) in enumerate(ds.index) if t == ds.trajectories[tr].first_sample])
+        later = np.array([i for i, (tr, t) in enumerate(ds.index) if t > ds.trajectories[tr].first_sample + 2])
+        rows = {}
+        for part, idx in (("hand-over frames", first), ("frames 3+ of the drives", later)):
+            sel = np.random.default_rng(0).choice(idx, min(args.samples, len(idx)), replace=False)
+            b = ds.batch(sel, np.random.default_rng(1))
+            with torch.no_grad():
+                real = policy.model(b.obs, b.goal, b.context[:, :K] if K else None)["waypoints"]
+                static = policy.model(b.obs, b.goal, None)["waypoints"]
+            s, tgt = policy.metric_waypoint_spacing, b.targets["waypoints"]
+
+            def heading_err(wp: torch.Tensor) -> float:  # direction of the 2nd waypoint vs the expert's, median
+                d = torch.atan2(wp[:, 1, 1], wp[:, 1, 0]) - torch.atan2(tgt[:, 1, 1], tgt[:, 1, 0])
+                return float(torch.rad2deg(torch.atan2(torch.sin(d), torch.cos(d)).abs()).median())
+
+            rows[part] = {
+                "samples": len(sel),
+                "heading_err_deg_median": round(heading_err(real), 2),
+                "heading_err_deg_median_context_as_standing_still": round(heading_err(static), 2),
+                "wp1_err_m_mean": round(float((real[:, 0, :2] - tgt[:, 0, :2]).norm(dim=-1).mean()) * s, 4),
+                "context_moves_waypoints_m_mean": round(
+                    float((real[:, :3, :2] - static[:, :3, :2]).norm(dim=-1).mean()) * s, 4),
+            }  # fmt: skip
+        if K:
+            rows["context_embed_abs_weight_mean"] = float(policy.model.context_embed.proj.weight.abs().mean())
+            rows["patch_embed_abs_weight_mean"] = float(policy.model.patch_embed.proj.weight.abs().mean())
+        out[name] = rows
+    text = json.dumps(out, indent=1)
+    print(text)
+    if args.json:
+        with open(args.json, "w") as f:
+            f.write(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
