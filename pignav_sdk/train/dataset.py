@@ -33,7 +33,9 @@ With ``context_frames`` = K > 0 (a model with `PigNavConfig.context_frames`), a 
 t-1 .. t-K (clipped at the segment's first frame: before it, the robot is taken to have stood still). A
 trajectory whose ``dataset.json`` row says ``"context_prefix": P`` starts with P frames that are context only
 (what the robot saw before a recorded drive began, e.g. `pignav-demo onpolicy --context-prefix`): they are
-never observations of a sample, whatever ``context_frames`` is. Crops,
+never observations of a sample, whatever ``context_frames`` is. ``"sample_frames": n`` in a row makes only the
+first n frames after the prefix observations (the rest are still waypoint, goal and path targets): a folder of
+symlinks to another's trajectories with such rows weights the states a drive starts from. Crops,
 colour jitter and mirroring are drawn once per sample and applied to the observation and its context alike,
 so a robot that has not moved shows the model identical frames in training as in a rollout.
 
@@ -112,6 +114,7 @@ class Trajectory:
     array: Path | None = None  # <traj>/frames.npy: the same frames as uint8 (T_full, H, W, 3), if present
     start: int = 0  # index of this segment's first frame in the full trajectory
     first_sample: int = 0  # frames before this one are context only (the sidecar's "context_prefix")
+    end_sample: int | None = None  # observations end before this frame (the sidecar's "sample_frames"); None: all
 
     def __len__(self) -> int:
         return len(self.positions)
@@ -155,8 +158,9 @@ def frame_groups(root: Path) -> dict[str, str]:
     return {str(r["name"]): f"world:{r['scene']}" for r in rows if isinstance(r, dict) and "name" in r and "scene" in r}
 
 
-def context_prefixes(root: Path) -> dict[str, int]:
-    """{trajectory folder name: leading context-only frames} from the sidecar's rows (module docstring)."""
+def sample_ranges(root: Path) -> dict[str, tuple[int, int | None]]:
+    """{trajectory folder name: (leading context-only frames, observation frames after them or None)} from the
+    sidecar's rows' ``context_prefix`` and ``sample_frames`` (module docstring)."""
     path = root / "dataset.json"
     try:
         meta = json.loads(path.read_text()) if path.is_file() else {}
@@ -165,12 +169,15 @@ def context_prefixes(root: Path) -> dict[str, int]:
     rows = meta.get("trajectories", []) if isinstance(meta, dict) else []
     out = {}
     for r in rows:
-        if isinstance(r, dict) and "name" in r and r.get("context_prefix"):
-            p = r["context_prefix"]
-            if isinstance(p, bool) or not isinstance(p, int) or p < 0:
-                raise InvalidInputError(f"{path}: trajectory {r['name']!r} has context_prefix {p!r}; expected an "
-                                        "integer >= 0 (leading frames that are context only)")  # fmt: skip
-            out[str(r["name"])] = p
+        if not isinstance(r, dict) or "name" not in r:
+            continue
+        prefix, n = r.get("context_prefix", 0), r.get("sample_frames")
+        for key, v, low in (("context_prefix", prefix, 0), ("sample_frames", n if n is not None else 1, 1)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise InvalidInputError(f"{path}: trajectory {r['name']!r} has {key} {v!r}; expected an integer "
+                                        f">= {low}")  # fmt: skip
+        if prefix or n is not None:
+            out[str(r["name"])] = (prefix, n)
     return out
 
 
@@ -186,7 +193,7 @@ def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Tr
             "(e.g. RECON 0.25, SCAND 0.38, GoStanford 0.12 in visualnav-transformer's data_config.yaml)"
         )
     out = []
-    prefixes = context_prefixes(root)
+    ranges = sample_ranges(root)
     for pkl in sorted(root.glob("*/traj_data.pkl")):
         folder = pkl.parent
         pos, yaw = read_traj_data(pkl)
@@ -198,12 +205,13 @@ def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Tr
             )
         array = folder / "frames.npy"
         array = array if array.is_file() else None
-        prefix = prefixes.get(folder.name, 0)
+        prefix, n = ranges.get(folder.name, (0, None))
+        end = len(pos) if n is None else min(len(pos), prefix + n)  # observations: frames prefix .. end - 1
         for k, (a, b) in enumerate(split_at_jumps(pos)):
-            if b <= prefix:
-                continue  # context frames only: no sample to draw
+            if b <= prefix or a >= end:
+                continue  # no observation in this segment: no sample to draw
             out.append(Trajectory(f"{folder.name}#{k}", pos[a:b], yaw[a:b], frames[a:b], spacing, array, a,
-                                  max(0, prefix - a)))  # fmt: skip
+                                  max(0, prefix - a), None if end >= b else end - a))  # fmt: skip
     if not out:
         raise InvalidInputError(f"{root}: no <traj>/traj_data.pkl found; is this a GNM-layout dataset?")
     return out
@@ -366,8 +374,11 @@ class NavDataset:
         lengths = np.array([len(t) for t in self.trajectories])
         self.offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]])
         # one sample per observation frame: (trajectory index, t); a context prefix holds no observations
-        self.index = np.concatenate([np.stack([np.full(n - t.first_sample, i), np.arange(t.first_sample, n)], 1)
-                                     for i, (n, t) in enumerate(zip(lengths, self.trajectories, strict=True))])
+        ranges = [(t.first_sample, n if t.end_sample is None else t.end_sample)
+                  for n, t in zip(lengths, self.trajectories, strict=True)]  # fmt: skip
+        self.index = np.concatenate(
+            [np.stack([np.full(b - a, i), np.arange(a, b)], 1) for i, (a, b) in enumerate(ranges)]
+        )
         # for negatives: every frame's position, and the frames of each shared metric frame
         self.positions = np.concatenate([t.positions for t in self.trajectories]).astype(np.float64)
         self.groups = groups

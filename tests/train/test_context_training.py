@@ -63,3 +63,27 @@ def test_finetune_adds_context_to_a_checkpoint(gnm_dataset, tmp_path):
     with pytest.raises(ConfigError, match="already takes 2 context frames"):
         Trainer(TrainConfig(out=str(tmp_path / "run3"), **{**kw, "init": str(out), "context_frames": 1}),
                 progress=False)
+
+
+def test_sample_frames_rows_limit_the_observations(gnm_dataset, tmp_path):
+    """A folder of symlinks whose rows say "sample_frames": 1 (after "context_prefix": 2) samples only frame 2 of
+    each trajectory, with frames 0-1 as its context and the later frames still its targets."""
+    import json
+
+    names = sorted(p.name for p in gnm_dataset.iterdir() if p.is_dir() and not p.name.startswith("."))
+    view = tmp_path / "view"
+    view.mkdir()
+    for n in names:
+        (view / n).symlink_to(gnm_dataset / n)
+    rows = [{"name": n, "context_prefix": 2, "sample_frames": 1} for n in names]
+    (view / "dataset.json").write_text(json.dumps({"metric_waypoint_spacing": 0.25, "trajectories": rows}))
+    ds = NavDataset([view], image_size=32, split="all", progress=False, context_frames=2)
+    full = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, context_frames=2)
+    assert len(ds) == len(names) and (ds.index[:, 1] == 2).all()
+    b, ref = ds.batch(np.array([0]), np.random.default_rng(0)), full.batch(np.array([2]), np.random.default_rng(0))
+    assert torch.equal(b.obs, ref.obs) and torch.equal(b.context, ref.context)
+    assert torch.equal(b.targets["waypoints"], ref.targets["waypoints"])  # same goal draw, same targets
+    rows[0]["sample_frames"] = 0
+    (view / "dataset.json").write_text(json.dumps({"metric_waypoint_spacing": 0.25, "trajectories": rows}))
+    with pytest.raises(Exception, match="sample_frames 0"):
+        NavDataset([view], image_size=32, split="all", progress=False, cache=False)

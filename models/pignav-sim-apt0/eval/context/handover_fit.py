@@ -16,6 +16,12 @@ from pignav_sdk import Policy
 from pignav_sdk.train import NavDataset
 
 
+def heading_err(wp: torch.Tensor, tgt: torch.Tensor) -> float:
+    """Median angle (degrees) between the directions of the 2nd waypoint of `wp` and of `tgt`."""
+    d = torch.atan2(wp[:, 1, 1], wp[:, 1, 0]) - torch.atan2(tgt[:, 1, 1], tgt[:, 1, 0])
+    return float(torch.rad2deg(torch.atan2(torch.sin(d), torch.cos(d)).abs()).median())
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("models", nargs="+", help="checkpoints (names or directories)")
@@ -40,21 +46,17 @@ def main() -> None:
                 static = policy.model(b.obs, b.goal, None)["waypoints"]
             s, tgt = policy.metric_waypoint_spacing, b.targets["waypoints"]
 
-            def heading_err(wp: torch.Tensor) -> float:  # direction of the 2nd waypoint vs the expert's, median
-                d = torch.atan2(wp[:, 1, 1], wp[:, 1, 0]) - torch.atan2(tgt[:, 1, 1], tgt[:, 1, 0])
-                return float(torch.rad2deg(torch.atan2(torch.sin(d), torch.cos(d)).abs()).median())
-
             rows[part] = {
                 "samples": len(sel),
-                "heading_err_deg_median": round(heading_err(real), 2),
-                "heading_err_deg_median_context_as_standing_still": round(heading_err(static), 2),
+                "heading_err_deg_median": round(heading_err(real, tgt), 2),
+                "heading_err_deg_median_context_as_standing_still": round(heading_err(static, tgt), 2),
                 "wp1_err_m_mean": round(float((real[:, 0, :2] - tgt[:, 0, :2]).norm(dim=-1).mean()) * s, 4),
                 "context_moves_waypoints_m_mean": round(
                     float((real[:, :3, :2] - static[:, :3, :2]).norm(dim=-1).mean()) * s, 4),
             }  # fmt: skip
         if K:
-            rows["context_embed_abs_weight_mean"] = float(policy.model.context_embed.proj.weight.abs().mean())
-            rows["patch_embed_abs_weight_mean"] = float(policy.model.patch_embed.proj.weight.abs().mean())
+            rows["context_embed_abs_weight_mean"] = float(policy.model.context_embed.proj.weight.detach().abs().mean())
+            rows["patch_embed_abs_weight_mean"] = float(policy.model.patch_embed.proj.weight.detach().abs().mean())
         out[name] = rows
     text = json.dumps(out, indent=1)
     print(text)
