@@ -27,13 +27,15 @@ def main() -> None:
     ap.add_argument("models", nargs="+", help="checkpoints (names or directories)")
     ap.add_argument("--data", default="data/ctx_collide")
     ap.add_argument("--samples", type=int, default=512)
+    ap.add_argument("--split", default="all", choices=["all", "train", "val"],
+                    help="drives to sample (val: the 5 %% `pignav train` holds out by name, unseen in training)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     out = {}
     for name in args.models:
         policy = Policy.from_pretrained(name)
         K = policy.config.context_frames
-        ds = NavDataset([args.data], image_size=policy.image_size, preprocess=policy.config.preprocess, split="all",
+        ds = NavDataset([args.data], image_size=policy.image_size, preprocess=policy.config.preprocess, split=args.split,
                         progress=False, context_frames=max(K, 2), max_goal_frames=16)  # fmt: skip
         first = np.array([i for i, (tr, t) in enumerate(ds.index) if t == ds.trajectories[tr].first_sample])
         later = np.array([i for i, (tr, t) in enumerate(ds.index) if t > ds.trajectories[tr].first_sample + 2])
