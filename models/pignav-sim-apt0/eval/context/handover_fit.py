@@ -35,8 +35,8 @@ def main() -> None:
     for name in args.models:
         policy = Policy.from_pretrained(name)
         K = policy.config.context_frames
-        ds = NavDataset([args.data], image_size=policy.image_size, preprocess=policy.config.preprocess, split=args.split,
-                        progress=False, context_frames=max(K, 2), max_goal_frames=16)  # fmt: skip
+        ds = NavDataset([args.data], image_size=policy.image_size, preprocess=policy.config.preprocess,
+                        split=args.split, progress=False, context_frames=max(K, 2), max_goal_frames=16)  # fmt: skip
         first = np.array([i for i, (tr, t) in enumerate(ds.index) if t == ds.trajectories[tr].first_sample])
         later = np.array([i for i, (tr, t) in enumerate(ds.index) if t > ds.trajectories[tr].first_sample + 2])
         rows = {}
