@@ -41,6 +41,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from pignav_sdk.config import MAX_CONTEXT_FRAMES
+
 from .benchmark import LEVELS, SUCCESS_RADIUS, Episode, EpisodeRunner, load_policy
 from .datagen import (
     DatagenConfig,
@@ -132,9 +134,11 @@ class DaggerConfig:
                                f"success radius), got {self.near_radius!r}")
         _validate_clearance(self.clearance_weight, self.preferred_clearance)
         if isinstance(self.context_prefix, bool) or not isinstance(self.context_prefix, int) or not (
-            0 <= self.context_prefix <= 8
+            0 <= self.context_prefix <= MAX_CONTEXT_FRAMES
         ):
-            raise DatagenError(f"context_prefix must be an integer in 0..8, got {self.context_prefix!r}")
+            raise DatagenError(
+                f"context_prefix must be an integer in 0..{MAX_CONTEXT_FRAMES}, got {self.context_prefix!r}"
+            )
 
 
 _STATE: dict = {}

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError, InvalidInputError, TopoMapError
-from .policy import StepOutput
+from .policy import StepOutput, pad_history
 from .preprocess import PreparedImages, load_images
 from .topomap import TopoMap, model_inputs, take
 
@@ -361,9 +361,8 @@ class TopoNavigator:
         self._steps += 1
         K = int(getattr(self.policy, "context_frames", 0) or 0)
         context = None
-        if K:  # the robot's last frames (the oldest repeated before there are K), as `Policy.step` keeps them
-            past = self._past or [frame]
-            context = [[*past, *[past[-1]] * (K - len(past))][:K]]
+        if K:  # the robot's last frames, as `Policy.step` keeps them
+            context = [pad_history(self._past, frame, K)]
             self._past = [frame.copy(), *self._past][:K]  # a copy: a camera may refill its buffer in place
 
         # Localise: the window around the last node (+ the plan just ahead), then the whole map if lost.

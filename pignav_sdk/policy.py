@@ -71,6 +71,14 @@ class StepOutput:
         )  # fmt: skip
 
 
+def pad_history(past: list, current: Any, k: int) -> list:
+    """The k context frames t-1 .. t-k (newest first) from the history `past` (newest first): where there are
+    fewer, the oldest is repeated, and with none, `current` (a robot that stood still before it), as
+    `NavDataset` pads a trajectory's start. Shared by `Policy.step` and `TopoNavigator`."""
+    past = list(past) or [current]
+    return (past + [past[-1]] * k)[:k]
+
+
 def _device_and_dtype(
     device: str | torch.device, dtype: str | torch.dtype
 ) -> tuple[torch.device, torch.dtype]:
@@ -257,9 +265,7 @@ class Policy:
         if context is None:
             if batch is not None:
                 return None  # the model's own default: the robot has not moved
-            past = list(past or [])
-            past += [past[-1] if past else obs_t[0]] * (K - len(past))  # before the first frame: standing still
-            return torch.stack(past)[None]
+            return torch.stack(pad_history(past or [], obs_t[0], K))[None]
         if isinstance(context, torch.Tensor) and context.ndim == (5 if batch is not None else 4):
             frames = list(context.flatten(0, 1)) if batch is not None else list(context)
         elif isinstance(context, np.ndarray) and context.ndim == (5 if batch is not None else 4):
@@ -369,8 +375,10 @@ class Policy:
                 f"step takes one obs and one goal image, got a batch of {obs_t.shape[0]} obs and "
                 f"{goal_t.shape[0]} goals; use step_batch for batches"
             )
-        with self._lock:
-            episode, past = self._episode, list(self._history)
+        episode, past = 0, None
+        if self.context_frames:  # checkpoints without context keep no history: nothing to read or lock
+            with self._lock:
+                episode, past = self._episode, list(self._history)
         context_t = self._context(obs_t, context, color_order, None, past)
         out = self._to_output(self.predict_normalized(obs_t, goal_t, context_t))[0]
         if self.context_frames:

@@ -57,7 +57,7 @@ import cv2
 import numpy as np
 import torch
 
-from ..config import PreprocessConfig
+from ..config import MAX_CONTEXT_FRAMES, PreprocessConfig
 from ..errors import InvalidInputError
 from ..preprocess import _crop_resize as crop_resize
 from ..preprocess import preprocess_images
@@ -334,8 +334,11 @@ class NavDataset:
         negative_max_distance: float | None = None,
         context_frames: int = 0,
     ) -> None:
-        if isinstance(context_frames, bool) or not isinstance(context_frames, int) or not 0 <= context_frames <= 8:
-            raise InvalidInputError(f"context_frames must be an integer in 0..8, got {context_frames!r}")
+        if (isinstance(context_frames, bool) or not isinstance(context_frames, int)
+                or not 0 <= context_frames <= MAX_CONTEXT_FRAMES):  # fmt: skip
+            raise InvalidInputError(
+                f"context_frames must be an integer in 0..{MAX_CONTEXT_FRAMES}, got {context_frames!r}"
+            )
         self.context_frames = context_frames
         if split not in ("train", "val", "all"):
             raise InvalidInputError(f"split must be 'train', 'val' or 'all', got {split!r}")

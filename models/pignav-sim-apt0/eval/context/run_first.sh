@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Session 12, follow-up: can runs/ctx1 learn the blocked states when they are a sixth of the samples? 1000 steps
+# Session 12, follow-up: can runs/ctx1 learn the blocked states when they are weighted up? 1000 steps
 # from runs/ctx1/last with data/ctx_collide_first (symlinks to data/ctx_collide whose rows say "sample_frames": 1:
 # only each drive's first frame, the hand-over state, is an observation) x12 beside a share of ctx1's mix.
 # About 9 min of training on 2 cores; then the open-loop check on held-out drives (handover_fit.py --split val).
