@@ -110,8 +110,9 @@ class PigNavConfig:
         context_frames: K >= 0 past frames the model sees beside the observation (the robot's own
             frames at t-1 .. t-K, one `metric_waypoint_spacing` of travel apart in the training data; ViNT /
             NoMaD-style context). Each enters as its difference from the observation, patch-embedded and
-            added to the observation's tokens, so a robot that has not moved (a blocked move) sees all
-            zeros. 0 (default) is the paper's model: one observation.
+            added to the observation's tokens, and through two numbers per frame (how much it differs from
+            the observation and from black) that tell a blocked move (a real frame, no change) from no
+            history yet (a black frame). 0 (default) is the paper's model: one observation.
     """
 
     size: str = "tiny"

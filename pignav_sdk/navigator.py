@@ -362,7 +362,7 @@ class TopoNavigator:
         K = int(getattr(self.policy, "context_frames", 0) or 0)
         context = None
         if K:  # the robot's last frames, as `Policy.step` keeps them
-            context = [pad_history(self._past, frame, K)]
+            context = [pad_history(self._past, K, np.zeros_like(frame))]  # black: no such frame
             self._past = [frame.copy(), *self._past][:K]  # a copy: a camera may refill its buffer in place
 
         # Localise: the window around the last node (+ the plan just ahead), then the whole map if lost.

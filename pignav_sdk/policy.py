@@ -17,7 +17,7 @@ from .config import PigNavConfig
 from .errors import ConfigError, InvalidInputError
 from .modeling.pignav import PigNavModel
 from .precision import WeightsWatch, bfloat16_copy, int8_copy
-from .preprocess import PreparedImages, preprocess_images
+from .preprocess import PreparedImages, black_frame_normalized, preprocess_images
 from .units import distance_to_metric, pose4_to_metric
 
 #: Compute dtypes. ``int8`` is dynamic quantization of the encoder's Linear layers (CPU only; `pignav_sdk.precision`).
@@ -71,12 +71,12 @@ class StepOutput:
         )  # fmt: skip
 
 
-def pad_history(past: list, current: Any, k: int) -> list:
-    """The k context frames t-1 .. t-k (newest first) from the history `past` (newest first): where there are
-    fewer, the oldest is repeated, and with none, `current` (a robot that stood still before it), as
-    `NavDataset` pads a trajectory's start. Shared by `Policy.step` and `TopoNavigator`."""
-    past = list(past) or [current]
-    return (past + [past[-1]] * k)[:k]
+def pad_history(past: list, k: int, missing: Any) -> list:
+    """The k context frames t-1 .. t-k (newest first) from the history `past` (newest first); where there are
+    fewer, `missing` (a black frame: what the model reads as "no such frame", as `NavDataset` pads a
+    trajectory's start). Shared by `Policy.step` and `TopoNavigator`."""
+    past = list(past)[:k]
+    return past + [missing] * (k - len(past))
 
 
 def _device_and_dtype(
@@ -108,7 +108,7 @@ class Policy:
     Context: a checkpoint with ``config.context_frames`` = K > 0 also looks at the robot's last K frames.
     `step` keeps them itself (the observations of its last K calls; `reset` at each episode start, `observe`
     for frames seen while something else drove), or takes them as ``context=``; `step_batch` takes them as
-    ``context=`` only (none given: the robot has not moved). Checkpoints without context (the paper's
+    ``context=`` only (none given: no history yet). Checkpoints without context (the paper's
     model, K = 0) keep no history at all.
 
     Thread safety: `step` and `step_batch` keep no state between calls (apart from the `num_steps`
@@ -227,7 +227,7 @@ class Policy:
 
     def reset(self) -> None:
         """Start a new episode: zeroes `num_steps` and forgets the frame history (context checkpoints only keep
-        one; the next `step` sees a robot that has not moved yet)."""
+        one; the next `step` sees no history, black context frames, as an episode's first frame in training)."""
         with self._lock:
             self.num_steps = 0
             self._history = []
@@ -251,6 +251,11 @@ class Policy:
             if episode == self._episode:  # not a frame of an episode `reset` has ended meanwhile
                 self._history = [frame, *self._history][: self.context_frames]
 
+    def _missing_frame(self, obs_t: torch.Tensor) -> torch.Tensor:
+        """(3, S, S): a black frame as preprocessing leaves it, the context frame for "no such frame"."""
+        black = black_frame_normalized(self.config.preprocess).to(obs_t.device, obs_t.dtype)
+        return black.view(3, 1, 1).expand(obs_t.shape[1:])
+
     def _context(self, obs_t: torch.Tensor, context: Any, color_order: str, batch: int | None,
                  past: list[torch.Tensor] | None = None) -> torch.Tensor | None:  # fmt: skip
         """The (B, K, 3, S, S) context tensor for `predict_normalized`: from `context` (K frames, newest first;
@@ -264,8 +269,8 @@ class Policy:
             return None
         if context is None:
             if batch is not None:
-                return None  # the model's own default: the robot has not moved
-            return torch.stack(pad_history(past or [], obs_t[0], K))[None]
+                return None  # the model's own default: no history (every context frame missing)
+            return torch.stack(pad_history(past or [], K, self._missing_frame(obs_t)))[None]
         if isinstance(context, torch.Tensor) and context.ndim == (5 if batch is not None else 4):
             frames = list(context.flatten(0, 1)) if batch is not None else list(context)
         elif isinstance(context, np.ndarray) and context.ndim == (5 if batch is not None else 4):
@@ -360,9 +365,9 @@ class Policy:
             goal: an image taken at the goal.
             context: only for a checkpoint with ``context_frames`` = K > 0: the robot's frames at t-1 .. t-K
                 (a list of K images, newest first), instead of the policy's own history (the observations
-                of its last K `step` / `observe` calls since `reset`; where there are fewer, the oldest is
-                repeated, as the training data pads a trajectory's start: a robot that stood still before
-                it). Either way, `obs` joins the history.
+                of its last K `step` / `observe` calls since `reset`; where there are fewer, black frames,
+                "no such frame", as the training data pads a trajectory's start). Either way, `obs` joins
+                the history.
             color_order: ``"bgr"`` for frames straight from OpenCV (obs, goal and context alike).
 
         Returns:
@@ -395,7 +400,7 @@ class Policy:
 
         `context` (checkpoints with ``context_frames`` = K > 0 only): the observations' frames t-1 .. t-K, a
         (Bo, K, ...) stack or a list of Bo lists of K images (Bo: the number of observations); broadcast with
-        them. None: the robots have not moved. `step_batch` neither reads nor adds to `step`'s history.
+        them. None: no history yet (black frames). `step_batch` neither reads nor adds to `step`'s history.
 
         Returns:
             A batched `StepOutput`: every field has a leading dimension B.

@@ -268,3 +268,11 @@ class PreparedImages:
 
 def _to_unit_float(img: np.ndarray) -> np.ndarray:
     return img.astype(np.float32) / 255.0 if img.dtype == np.uint8 else img.astype(np.float32, copy=False)
+
+
+def black_frame_normalized(config: PreprocessConfig) -> torch.Tensor:
+    """(3,) float32: a black pixel after `preprocess_images` (bit for bit): the value of every pixel of a context
+    frame the robot does not have ("no such frame")."""
+    mean = torch.tensor(config.mean, dtype=torch.float32)
+    std = torch.tensor(config.std, dtype=torch.float32)
+    return torch.zeros(3, dtype=torch.float32).sub_(mean).div_(std)

@@ -10,8 +10,13 @@ it never attends across images); the two CLS outputs are combined as [obs, goal,
 Context (``config.context_frames`` = K > 0, ViNT / NoMaD style): the robot's own last K frames, each as its
 difference from the observation, are stacked along the channels (3K), patch-embedded by their own layer
 (`context_embed`) and added to the observation's patch tokens: the token count and the encoder's cost do not
-change. `context_embed` starts at zero, so a model given context is, before training, exactly the model
-without it, and a frame that has not changed (a blocked move) always contributes nothing but its bias.
+change. A frame that has not changed (a blocked move) contributes nothing to that difference, so a second
+path, `motion_embed`, carries how much each context frame differs: per frame, the mean absolute difference from
+the observation and the mean absolute difference from a black frame (zero for a frame the robot does not have:
+history before an episode's first step is black, `MISSING` below), through a small MLP whose output is added to
+every observation token. With it "the last move was blocked" (a real frame, no change) is one easy feature,
+distinct from "no history yet" (a black frame). Both start at zero, so a model given context is, before
+training, exactly the model without it.
 """
 
 from __future__ import annotations
@@ -21,10 +26,12 @@ from torch import nn
 
 from ..config import PigNavConfig
 from ..errors import InvalidInputError
+from ..preprocess import black_frame_normalized
 from .heads import DistanceHead, PoseHead, PoseSequenceHead
 from .vit import Block, PatchEmbed
 
 OBS, GOAL = 0, 1
+MOTION_HIDDEN = 64  # hidden width of `motion_embed`
 
 
 class PigNavModel(nn.Module):
@@ -45,6 +52,12 @@ class PigNavModel(nn.Module):
         self.type_embed = nn.Parameter(torch.zeros(2, C))  # (obs, goal)
         K = config.context_frames
         self.context_embed = PatchEmbed(config.patch_size, C, in_channels=3 * K) if K else None
+        self.motion_embed = (
+            nn.Sequential(nn.Linear(2 * K, MOTION_HIDDEN), nn.GELU(), nn.Linear(MOTION_HIDDEN, C)) if K else None
+        )
+        # a black frame as preprocessing leaves it: what a frame the robot does not have looks like
+        black = black_frame_normalized(config.preprocess)
+        self.register_buffer("missing_frame", black.view(1, 1, 3, 1, 1), persistent=False)
         self.blocks = nn.ModuleList(
             Block(C, config.num_heads, config.mlp_ratio, config.layer_scale) for _ in range(config.depth)
         )
@@ -81,6 +94,9 @@ class PigNavModel(nn.Module):
         if self.context_embed is not None:  # context starts switched off: the model is the one without it
             nn.init.zeros_(self.context_embed.proj.weight)
             nn.init.zeros_(self.context_embed.proj.bias)
+            nn.init.normal_(self.motion_embed[0].weight, std=1.0)  # the features are O(1): spread the units
+            nn.init.zeros_(self.motion_embed[2].weight)
+            nn.init.zeros_(self.motion_embed[2].bias)
 
     # -- stages ---------------------------------------------------------------------------------
 
@@ -93,10 +109,14 @@ class PigNavModel(nn.Module):
         tokens = self.embed_patches(obs, OBS)
         if self.context_embed is None:
             return tokens
-        if context is None:  # no history (an episode's first step): the robot has not moved
-            context = obs.unsqueeze(1).expand(-1, self.config.context_frames, -1, -1, -1)
-        diff = (context - obs.unsqueeze(1)).flatten(1, 2)  # (B, 3K, S, S); zeros where nothing moved
-        return tokens + self.context_embed(diff)
+        missing = self.missing_frame.to(obs.dtype)
+        if context is None:  # no history (an episode's first step): every context frame is missing (black)
+            context = missing.expand(obs.shape[0], self.config.context_frames, *obs.shape[1:])
+        diff = context - obs.unsqueeze(1)  # (B, K, 3, S, S); zeros where nothing moved
+        # per frame: how much it differs from the observation (0: no move), and from black (0: no such frame)
+        motion = torch.cat([diff.abs().mean((2, 3, 4)), (context - missing).abs().mean((2, 3, 4))], 1)
+        tokens = tokens + self.motion_embed(motion).unsqueeze(1)
+        return tokens + self.context_embed(diff.flatten(1, 2))
 
     def encode(self, patch_tokens: torch.Tensor) -> torch.Tensor:
         """(B, T, C) patch tokens -> (B, C) normalised CLS output of the encoder."""
@@ -129,7 +149,8 @@ class PigNavModel(nn.Module):
         self, obs: torch.Tensor, goal: torch.Tensor, context: torch.Tensor | None = None
     ) -> dict[str, torch.Tensor]:
         """`context`: (B, K, 3, S, S) preprocessed frames t-1 .. t-K for a model with ``context_frames`` = K
-        (None: the robot has not moved, every context frame is the observation); must be None otherwise."""
+        (None: no history, every context frame missing, as black frames; see `missing_frame`); must be None
+        otherwise."""
         S = self.config.image_size
         for name, x in (("obs", obs), ("goal", goal)):
             if x.ndim != 4 or tuple(x.shape[1:]) != (3, S, S):
@@ -160,7 +181,8 @@ class PigNavModel(nn.Module):
 
     def encoder_state_keys(self) -> list[str]:
         """Names of the tensors a pretrained ViT provides (everything but type embedding and heads)."""
-        return [k for k in self.state_dict() if not k.startswith(("heads.", "type_embed", "context_embed"))]
+        own = ("heads.", "type_embed", "context_embed", "motion_embed")
+        return [k for k in self.state_dict() if not k.startswith(own)]
 
     def num_parameters(self) -> int:
         return sum(p.numel() for p in self.parameters())

@@ -30,14 +30,16 @@ robot at t, all in units of the dataset's spacing:
   so; public ones (each trajectory in its own odometry frame) get no negatives.
 
 With ``context_frames`` = K > 0 (a model with `PigNavConfig.context_frames`), a sample also holds the frames at
-t-1 .. t-K (clipped at the segment's first frame: before it, the robot is taken to have stood still). A
+t-1 .. t-K; those before the segment's first frame are black, "no such frame" (as `Policy.step` pads an
+episode's first steps). A
 trajectory whose ``dataset.json`` row says ``"context_prefix": P`` starts with P frames that are context only
 (what the robot saw before a recorded drive began, e.g. `pignav-demo onpolicy --context-prefix`): they are
 never observations of a sample, whatever ``context_frames`` is. ``"sample_frames": n`` in a row makes only the
 first n frames after the prefix observations (the rest are still waypoint, goal and path targets): a folder of
 symlinks to another's trajectories with such rows weights the states a drive starts from. Crops,
 colour jitter and mirroring are drawn once per sample and applied to the observation and its context alike,
-so a robot that has not moved shows the model identical frames in training as in a rollout.
+so a robot that has not moved shows the model identical frames in training as in a rollout (black frames stay
+black).
 
 Trajectories are split where one step is more than 5x the trajectory's mean step (the paper's cleaning).
 Frames (from ``<traj>/frames.npy`` when present, else the JPEGs) are decoded once into a uint8 cache
@@ -413,14 +415,16 @@ class NavDataset:
         With `flip_prob` > 0, that share of the samples is mirrored left-right: both images flipped and every
         target pose mirrored (y -> -y, yaw -> -yaw; see `mirror_targets`), a valid sample of a mirrored world.
         """
-        obs, goal, targets, context = [], [], [], []
+        obs, goal, targets, context, missing = [], [], [], [], []
         K = self.context_frames
         for i in indices:
             traj_id, t, g = self.pick_goal(int(i), rng)
             off = self.offsets[traj_id]
             obs.append(self.frames[off + t])
             if K:
-                context.append(self.frames[off + np.maximum(t - np.arange(1, K + 1), 0)])
+                before = t - np.arange(1, K + 1)
+                context.append(self.frames[off + np.maximum(before, 0)])
+                missing.append(before < 0)  # before the segment: no such frame (black)
             negative = self._pick_negative(traj_id, off + t, rng) if self.negative_prob > 0 else None
             if negative is None:
                 goal.append(self.frames[off + g])
@@ -441,8 +445,13 @@ class NavDataset:
             for b in np.flatnonzero(rng.uniform(size=len(targets)) < flip_prob):
                 obs_arr[b], goal_arr[b] = obs_arr[b, :, :, ::-1], goal_arr[b, :, ::-1]
                 targets[b] = mirror_targets(targets[b])
+        if K:
+            gone = np.concatenate([np.zeros((len(missing), 1), bool), np.stack(missing)], 1)  # (B, 1 + K)
+            obs_arr[gone] = 0
         if augment:
             obs_arr, goal_arr = augment_images(obs_arr, rng), augment_images(goal_arr, rng)
+            if K:
+                obs_arr[gone] = 0  # jitter must not make "no such frame" look like a dark room
         B, S = len(targets), self.image_size
         seq_t, _ = preprocess_images(obs_arr.reshape(-1, *obs_arr.shape[2:]), S, self.preprocess)
         seq_t = seq_t.reshape(B, 1 + K, 3, S, S)

@@ -115,7 +115,8 @@ def build_model(
     """The model to train: from a checkpoint (`init` name/dir), a foreign ViT (`init` .pth), or random.
 
     `context_frames` (with a checkpoint `init` that has none) adds that many context frames to it; the new
-    `context_embed` starts at zero, so the model starts out computing exactly what the checkpoint does."""
+    `context_embed` and `motion_embed` start at zero output, so the model starts out computing exactly what the
+    checkpoint does."""
     if model_config is not None and context_frames is not None:
         model_config = model_config.replace(context_frames=context_frames)
     if init and Path(init).suffix in (".pth", ".pt", ".safetensors", ".bin") and Path(init).is_file():
@@ -139,8 +140,9 @@ def build_model(
                 )
             config = config.replace(context_frames=context_frames)
         model = PigNavModel(config)
-        if added:  # the new context embedding, at its (zero) initialisation
-            state.update({k: v for k, v in model.state_dict().items() if k.startswith("context_embed.")})
+        if added:  # the new context layers, at their (zero-output) initialisation
+            state.update({k: v for k, v in model.state_dict().items()
+                          if k.startswith(("context_embed.", "motion_embed."))})  # fmt: skip
         resize = config.image_size != ckpt.config.image_size  # otherwise every tensor must match exactly
         state = match_state_dict(model, state, source=str(ckpt.path), resize_pos_embed_to_model=resize)
         model.load_state_dict(state)

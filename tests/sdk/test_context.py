@@ -19,24 +19,30 @@ def test_config_validates_and_round_trips(tiny_config):
 
 
 def test_new_context_changes_nothing_until_trained(tiny_config, make_lively, random_image):
-    """A zero-initialised context embedding: the model computes exactly what the one without context does,
-    whatever the context; once its weights move, a moving robot differs from a standing one."""
+    """Zero-initialised context layers: the model computes exactly what the one without context does, whatever
+    the context; once their weights move, a moving robot, a blocked one (frames unchanged) and one with no
+    history yet (black frames, what no context means) all differ."""
     base = make_lively(PigNavModel(tiny_config())).eval()
     ctx = PigNavModel(tiny_config(context_frames=2)).eval()
-    state = {**ctx.state_dict(), **base.state_dict()}  # the context embedding keeps its zero initialisation
+    state = {**ctx.state_dict(), **base.state_dict()}  # the context layers keep their zero initialisation
     ctx.load_state_dict(state)
     obs, goal = torch.randn(3, 3, 32, 32), torch.randn(3, 3, 32, 32)
     context = torch.randn(3, 2, 3, 32, 32)
+    blocked = obs[:, None].expand(-1, 2, -1, -1, -1)
     with torch.no_grad():
         ref = base(obs, goal)["waypoints"]
-        assert torch.equal(ctx(obs, goal, context)["waypoints"], ref)
+        for c in (context, blocked, None):
+            assert torch.equal(ctx(obs, goal, c)["waypoints"], ref)
         torch.nn.init.normal_(ctx.context_embed.proj.weight, std=0.1)
-        moving = ctx(obs, goal, context)["waypoints"]
-        standing = ctx(obs, goal, obs[:, None].expand(-1, 2, -1, -1, -1))["waypoints"]
+        torch.nn.init.normal_(ctx.motion_embed[2].weight, std=0.1)
+        moving, standing, fresh = (ctx(obs, goal, c)["waypoints"] for c in (context, blocked, None))
         assert not torch.allclose(moving, ref, atol=1e-3)
-        # a robot that has not moved sees zero differences: what no context (None) means
-        assert torch.allclose(standing, ctx(obs, goal)["waypoints"], atol=1e-6)
-        assert torch.allclose(standing, ref, atol=1e-6)  # zero bias: only movement is seen
+        assert not torch.allclose(standing, fresh, atol=1e-3)  # "blocked" is not "no history yet"
+        black = ctx.missing_frame.expand(3, 2, 3, 32, 32)  # no context = black frames
+        assert torch.allclose(fresh, ctx(obs, goal, black)["waypoints"], atol=1e-6)
+        # the motion path alone also tells the two apart (the patch path sees zero difference when blocked)
+        torch.nn.init.zeros_(ctx.context_embed.proj.weight)
+        assert not torch.allclose(ctx(obs, goal, blocked)["waypoints"], ref, atol=1e-3)
 
 
 def test_model_rejects_wrong_context(tiny_config):
@@ -53,6 +59,7 @@ def context_policy(lively_policy, **kw):
     policy = lively_policy(context_frames=2, **kw)
     with torch.no_grad():
         torch.nn.init.normal_(policy.model.context_embed.proj.weight, std=0.3)
+        torch.nn.init.normal_(policy.model.motion_embed[2].weight, std=0.3)
     return policy
 
 
@@ -61,16 +68,18 @@ def test_policy_history_matches_explicit_context(lively_policy, random_image):
     assert policy.context_frames == 2
     f = [random_image(i) for i in range(4)]
     goal = random_image(9)
+    black = np.zeros_like(f[0])
     steps = [policy.step(frame, goal).waypoints for frame in f[:3]]
-    # the history: a first step stands still; then the frames before it, the oldest repeated to fill K
+    # the history: a first step has none (black frames); then the frames before it, black filling K
     policy.reset()
-    assert np.array_equal(steps[0], policy.step(f[0], goal, context=[f[0], f[0]]).waypoints)
-    assert np.array_equal(steps[1], policy.step(f[1], goal, context=[f[0], f[0]]).waypoints)
+    assert np.array_equal(steps[0], policy.step(f[0], goal, context=[black, black]).waypoints)
+    assert np.array_equal(steps[1], policy.step(f[1], goal, context=[f[0], black]).waypoints)
     assert np.array_equal(steps[2], policy.step(f[2], goal, context=[f[1], f[0]]).waypoints)
     assert not np.allclose(steps[1], policy.step(f[1], goal, context=[f[2], f[3]]).waypoints)
     # reset forgets: the same frame again is a first step
     policy.reset()
-    assert np.array_equal(policy.step(f[2], goal).waypoints, policy.step(f[2], goal, context=[f[2], f[2]]).waypoints)
+    assert np.array_equal(policy.step(f[2], goal).waypoints, policy.step(f[2], goal, context=[black, black]).waypoints)
+    assert not np.allclose(steps[0], policy.step(f[0], goal, context=[f[0], f[0]]).waypoints)  # blocked != fresh
     # observe() adds a frame without predicting
     policy.reset()
     policy.observe(f[0])
@@ -88,8 +97,9 @@ def test_step_batch_context_and_broadcast(lively_policy, random_image):
     stacked = np.stack([np.stack([f[1], f[0]])] * 2)  # (B, K, H, W, 3)
     out2 = policy.step_batch([f[2], f[2]], goals, context=stacked)
     assert np.allclose(out2.waypoints, out.waypoints, atol=1e-5)
-    standing = policy.step_batch([f[2]], goals)  # no context: the robot has not moved
-    assert np.allclose(standing.waypoints[0], policy.step(f[2], goals[0], context=[f[2], f[2]]).waypoints, atol=1e-5)
+    fresh = policy.step_batch([f[2]], goals)  # no context: no history yet (black frames)
+    black = np.zeros_like(f[2])
+    assert np.allclose(fresh.waypoints[0], policy.step(f[2], goals[0], context=[black, black]).waypoints, atol=1e-5)
     with pytest.raises(InvalidInputError, match="2 x 2 frames"):
         policy.step_batch([f[2], f[2]], goals, context=[[f[1], f[0]]])
     for bad in ([f[1], f[0]], [None], [[f[1]]]):  # a flat list, not images, too few: clear errors, not tracebacks
@@ -104,7 +114,8 @@ def test_a_step_in_flight_during_reset_does_not_leak_into_the_new_episode(lively
     policy.reset()  # meanwhile (another thread): a new episode
     policy._remember(policy.preprocess(f[0])[0][0], episode)  # what the old step would add when it finishes
     assert policy._history == []
-    assert np.array_equal(policy.step(f[1], goal).waypoints, policy.step(f[1], goal, context=[f[1], f[1]]).waypoints)
+    black = np.zeros_like(f[1])
+    assert np.array_equal(policy.step(f[1], goal).waypoints, policy.step(f[1], goal, context=[black, black]).waypoints)
 
 
 def test_context_errors(lively_policy, random_image):

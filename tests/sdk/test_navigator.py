@@ -344,7 +344,7 @@ class ContextPolicy(FakePolicy):
         self.seen = []  # (observation id, context ids or None) of every call
 
     def step_batch(self, obs, goal, context=None):
-        ids = None if context is None else tuple(int(i) for i in self.ids(context[0]))
+        ids = None if context is None else tuple(-1 if not f.any() else int(self.ids(f)[0]) for f in context[0])
         self.seen.append((int(self.ids(obs)[0]), ids))
         return super().step_batch(obs, goal)
 
@@ -356,8 +356,8 @@ def test_navigator_gives_a_context_policy_the_robots_last_frames(corridor):
     nav.set_goal(world.image((9.5, 0.0, 0.0)))
     frames = [world.image((0.3 * i, 0.0, 0.0)) for i in range(4)]
     ids = [int(FakePolicy.ids(f)[0]) for f in frames]
-    expected = {ids[0]: (ids[0], ids[0]), ids[1]: (ids[0], ids[0]), ids[2]: (ids[1], ids[0]),
-                ids[3]: (ids[2], ids[1])}  # fmt: skip
+    expected = {ids[0]: (-1, -1), ids[1]: (ids[0], -1), ids[2]: (ids[1], ids[0]),
+                ids[3]: (ids[2], ids[1])}  # fmt: skip  (-1: a black frame, "no such frame")
     for f in frames:
         policy.seen.clear()
         nav.step(f)
@@ -371,4 +371,4 @@ def test_navigator_gives_a_context_policy_the_robots_last_frames(corridor):
     policy.seen.clear()
     nav.set_goal(world.image((9.5, 0.0, 0.0)))
     nav.step(frames[3])
-    assert (ids[3], (ids[3], ids[3])) in policy.seen
+    assert (ids[3], (-1, -1)) in policy.seen

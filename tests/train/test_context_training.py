@@ -6,31 +6,41 @@ import pytest
 import torch
 
 from pignav_sdk import ConfigError, PigNavConfig, Policy
+from pignav_sdk.preprocess import preprocess_images
 from pignav_sdk.train import TrainConfig, Trainer
 from pignav_sdk.train.dataset import NavDataset, augment_images
 
 TINY = PigNavConfig(size="custom", width=32, depth=2, num_heads=2, image_size=32, patch_size=8, head_hidden=32)
 
 
-def test_context_frames_are_the_previous_ones_clipped_at_the_start(gnm_dataset):
+def black_frame(ds: NavDataset) -> torch.Tensor:
+    """A black frame as preprocessing leaves it: the context of a frame before the trajectory's start."""
+    return preprocess_images(np.zeros((1, 32, 32, 3), np.uint8), 32, ds.preprocess)[0][0]
+
+
+def test_context_frames_are_the_previous_ones_black_before_the_start(gnm_dataset):
     ds = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, context_frames=2)
     plain = NavDataset([gnm_dataset], image_size=32, split="all", progress=False)
-    # samples 0, 1, 5 of the first trajectory: t = 0, 1, 5 -> context (0, 0), (0, 0), (4, 3)
+    # samples 0, 1, 5 of the first trajectory: t = 0, 1, 5 -> context (-, -), (0, -), (4, 3); "-": black
     b = ds.batch(np.array([0, 1, 5]), np.random.default_rng(0))
     ref = plain.batch(np.array([0, 1, 5]), np.random.default_rng(0))
     assert torch.equal(b.obs, ref.obs) and torch.equal(b.goal, ref.goal)  # context adds, changes nothing else
     assert plain.batch(np.array([0]), np.random.default_rng(0)).context is None
     frames = plain.batch(np.arange(6), np.random.default_rng(0)).obs  # frames 0..5 as observations
+    frames = torch.cat([frames, black_frame(ds)[None]])  # index -1: black
     assert b.context.shape == (3, 2, 3, 32, 32)
-    for row, (k1, k2) in enumerate([(0, 0), (0, 0), (4, 3)]):
+    for row, (k1, k2) in enumerate([(-1, -1), (0, -1), (4, 3)]):
         assert torch.equal(b.context[row, 0], frames[k1]) and torch.equal(b.context[row, 1], frames[k2])
+    assert torch.allclose(black_frame(ds), Policy.from_config(TINY)._missing_frame(b.obs[:1]))  # as inference pads
 
 
 def test_augmentation_and_flips_treat_a_sample_alike(gnm_dataset):
     ds = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, context_frames=2)
     b = ds.batch(np.array([0, 30, 60]), np.random.default_rng(3), augment=True, flip_prob=1.0)
-    # t = 0: the robot has not moved yet, so its context is its observation, after crop, jitter and flip too
-    assert torch.equal(b.context[:, 0], b.obs) and torch.equal(b.context[:, 1], b.obs)
+    # t = 0: no history yet, so its context stays black whatever the crop, jitter and flip
+    assert torch.equal(b.context, black_frame(ds).expand(3, 2, 3, 32, 32))
+    b1 = ds.batch(np.array([1]), np.random.default_rng(4), augment=True, flip_prob=1.0)  # t = 1: one real frame
+    assert torch.equal(b1.context[0, 1], black_frame(ds)) and not torch.equal(b1.context[0, 0], black_frame(ds))
     # one crop and one jitter for a whole (1 + K)-frame stack: equal frames stay equal, different ones differ
     rng = np.random.default_rng(0)
     img, other = rng.integers(0, 255, (2, 2, 32, 32, 3), dtype=np.uint8)
@@ -46,7 +56,7 @@ def test_finetune_adds_context_to_a_checkpoint(gnm_dataset, tmp_path):
               val_fraction=0.0, bf16="off", save_every=1000, init=str(tmp_path / "base"), context_frames=2)
     tr = Trainer(TrainConfig(out=str(tmp_path / "run"), **kw), progress=False)
     assert tr.model.config.context_frames == 2 and tr.provenance["context_frames_added"] == 2
-    assert not tr.model.context_embed.proj.weight.any()
+    assert not tr.model.context_embed.proj.weight.any() and not tr.model.motion_embed[2].weight.any()
     batch = tr.train_set.batch(np.arange(8, 16), np.random.default_rng(0))
     with torch.no_grad():  # before training: exactly the checkpoint
         assert torch.equal(tr.model(batch.obs, batch.goal, batch.context)["waypoints"],

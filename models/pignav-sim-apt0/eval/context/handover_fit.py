@@ -1,6 +1,9 @@
 """Session 12: how well does a checkpoint fit the expert at the states it is handed over from (the first frame of
 each drive of data/ctx_collide: the robot just blocked), against later frames of the same drives, and how much
-do its outputs move when its real context is replaced by "has not moved"? Open loop, on the training data itself.
+do its outputs move when its real context is replaced by none? Open loop, on the training data itself.
+Session 13's code: "no history" is black context frames (what `None` means since session 13; session 12's JSONs,
+made with its code, call the same replacement "standing still", the observation repeated), and "as blocked" gives
+the observation itself as every context frame (the robot did not move).
 
     python models/pignav-sim-apt0/eval/context/handover_fit.py runs/ctx1/last pignav-sim-apt0 \
         --json models/pignav-sim-apt0/eval/context/handover_fit.json
@@ -46,12 +49,15 @@ def main() -> None:
             with torch.no_grad():
                 real = policy.model(b.obs, b.goal, b.context[:, :K] if K else None)["waypoints"]
                 static = policy.model(b.obs, b.goal, None)["waypoints"]
+                blocked = (policy.model(b.obs, b.goal, b.obs[:, None].expand(-1, K, -1, -1, -1))["waypoints"]
+                           if K else static)  # fmt: skip
             s, tgt = policy.metric_waypoint_spacing, b.targets["waypoints"]
 
             rows[part] = {
                 "samples": len(sel),
                 "heading_err_deg_median": round(heading_err(real, tgt), 2),
-                "heading_err_deg_median_context_as_standing_still": round(heading_err(static, tgt), 2),
+                "heading_err_deg_median_no_history": round(heading_err(static, tgt), 2),
+                "heading_err_deg_median_as_blocked": round(heading_err(blocked, tgt), 2),
                 "wp1_err_m_mean": round(float((real[:, 0, :2] - tgt[:, 0, :2]).norm(dim=-1).mean()) * s, 4),
                 "context_moves_waypoints_m_mean": round(
                     float((real[:, :3, :2] - static[:, :3, :2]).norm(dim=-1).mean()) * s, 4),
@@ -59,6 +65,7 @@ def main() -> None:
         if K:
             rows["context_embed_abs_weight_mean"] = float(policy.model.context_embed.proj.weight.detach().abs().mean())
             rows["patch_embed_abs_weight_mean"] = float(policy.model.patch_embed.proj.weight.detach().abs().mean())
+            rows["motion_embed_out_abs_weight_mean"] = float(policy.model.motion_embed[2].weight.detach().abs().mean())
         out[name] = rows
     text = json.dumps(out, indent=1)
     print(text)
