@@ -97,3 +97,28 @@ def test_sample_frames_rows_limit_the_observations(gnm_dataset, tmp_path):
     (view / "dataset.json").write_text(json.dumps({"metric_waypoint_spacing": 0.25, "trajectories": rows}))
     with pytest.raises(Exception, match="sample_frames 0"):
         NavDataset([view], image_size=32, split="all", progress=False, cache=False)
+
+
+
+def test_blocked_context_rows_show_the_observation_as_its_context(gnm_dataset, tmp_path):
+    """"context": "blocked" in a row: every context frame of its samples is the observation (a blocked move)."""
+    import json
+
+    names = sorted(p.name for p in gnm_dataset.iterdir() if p.is_dir() and not p.name.startswith("."))
+    view = tmp_path / "blocked"
+    view.mkdir()
+    for n in names:
+        (view / n).symlink_to(gnm_dataset / n)
+    rows = [{"name": n, "context_prefix": 2, "sample_frames": 1, "context": "blocked"} for n in names]
+    (view / "dataset.json").write_text(json.dumps({"metric_waypoint_spacing": 0.25, "trajectories": rows}))
+    ds = NavDataset([view], image_size=32, split="all", progress=False, context_frames=2)
+    full = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, context_frames=2)
+    b = ds.batch(np.array([0, 1]), np.random.default_rng(0), augment=True)
+    assert torch.equal(b.context, b.obs[:, None].expand(-1, 2, -1, -1, -1))
+    b, ref = ds.batch(np.array([0]), np.random.default_rng(0)), full.batch(np.array([2]), np.random.default_rng(0))
+    assert torch.equal(b.obs, ref.obs) and not torch.equal(b.context, ref.context)  # same sample, other context
+    assert torch.equal(b.targets["waypoints"], ref.targets["waypoints"])
+    rows[0]["context"] = "still"
+    (view / "dataset.json").write_text(json.dumps({"metric_waypoint_spacing": 0.25, "trajectories": rows}))
+    with pytest.raises(Exception, match="context 'still'"):
+        NavDataset([view], image_size=32, split="all", progress=False, cache=False)
