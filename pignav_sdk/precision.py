@@ -178,6 +178,7 @@ def bfloat16_copy(
             _heads_in_float32(fast)
         if embed_in_float32:
             _embeds_in_float32(fast)
+            _motion_in_float32(fast)
         if pack and _packing_works(device):
             _pack_patch_embeds(fast)
             _pack_linears(fast)
@@ -193,6 +194,13 @@ def bfloat16_copy(
 def _embeds_in_float32(module: nn.Module) -> None:
     """Wrap every `PatchEmbed` under `module` in `InFloat32`."""
     _replace_each(module, PatchEmbed, InFloat32)
+
+
+def _motion_in_float32(model: nn.Module) -> None:
+    """Keep a context model's `motion_embed` float32: its inputs are pixel statistics where "did not move" is
+    a difference near zero, which a coarse activation scale would round away (and its matmuls are tiny)."""
+    if getattr(model, "motion_embed", None) is not None and not isinstance(model.motion_embed, InFloat32):
+        model.motion_embed = InFloat32(model.motion_embed)
 
 
 def _cls_only_last_block(model: nn.Module) -> None:
@@ -413,6 +421,7 @@ def int8_copy(model: nn.Module) -> nn.Module:
     fast_bf16 = _bfloat16_is_fast(next(model.parameters()).device)
     fp32 = copy.deepcopy(model).float().cpu().eval()
     _cls_only_last_block(fp32)
+    _motion_in_float32(fp32)  # both int8 paths: never quantized
     if _onednn_int8_works():
         _heads_in_float32(fp32)  # the heads' one-row matmuls are faster (and exact) in float32
         attn_dtype = torch.bfloat16 if fast_bf16 else torch.float32

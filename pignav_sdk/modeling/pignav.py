@@ -115,7 +115,7 @@ class PigNavModel(nn.Module):
         diff = context - obs.unsqueeze(1)  # (B, K, 3, S, S); zeros where nothing moved
         # per frame: how much it differs from the observation (0: no move), and from black (0: no such frame)
         motion = torch.cat([diff.abs().mean((2, 3, 4)), (context - missing).abs().mean((2, 3, 4))], 1)
-        tokens = tokens + self.motion_embed(motion).unsqueeze(1)
+        tokens = tokens + self.motion_embed(motion).to(tokens.dtype).unsqueeze(1)
         return tokens + self.context_embed(diff.flatten(1, 2))
 
     def encode(self, patch_tokens: torch.Tensor) -> torch.Tensor:

@@ -43,8 +43,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--spacing", type=float, default=0.25, help="metric_waypoint_spacing of the model, metres")
     g.add_argument("--context-frames", type=int, default=None, metavar="K",
                    help="the robot's last K frames as context beside the observation (ViNT / NoMaD style; "
-                        "0..8). Also works with a checkpoint --init that has none: its new context embedding "
-                        "starts at zero, so training starts from exactly what the checkpoint does (default: "
+                        "0..8). Also works with a checkpoint --init that has none: its new context layers "
+                        "start with zero output, so training starts from exactly what the checkpoint does (default: "
                         "the --init checkpoint's own, else 0)")
     o = p.add_argument_group("optimisation")
     o.add_argument("--epochs", type=int, default=10, help="number of epochs")

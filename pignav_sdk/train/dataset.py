@@ -36,10 +36,10 @@ trajectory whose ``dataset.json`` row says ``"context_prefix": P`` starts with P
 (what the robot saw before a recorded drive began, e.g. `pignav-demo onpolicy --context-prefix`): they are
 never observations of a sample, whatever ``context_frames`` is. ``"sample_frames": n`` in a row makes only the
 first n frames after the prefix observations (the rest are still waypoint, goal and path targets): a folder of
-symlinks to another's trajectories with such rows weights the states a drive starts from. ``"context":
-"blocked"`` makes every context frame of the row's samples the observation itself: what a robot sees after a
-blocked move, for drives handed over where the robot was blocked (`pignav-demo onpolicy --handover-at
-collision`), whose first frame is then seen as after a second blocked try. Crops,
+symlinks to another's trajectories with such rows weights the states a drive starts from. ``"blocked_tries":
+n`` shows the row's samples as after n more blocked tries at the same pose: the newest n context frames are the
+observation itself, then the recorded frames (for drives handed over where the robot was blocked, `pignav-demo
+onpolicy --handover-at collision`: a robot that keeps trying sees exactly that). Crops,
 colour jitter and mirroring are drawn once per sample and applied to the observation and its context alike,
 so a robot that has not moved shows the model identical frames in training as in a rollout (black frames stay
 black).
@@ -120,7 +120,7 @@ class Trajectory:
     start: int = 0  # index of this segment's first frame in the full trajectory
     first_sample: int = 0  # frames before this one are context only (the sidecar's "context_prefix")
     end_sample: int | None = None  # observations end before this frame (the sidecar's "sample_frames"); None: all
-    blocked_context: bool = False  # every context frame is the observation itself (the sidecar's "context")
+    blocked_tries: int = 0  # seen as after this many more blocked moves (the sidecar's "blocked_tries")
 
     def __len__(self) -> int:
         return len(self.positions)
@@ -164,9 +164,10 @@ def frame_groups(root: Path) -> dict[str, str]:
     return {str(r["name"]): f"world:{r['scene']}" for r in rows if isinstance(r, dict) and "name" in r and "scene" in r}
 
 
-def sample_ranges(root: Path) -> dict[str, tuple[int, int | None, bool]]:
+def sample_ranges(root: Path) -> dict[str, tuple[int, int | None, int]]:
     """{trajectory folder name: (leading context-only frames, observation frames after them or None, blocked
-    context)} from the sidecar's rows' ``context_prefix``, ``sample_frames`` and ``context`` (module docstring)."""
+    tries)} from the sidecar's rows' ``context_prefix``, ``sample_frames`` and ``blocked_tries`` (module
+    docstring)."""
     path = root / "dataset.json"
     try:
         meta = json.loads(path.read_text()) if path.is_file() else {}
@@ -177,17 +178,14 @@ def sample_ranges(root: Path) -> dict[str, tuple[int, int | None, bool]]:
     for r in rows:
         if not isinstance(r, dict) or "name" not in r:
             continue
-        prefix, n = r.get("context_prefix", 0), r.get("sample_frames")
-        for key, v, low in (("context_prefix", prefix, 0), ("sample_frames", n if n is not None else 1, 1)):
+        prefix, n, tries = r.get("context_prefix", 0), r.get("sample_frames"), r.get("blocked_tries", 0)
+        for key, v, low in (("context_prefix", prefix, 0), ("sample_frames", n if n is not None else 1, 1),
+                            ("blocked_tries", tries, 0)):  # fmt: skip
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise InvalidInputError(f"{path}: trajectory {r['name']!r} has {key} {v!r}; expected an integer "
                                         f">= {low}")  # fmt: skip
-        context = r.get("context", "recorded")
-        if context not in ("recorded", "blocked"):
-            raise InvalidInputError(f"{path}: trajectory {r['name']!r} has context {context!r}; expected "
-                                    "'recorded' (its own frames) or 'blocked' (the observation repeated)")  # fmt: skip
-        if prefix or n is not None or context == "blocked":
-            out[str(r["name"])] = (prefix, n, context == "blocked")
+        if prefix or n is not None or tries:
+            out[str(r["name"])] = (prefix, n, tries)
     return out
 
 
@@ -215,13 +213,13 @@ def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Tr
             )
         array = folder / "frames.npy"
         array = array if array.is_file() else None
-        prefix, n, blocked = ranges.get(folder.name, (0, None, False))
+        prefix, n, tries = ranges.get(folder.name, (0, None, 0))
         end = len(pos) if n is None else min(len(pos), prefix + n)  # observations: frames prefix .. end - 1
         for k, (a, b) in enumerate(split_at_jumps(pos)):
             if b <= prefix or a >= end:
                 continue  # no observation in this segment: no sample to draw
             out.append(Trajectory(f"{folder.name}#{k}", pos[a:b], yaw[a:b], frames[a:b], spacing, array, a,
-                                  max(0, prefix - a), None if end >= b else end - a, blocked))  # fmt: skip
+                                  max(0, prefix - a), None if end >= b else end - a, tries))  # fmt: skip
     if not out:
         raise InvalidInputError(f"{root}: no <traj>/traj_data.pkl found; is this a GNM-layout dataset?")
     return out
@@ -430,9 +428,9 @@ class NavDataset:
             off = self.offsets[traj_id]
             obs.append(self.frames[off + t])
             if K:
-                before = t - np.arange(1, K + 1)
-                if self.trajectories[traj_id].blocked_context:  # the robot tried to move and did not
-                    before = np.full(K, t)
+                # after n more blocked tries (a row's "blocked_tries"), the newest n frames are the observation
+                n = self.trajectories[traj_id].blocked_tries
+                before = np.concatenate([np.full(min(n, K), t), t - np.arange(1, K - min(n, K) + 1)])
                 context.append(self.frames[off + np.maximum(before, 0)])
                 missing.append(before < 0)  # before the segment: no such frame (black)
             negative = self._pick_negative(traj_id, off + t, rng) if self.negative_prob > 0 else None

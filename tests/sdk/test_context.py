@@ -141,6 +141,13 @@ def test_fast_copies_take_context(lively_policy, random_image, dtype):
     got = fast.step(f[1], goal, context=[f[0], f[0]]).waypoints
     standing = policy.step(f[1], goal, context=[f[1], f[1]]).waypoints
     assert np.abs(got - ref).max() < 0.3 * np.abs(standing - ref).max()  # close to float32, and the context counts
+    # its own history's padding (black frames) and the blocked case, through the copy's own layers
+    fresh_ref, fresh = policy.step_batch([f[1]], [goal]).waypoints, fast.step_batch([f[1]], [goal]).waypoints
+    blocked = fast.step(f[1], goal, context=[f[1], f[1]]).waypoints
+    assert np.abs(fresh - fresh_ref).max() < 0.3 * np.abs(standing - fresh_ref).max()
+    assert np.abs(blocked - standing).max() < 0.3 * np.abs(standing - fresh_ref).max()
+    # the motion statistics stay float32 (a near-zero "did not move" must not round away)
+    assert type(fast._fast[1].motion_embed).__name__ == "InFloat32"
 
 
 def test_export_refuses_context(lively_policy, tmp_path):

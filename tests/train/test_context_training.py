@@ -100,25 +100,29 @@ def test_sample_frames_rows_limit_the_observations(gnm_dataset, tmp_path):
 
 
 
-def test_blocked_context_rows_show_the_observation_as_its_context(gnm_dataset, tmp_path):
-    """"context": "blocked" in a row: every context frame of its samples is the observation (a blocked move)."""
+def test_blocked_tries_rows_show_the_observation_as_its_newest_context(gnm_dataset, tmp_path):
+    """"blocked_tries": n in a row: the newest n context frames of its samples are the observation (the robot
+    tried to move n more times and did not), then the recorded frames."""
     import json
 
     names = sorted(p.name for p in gnm_dataset.iterdir() if p.is_dir() and not p.name.startswith("."))
-    view = tmp_path / "blocked"
-    view.mkdir()
-    for n in names:
-        (view / n).symlink_to(gnm_dataset / n)
-    rows = [{"name": n, "context_prefix": 2, "sample_frames": 1, "context": "blocked"} for n in names]
-    (view / "dataset.json").write_text(json.dumps({"metric_waypoint_spacing": 0.25, "trajectories": rows}))
-    ds = NavDataset([view], image_size=32, split="all", progress=False, context_frames=2)
     full = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, context_frames=2)
-    b = ds.batch(np.array([0, 1]), np.random.default_rng(0), augment=True)
-    assert torch.equal(b.context, b.obs[:, None].expand(-1, 2, -1, -1, -1))
-    b, ref = ds.batch(np.array([0]), np.random.default_rng(0)), full.batch(np.array([2]), np.random.default_rng(0))
-    assert torch.equal(b.obs, ref.obs) and not torch.equal(b.context, ref.context)  # same sample, other context
-    assert torch.equal(b.targets["waypoints"], ref.targets["waypoints"])
-    rows[0]["context"] = "still"
+    ref = full.batch(np.array([2]), np.random.default_rng(0))  # frame 2 of the first trajectory: context (1, 0)
+    for tries in (1, 2, 5):
+        view = tmp_path / f"blocked{tries}"
+        view.mkdir()
+        for n in names:
+            (view / n).symlink_to(gnm_dataset / n)
+        rows = [{"name": n, "context_prefix": 2, "sample_frames": 1, "blocked_tries": tries} for n in names]
+        (view / "dataset.json").write_text(json.dumps({"metric_waypoint_spacing": 0.25, "trajectories": rows}))
+        ds = NavDataset([view], image_size=32, split="all", progress=False, context_frames=2)
+        b = ds.batch(np.array([0]), np.random.default_rng(0))
+        assert torch.equal(b.obs, ref.obs) and torch.equal(b.targets["waypoints"], ref.targets["waypoints"])
+        assert torch.equal(b.context[0, 0], b.obs[0])  # the newest: the observation itself
+        assert torch.equal(b.context[0, 1], b.obs[0] if tries >= 2 else ref.context[0, 0])
+        aug = ds.batch(np.array([0, 1]), np.random.default_rng(0), augment=True)
+        assert torch.equal(aug.context[:, 0], aug.obs)  # augmented alike
+    rows[0]["blocked_tries"] = -1
     (view / "dataset.json").write_text(json.dumps({"metric_waypoint_spacing": 0.25, "trajectories": rows}))
-    with pytest.raises(Exception, match="context 'still'"):
+    with pytest.raises(Exception, match="blocked_tries -1"):
         NavDataset([view], image_size=32, split="all", progress=False, cache=False)

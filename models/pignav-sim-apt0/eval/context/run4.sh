@@ -1,16 +1,18 @@
 #!/usr/bin/env bash
 # Session 13, follow-up of run3.sh (as run_first.sh followed run.sh): 1000 steps from runs/ctx3/last with the
-# hand-over states weighted up, each seen twice: with the frames the robot really saw before it (its first
-# blocked move: data/ctx_collide_first, as session 12's) and as after a second blocked try, every context frame the
-# observation itself (data/ctx_collide_blocked: rows say "context": "blocked"). The expert's label is the same
-# (it depends on the pose only). About 20 min of training on 2 cores, then open loop and 150 episodes.
+# hand-over states weighted up, each seen three ways: with the frames the robot really saw before it (its first
+# blocked move: data/ctx_collide_first, as session 12's), and as after one and two more blocked tries at the same
+# pose (data/ctx_collide_b1, _b2: rows say "blocked_tries": 1 / 2, so the newest context frames are the
+# observation itself). The expert's label is the same (it depends on the pose only).
+# About 20 min of training on 2 cores, then open loop and 150 episodes.
 set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/context
-[ -f data/ctx_collide_first/dataset.json ] && [ -f data/ctx_collide_blocked/dataset.json ] || python - <<'PY'
+[ -f data/ctx_collide_b1/dataset.json ] && [ -f data/ctx_collide_b2/dataset.json ] || python - <<'PY'
 import json
 from pathlib import Path
 src = Path("data/ctx_collide")
-for name, extra in (("ctx_collide_first", {}), ("ctx_collide_blocked", {"context": "blocked"})):
+for name, extra in (("ctx_collide_first", {}), ("ctx_collide_b1", {"blocked_tries": 1}),
+                    ("ctx_collide_b2", {"blocked_tries": 2})):
     dst = Path("data") / name
     dst.mkdir(exist_ok=True)
     meta = json.loads((src / "dataset.json").read_text())
@@ -20,7 +22,7 @@ for name, extra in (("ctx_collide_first", {}), ("ctx_collide_blocked", {"context
         r.update(sample_frames=1, **extra)
     (dst / "dataset.json").write_text(json.dumps(meta, indent=1))
 PY
-F=""; for i in $(seq 6); do F="$F --data data/ctx_collide_first --data data/ctx_collide_blocked"; done
+F=""; for i in $(seq 4); do F="$F --data data/ctx_collide_first --data data/ctx_collide_b1 --data data/ctx_collide_b2"; done
 RESUME=""
 [ -f runs/ctx4/last/trainer_state.json ] && RESUME="--resume"
 [ -f runs/ctx4/done ] || { pignav train $F --data data/ctx_collide --data data/ctx_onpolicy --data data/turn_cl \
