@@ -364,10 +364,10 @@ class Policy:
                 canonical, see `pignav_sdk.preprocess`).
             goal: an image taken at the goal.
             context: only for a checkpoint with ``context_frames`` = K > 0: the robot's frames at t-1 .. t-K
-                (a list of K images, newest first), instead of the policy's own history (the observations
-                of its last K `step` / `observe` calls since `reset`; where there are fewer, black frames,
-                "no such frame", as the training data pads a trajectory's start). Either way, `obs` joins
-                the history.
+                (a list of K images, newest first; a black image for a frame the robot does not have),
+                instead of the policy's own history (the observations of its last K `step` / `observe` calls
+                since `reset`; where there are fewer, black frames, "no such frame", as the training data pads
+                a trajectory's start). Either way, `obs` joins the history.
             color_order: ``"bgr"`` for frames straight from OpenCV (obs, goal and context alike).
 
         Returns:
