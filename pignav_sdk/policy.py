@@ -17,7 +17,7 @@ from .config import PigNavConfig
 from .errors import ConfigError, InvalidInputError
 from .modeling.pignav import PigNavModel
 from .precision import WeightsWatch, bfloat16_copy, int8_copy
-from .preprocess import PreparedImages, black_frame_normalized, preprocess_images
+from .preprocess import PreparedImages, preprocess_images
 from .units import distance_to_metric, pose4_to_metric
 
 #: Compute dtypes. ``int8`` is dynamic quantization of the encoder's Linear layers (CPU only; `pignav_sdk.precision`).
@@ -253,8 +253,7 @@ class Policy:
 
     def _missing_frame(self, obs_t: torch.Tensor) -> torch.Tensor:
         """(3, S, S): a black frame as preprocessing leaves it, the context frame for "no such frame"."""
-        black = black_frame_normalized(self.config.preprocess).to(obs_t.device, obs_t.dtype)
-        return black.view(3, 1, 1).expand(obs_t.shape[1:])
+        return self.model.missing_frame[0, 0].to(obs_t.device, obs_t.dtype).expand(obs_t.shape[1:])
 
     def _context(self, obs_t: torch.Tensor, context: Any, color_order: str, batch: int | None,
                  past: list[torch.Tensor] | None = None) -> torch.Tensor | None:  # fmt: skip

@@ -13,10 +13,10 @@ difference from the observation, are stacked along the channels (3K), patch-embe
 change. A frame that has not changed (a blocked move) contributes nothing to that difference, so a second
 path, `motion_embed`, carries how much each context frame differs: per frame, the mean absolute difference from
 the observation and the mean absolute difference from a black frame (zero for a frame the robot does not have:
-history before an episode's first step is black, `MISSING` below), through a small MLP whose output is added to
-every observation token. With it "the last move was blocked" (a real frame, no change) is one easy feature,
-distinct from "no history yet" (a black frame). Both start at zero, so a model given context is, before
-training, exactly the model without it.
+history before an episode's first step is black, `missing_frame`), through a small MLP whose output is added
+to every observation token. With it "the last move was blocked" (a real frame, no change) is one easy feature,
+distinct from "no history yet" (a black frame). Both layers' outputs start at zero, so a model given context
+is, before training, exactly the model without it.
 """
 
 from __future__ import annotations

@@ -453,13 +453,11 @@ class NavDataset:
             for b in np.flatnonzero(rng.uniform(size=len(targets)) < flip_prob):
                 obs_arr[b], goal_arr[b] = obs_arr[b, :, :, ::-1], goal_arr[b, :, ::-1]
                 targets[b] = mirror_targets(targets[b])
-        if K:
-            gone = np.concatenate([np.zeros((len(missing), 1), bool), np.stack(missing)], 1)  # (B, 1 + K)
-            obs_arr[gone] = 0
         if augment:
             obs_arr, goal_arr = augment_images(obs_arr, rng), augment_images(goal_arr, rng)
-            if K:
-                obs_arr[gone] = 0  # jitter must not make "no such frame" look like a dark room
+        if K:  # after augmenting (its draws do not depend on pixels): jitter must not lighten "no such frame"
+            gone = np.concatenate([np.zeros((len(missing), 1), bool), np.stack(missing)], 1)  # (B, 1 + K)
+            obs_arr[gone] = 0
         B, S = len(targets), self.image_size
         seq_t, _ = preprocess_images(obs_arr.reshape(-1, *obs_arr.shape[2:]), S, self.preprocess)
         seq_t = seq_t.reshape(B, 1 + K, 3, S, S)
