@@ -60,6 +60,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="bfloat16 autocast (auto: on with CPU AMX or a bf16 GPU)")
     o.add_argument("--loss-weights", default=None,
                    help='JSON weights per head, e.g. \'{"distance": 0.1}\' (0 switches a term off)')
+    o.add_argument("--waypoint-weights", default=None, metavar="W1,W2,...",
+                   help="one weight per waypoint inside the waypoints loss, comma-separated (default: all 1, the "
+                        "paper). The paper's sum is dominated by the far waypoints; a robot that re-plans every step "
+                        "drives only the first ones, e.g. 1 + 30/k^2: "
+                        "31,8.5,4.33,2.88,2.2,1.83,1.61,1.47,1.37,1.3")
     o.add_argument("--max-goal-frames", type=int, default=40, help="goals are at most this many frames ahead")
     o.add_argument("--no-augment", action="store_true", help="disable crop and colour augmentation")
     o.add_argument("--flip-prob", type=float, default=0.0,
@@ -99,11 +104,21 @@ def cmd_train(args: argparse.Namespace) -> int:
             heads=tuple(h.strip() for h in args.heads.split(",") if h.strip()), metric_waypoint_spacing=args.spacing,
         )  # fmt: skip
     weights = json.loads(args.loss_weights) if args.loss_weights else {}
+    wp_weights = None
+    if args.waypoint_weights:
+        try:
+            wp_weights = [float(v) for v in args.waypoint_weights.split(",")]
+        except ValueError:
+            raise ConfigError(
+                f"--waypoint-weights: expected comma-separated numbers such as 4,2,1,1,1,1,1,1,1,1, got "
+                f"{args.waypoint_weights!r}"
+            ) from None
     cfg = TrainConfig(
         data=args.data, out=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         weight_decay=args.weight_decay, warmup_steps=args.warmup_steps, clip_grad=args.clip_grad, bf16=args.bf16,
         seed=args.seed, val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames,
         augment=not args.no_augment, flip_prob=args.flip_prob, loss_weights=weights,
+        waypoint_weights=wp_weights,
         negative_prob=args.negative_prob, negative_min_distance=args.negative_min_distance,
         negative_max_distance=args.negative_max_distance,
         steps_per_epoch=args.steps_per_epoch,

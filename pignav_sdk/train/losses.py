@@ -2,7 +2,7 @@
 
 D(p, q) = (x - x')^2 + (y - y')^2 + (cos - cos')^2 + (sin - sin')^2 for poses p, q in normalised units.
 
-* waypoints: D summed over the N waypoints;
+* waypoints: D summed over the N waypoints (optionally weighted per waypoint: ``waypoint_weights``, see below);
 * relative_pose: D of the goal pose;
 * distance: squared error of the path distance (normalised units); for a negative sample (a look-alike goal
   elsewhere, whose path distance is unknown but at least its straight-line distance) the squared shortfall
@@ -10,11 +10,16 @@ D(p, q) = (x - x')^2 + (y - y')^2 + (cos - cos')^2 + (sin - sin')^2 for poses p,
 * global_path: D summed over the N global-path poses.
 
 Each term is averaged over the batch; the total is the weighted sum of the enabled terms.
+
+``waypoint_weights`` (N floats, default all 1: the paper) weights the waypoints' D one by one. In normalised
+units an angular error at waypoint k costs about k^2 times what it costs at waypoint 1, so the paper's sum is
+dominated by the far waypoints, while a robot that re-plans every step only ever drives the first one or two.
+Weights such as ``1 + c / k^2`` give the near waypoints (the steering) back their share.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import torch
 
@@ -29,8 +34,32 @@ def pose_distance(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return ((pred - target) ** 2).sum(dim=-1)
 
 
-def loss_terms(pred: Mapping[str, torch.Tensor], target: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+def check_waypoint_weights(weights, num_waypoints: int | None = None) -> tuple[float, ...] | None:
+    """`weights` as a tuple of finite floats >= 0 (None stays None); a clear error for anything else."""
+    if weights is None:
+        return None
+    try:
+        out = tuple(float(w) for w in weights)
+    except (TypeError, ValueError):
+        raise ConfigError(f"waypoint_weights must be a list of numbers, got {weights!r}") from None
+    if not out or any(not (w >= 0 and w < float("inf")) for w in out) or not any(out):
+        raise ConfigError(f"waypoint_weights must be finite numbers >= 0, not all 0, got {list(out)}")
+    if num_waypoints is not None and len(out) != num_waypoints:
+        raise ConfigError(
+            f"waypoint_weights has {len(out)} values but the model predicts {num_waypoints} waypoints; give one "
+            "weight per waypoint"
+        )
+    return out
+
+
+def loss_terms(
+    pred: Mapping[str, torch.Tensor],
+    target: Mapping[str, torch.Tensor],
+    waypoint_weights: Sequence[float] | None = None,
+) -> dict[str, torch.Tensor]:
     """Per-head losses (batch means) for every head present in `pred`.
+
+    `waypoint_weights` (one per waypoint; None: all 1) weights each waypoint's D in the waypoints term.
 
     Samples with ``target["negative"] == 1`` (a look-alike goal elsewhere; see `pignav_sdk.train.dataset`) count
     only in the distance term, as a one-sided penalty ``max(0, bound - pred)^2`` below their lower bound; the
@@ -45,7 +74,10 @@ def loss_terms(pred: Mapping[str, torch.Tensor], target: Mapping[str, torch.Tens
             err = p - t if neg is None else torch.where(neg, torch.clamp(t - p, min=0), p - t)
             terms[name] = (err**2).mean()
             continue
-        if name in ("waypoints", "global_path"):
+        if name == "waypoints" and waypoint_weights is not None:
+            w = torch.as_tensor(check_waypoint_weights(waypoint_weights, p.shape[-2]), dtype=p.dtype, device=p.device)
+            per_sample = (pose_distance(p, t) * w).sum(dim=-1)
+        elif name in ("waypoints", "global_path"):
             per_sample = pose_distance(p, t).sum(dim=-1)  # (B, N) -> (B,)
         elif name == "relative_pose":
             per_sample = pose_distance(p, t)
@@ -63,12 +95,14 @@ def pignav_loss(
     pred: Mapping[str, torch.Tensor],
     target: Mapping[str, torch.Tensor],
     weights: Mapping[str, float] | None = None,
+    waypoint_weights: Sequence[float] | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
-    """(total loss, {head: float term}) for the heads in `pred`; a weight of 0 switches a term off."""
+    """(total loss, {head: float term}) for the heads in `pred`; a weight of 0 switches a term off.
+    `waypoint_weights`: one weight per waypoint inside the waypoints term (None: all 1, the paper)."""
     weights = {**DEFAULT_WEIGHTS, **(weights or {})}
     unknown = set(weights) - set(HEAD_NAMES)
     if unknown:
         raise ConfigError(f"loss weights for unknown heads {sorted(unknown)}; known heads: {HEAD_NAMES}")
-    terms = loss_terms(pred, target)
+    terms = loss_terms(pred, target, waypoint_weights)
     total = sum(weights[name] * value for name, value in terms.items() if weights[name] != 0)
     return total, {name: float(value.detach()) for name, value in terms.items()}

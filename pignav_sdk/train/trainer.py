@@ -34,7 +34,7 @@ from ..errors import ConfigError
 from ..modeling.pignav import PigNavModel
 from ..vit_import import load_vit_weights
 from .dataset import NavDataset
-from .losses import pignav_loss
+from .losses import check_waypoint_weights, pignav_loss
 
 
 @dataclass
@@ -60,6 +60,7 @@ class TrainConfig:
     negative_min_distance: float = 3.0  # metres (straight line) such a goal is at least from the observation
     negative_max_distance: float | None = None  # metres: cap of a negative's lower bound (None: max_goal_frames)
     loss_weights: dict[str, float] = field(default_factory=dict)
+    waypoint_weights: list[float] | None = None  # one weight per waypoint in the waypoints term (None: all 1)
     steps_per_epoch: int | None = None  # None: one pass over the training frames
     max_steps: int | None = None  # stop (and save) after this many optimizer steps in total
     save_every: int = 500  # also save OUT/last every this many steps
@@ -84,6 +85,8 @@ class TrainConfig:
             raise ConfigError(f"negative_min_distance must be > 0 metres, got {self.negative_min_distance}")
         if not 0 <= self.val_fraction < 1:
             raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
+        if self.waypoint_weights is not None:
+            self.waypoint_weights = list(check_waypoint_weights(self.waypoint_weights))
         if self.context_frames is not None and not (
             isinstance(self.context_frames, int) and not isinstance(self.context_frames, bool)
             and 0 <= self.context_frames <= MAX_CONTEXT_FRAMES
@@ -181,6 +184,7 @@ class Trainer:
             self.model, self.provenance = build_model(model_config, config.init, config.context_frames)
         self.model.to(self.device)
         mc = self.model.config
+        check_waypoint_weights(config.waypoint_weights, mc.num_waypoints)  # before minutes of decoding
         self.train_set = NavDataset(
             config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
             max_goal_frames=config.max_goal_frames, split="train", val_fraction=config.val_fraction, progress=progress,
@@ -262,7 +266,7 @@ class Trainer:
             with self._autocast():
                 pred = self.model(batch.obs, batch.goal, batch.context)
             pred = {k: v.float() for k, v in pred.items()}
-            loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights)
+            loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights, self.cfg.waypoint_weights)
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
         grad_norm = torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.cfg.clip_grad)
@@ -286,7 +290,7 @@ class Trainer:
             with self._autocast():
                 pred = self.model(batch.obs, batch.goal, batch.context)
             pred = {k: v.float() for k, v in pred.items()}
-            loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights)
+            loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights, self.cfg.waypoint_weights)
             spacing = self.model.config.metric_waypoint_spacing
             wp1_err = (pred["waypoints"][:, 0, :2] - batch.targets["waypoints"][:, 0, :2]).norm(dim=-1)
             extra = {"wp1_err_m": float(wp1_err.mean()) * spacing}

@@ -61,3 +61,26 @@ def test_negatives_count_only_below_their_distance_bound():
     # without negatives in the batch, the same as no mask
     target["negative"] = torch.zeros(3)
     assert float(loss_terms(pred, target)["distance"]) == pytest.approx((4 + 4 + 1) / 3)
+
+
+def test_waypoint_weights_weight_each_waypoint():
+    pred = {"waypoints": torch.zeros(2, 3, 4), "global_path": torch.zeros(2, 3, 4)}
+    target = {"waypoints": torch.stack([torch.ones(3, 4), torch.full((3, 4), 2.0)]),  # D = 4 / 16 per pose
+              "global_path": torch.ones(2, 3, 4)}
+    terms = loss_terms(pred, target, [3.0, 1.0, 0.0])
+    # sample 1: 4 * (3 + 1 + 0) = 16; sample 2: 16 * 4 = 64 -> mean 40
+    assert float(terms["waypoints"]) == pytest.approx(40)
+    assert float(terms["global_path"]) == pytest.approx(12)  # the global path is not weighted
+    unweighted = float(loss_terms(pred, target)["waypoints"])
+    assert float(loss_terms(pred, target, [1, 1, 1])["waypoints"]) == pytest.approx(unweighted)
+    total, _ = pignav_loss(pred, target, {"global_path": 0}, waypoint_weights=[3.0, 1.0, 0.0])
+    assert float(total) == pytest.approx(40)
+
+
+@pytest.mark.parametrize("bad, match", [([1.0, 2.0], "predicts 3 waypoints"), ([1, -1, 1], ">= 0"),
+                                        ([0, 0, 0], "not all 0"), ([1, float("nan"), 1], "finite"),
+                                        ("abc", "list of numbers")])
+def test_waypoint_weights_errors(bad, match):
+    pred = {"waypoints": torch.zeros(1, 3, 4)}
+    with pytest.raises(ConfigError, match=match):
+        loss_terms(pred, {"waypoints": torch.zeros(1, 3, 4)}, bad)

@@ -87,3 +87,18 @@ def test_training_with_negatives(gnm_dataset, tmp_path):
     assert np.isfinite(tr.train_step(batch)["loss"])
     with pytest.raises(Exception, match="negative_prob"):
         cfg(gnm_dataset, tmp_path / "x", negative_prob=2.0)
+
+
+def test_waypoint_weights_train_and_are_checked_early(gnm_dataset, tmp_path, capsys):
+    w = [4.0, 2.0] + [1.0] * 8
+    out = train(cfg(gnm_dataset, tmp_path / "w", max_steps=2, waypoint_weights=w), TINY, progress=False)
+    prov = json.loads((out / "config.json").read_text())["provenance"]
+    assert prov["train_config"]["waypoint_weights"] == w  # recorded with the recipe
+    with pytest.raises(Exception, match="predicts 10 waypoints"):
+        Trainer(cfg(gnm_dataset, tmp_path / "x", waypoint_weights=[1.0, 2.0]), TINY, progress=False)
+    args = ["train", "--data", str(gnm_dataset), "--out", str(tmp_path / "c"), "--size", "custom", "--width", "32",
+            "--depth", "1", "--num-heads", "2", "--image-size", "32", "--patch-size", "8", "--max-steps", "1",
+            "--batch-size", "4", "--bf16", "off"]
+    assert cli_main([*args, "--waypoint-weights", "4,2,1,1,1,1,1,1,1,1"]) == 0
+    assert cli_main([*args[:4], str(tmp_path / "e"), *args[5:], "--waypoint-weights", "4;2"]) == 2
+    assert "comma-separated numbers" in capsys.readouterr().err

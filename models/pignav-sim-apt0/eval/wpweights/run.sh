@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Session 14: does weighting the near waypoints up in the waypoints loss (--waypoint-weights, 1 + 30/k^2) make the
+# policy steer better in closed loop? The robot drives 0.25 m per step (waypoint 1), but in the paper's sum an
+# angular error costs about k^2 more at waypoint k, so the loss hardly trains the waypoint that is driven.
+# Usage: bash run.sh wp   (weighted; 3000 steps from version 4 on session 13's scene-0 data, without context)
+#        bash run.sh ctl  (the same run with all weights 1: the control)
+# Resumable: rerun after a kill. About 30-60 min of training on 2 cores, then open loop and 150 episodes (10 min).
+set -euo pipefail
+TAG=${1:?usage: run.sh wp|ctl}
+HERE=models/pignav-sim-apt0/eval/wpweights
+OUT=runs/wp_$TAG
+W=""
+[ "$TAG" = wp ] && W="--waypoint-weights 31,8.5,4.33,2.88,2.2,1.83,1.61,1.47,1.37,1.3"
+RESUME=""
+[ -f $OUT/last/trainer_state.json ] && RESUME="--resume"
+[ -f $OUT/done ] || { pignav train --data data/ctx_neargoal_g --data data/ctx_neargoal_g --data data/ctx_neargoal_g \
+  --data data/ctx_neargoal_g --data data/ctx_neargoal_d --data data/ctx_neargoal_d --data data/ctx_onpolicy \
+  --data data/ctx_onpolicy --data data/ctx_onpolicy --data data/ctx_collide --data data/ctx_collide \
+  --data data/ctx_collide --data data/turn_cl --data data/branch_cl --init models/pignav-sim-apt0 \
+  --out $OUT --epochs 1 --steps-per-epoch 3000 --batch-size 64 --lr 2e-4 --warmup-steps 200 \
+  --max-goal-frames 16 --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --negative-prob 0.2 \
+  --negative-min-distance 3 --negative-max-distance 8 --save-every 250 --seed 81 $W $RESUME && touch $OUT/done; }
+[ -f $HERE/diagnose_$TAG.json ] || python -m pignav_demo.diagnose --model $OUT/last --goal-range 1.5 4 \
+  --json $HERE/diagnose_$TAG.json
+[ -f $HERE/eval_${TAG}_s0.json ] || pignav-demo eval --model $OUT/last --level all --episodes 50 \
+  --json $HERE/eval_${TAG}_s0.json
+python -m pignav_demo.diagnose --frozen $HERE/eval_${TAG}_s0.json --json $HERE/stuck_eval_${TAG}_s0.json
+python -m pignav_demo.diagnose --compare models/pignav-sim-apt0/eval/eval_apt0_s0.json $HERE/eval_${TAG}_s0.json \
+  --json $HERE/compare_v4_${TAG}_s0.json
+echo run.sh $TAG done
