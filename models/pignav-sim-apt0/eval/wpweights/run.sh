@@ -4,10 +4,30 @@
 # angular error costs about k^2 more at waypoint k, so the loss hardly trains the waypoint that is driven.
 # Usage: bash run.sh wp   (weighted; 3000 steps from version 4 on session 13's scene-0 data, without context)
 #        bash run.sh ctl  (the same run with all weights 1: the control)
-# Resumable: rerun after a kill. About 30-60 min of training on 2 cores, then open loop and 150 episodes (10 min).
+# Resumable: rerun after a kill. About 30 min of training on 2 cores, then open loop and 150 episodes (10 min).
+# This is version 5's recipe (run.sh wp); it starts from version 4 (taken from git: the bundled folder holds
+# version 5 now) and makes session 12's scene-0 data where it is missing (rollouts of version 4, every label from
+# the clearance-keeping expert; about 50 min: docs/training.md, "Session 12").
 set -euo pipefail
 TAG=${1:?usage: run.sh wp|ctl}
 HERE=models/pignav-sim-apt0/eval/wpweights
+V4=runs/pignav-sim-apt0-v4
+if [ ! -f $V4/model.safetensors ]; then
+  mkdir -p $V4
+  git show 609726d:models/pignav-sim-apt0/config.json > $V4/config.json
+  git show 609726d:models/pignav-sim-apt0/model.safetensors > $V4/model.safetensors
+fi
+bash models/pignav-sim-apt0/eval/context/data_expert.sh   # data/turn_cl, data/branch_cl
+CL="--clearance-weight 3 --preferred-clearance 0.3"
+ON="pignav-demo onpolicy --model $V4 --scene 0 --max-frames 16 --context-prefix 2 --workers 2 $CL"
+[ -f data/ctx_collide/dataset.json ] || $ON --rollouts 800 --handovers 4 --handover-at collision --resume-after 3 \
+  --out data/ctx_collide --seed 131
+[ -f data/ctx_onpolicy/dataset.json ] || $ON --rollouts 500 --handovers 4 --min-steps 2 --max-steps 40 \
+  --out data/ctx_onpolicy --seed 132
+[ -f data/ctx_neargoal_g/dataset.json ] || $ON --rollouts 500 --handovers 6 --handover-at near-goal --guard \
+  --min-length 2 --max-length 8 --max-steps 60 --out data/ctx_neargoal_g --seed 133
+[ -f data/ctx_neargoal_d/dataset.json ] || $ON --rollouts 300 --handovers 6 --handover-at near-goal \
+  --min-length 2 --max-length 6 --max-steps 60 --out data/ctx_neargoal_d --seed 134
 OUT=runs/wp_$TAG
 W=""
 [ "$TAG" = wp ] && W="--waypoint-weights 31,8.5,4.33,2.88,2.2,1.83,1.61,1.47,1.37,1.3"
@@ -16,7 +36,7 @@ RESUME=""
 [ -f $OUT/done ] || { pignav train --data data/ctx_neargoal_g --data data/ctx_neargoal_g --data data/ctx_neargoal_g \
   --data data/ctx_neargoal_g --data data/ctx_neargoal_d --data data/ctx_neargoal_d --data data/ctx_onpolicy \
   --data data/ctx_onpolicy --data data/ctx_onpolicy --data data/ctx_collide --data data/ctx_collide \
-  --data data/ctx_collide --data data/turn_cl --data data/branch_cl --init models/pignav-sim-apt0 \
+  --data data/ctx_collide --data data/turn_cl --data data/branch_cl --init $V4 \
   --out $OUT --epochs 1 --steps-per-epoch 3000 --batch-size 64 --lr 2e-4 --warmup-steps 200 \
   --max-goal-frames 16 --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --negative-prob 0.2 \
   --negative-min-distance 3 --negative-max-distance 8 --save-every 250 --seed 81 $W $RESUME && touch $OUT/done; }
