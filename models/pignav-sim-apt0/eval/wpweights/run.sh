@@ -4,12 +4,13 @@
 # angular error costs about k^2 more at waypoint k, so the loss hardly trains the waypoint that is driven.
 # Usage: bash run.sh wp   (weighted; 3000 steps from version 4 on session 13's scene-0 data, without context)
 #        bash run.sh ctl  (the same run with all weights 1: the control)
+#        bash run.sh wpn  (weights of the same shape summing to 10: the waypoints term's share unchanged)
 # Resumable: rerun after a kill. About 30 min of training on 2 cores, then open loop and 150 episodes (10 min).
 # This is version 5's recipe (run.sh wp); it starts from version 4 (taken from git: the bundled folder holds
 # version 5 now) and makes session 12's scene-0 data where it is missing (rollouts of version 4, every label from
 # the clearance-keeping expert; about 50 min: docs/training.md, "Session 12").
 set -euo pipefail
-TAG=${1:?usage: run.sh wp|ctl}
+TAG=${1:?usage: run.sh wp|ctl|wpn}
 HERE=models/pignav-sim-apt0/eval/wpweights
 V4=runs/pignav-sim-apt0-v4
 if [ ! -f $V4/model.safetensors ]; then
@@ -31,6 +32,8 @@ ON="pignav-demo onpolicy --model $V4 --scene 0 --max-frames 16 --context-prefix 
 OUT=runs/wp_$TAG
 W=""
 [ "$TAG" = wp ] && W="--waypoint-weights 31,8.5,4.33,2.88,2.2,1.83,1.61,1.47,1.37,1.3"
+# wpn: the same shape scaled to sum to 10, so the waypoints term keeps its share against the other heads
+[ "$TAG" = wpn ] && W="--waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23"
 RESUME=""
 [ -f $OUT/last/trainer_state.json ] && RESUME="--resume"
 [ -f $OUT/done ] || { pignav train --data data/ctx_neargoal_g --data data/ctx_neargoal_g --data data/ctx_neargoal_g \
@@ -47,4 +50,7 @@ RESUME=""
 python -m pignav_demo.diagnose --frozen $HERE/eval_${TAG}_s0.json --json $HERE/stuck_eval_${TAG}_s0.json
 python -m pignav_demo.diagnose --compare models/pignav-sim-apt0/eval/eval_apt0_s0.json $HERE/eval_${TAG}_s0.json \
   --json $HERE/compare_v4_${TAG}_s0.json
+# through the navigation stack (the demo's default): the map uses the distance head to localise
+[ "$TAG" = ctl ] || [ -f $HERE/topomap_hard_${TAG}_s0.json ] || pignav-demo eval --model $OUT/last --scene 0 \
+  --level hard --episodes 50 --mode topomap --json $HERE/topomap_hard_${TAG}_s0.json
 echo run.sh $TAG done
