@@ -5,10 +5,11 @@
 # Usage: bash run.sh wp   (weighted; 3000 steps from version 4 on session 13's scene-0 data, without context)
 #        bash run.sh ctl  (the same run with all weights 1: the control)
 #        bash run.sh wpn  (weights of the same shape summing to 10: the waypoints term's share unchanged)
-# Resumable: rerun after a kill. About 30 min of training on 2 cores, then open loop and 150 episodes (10 min).
-# This is version 5's recipe (run.sh wp); it starts from version 4 (taken from git: the bundled folder holds
-# version 5 now) and makes session 12's scene-0 data where it is missing (rollouts of version 4, every label from
-# the clearance-keeping expert; about 50 min: docs/training.md, "Session 12").
+# Resumable: rerun after a kill. About 20-30 min of training on 2 cores, then open loop, 150 episodes (10 min) and,
+# for wp / wpn, 50 hard episodes through the map stack (13 min). It starts from version 4 (taken from git at
+# commit 609726d, so a later bundle does not change it) and makes session 12's scene-0 data where it is missing
+# (rollouts of version 4, every label from the clearance-keeping expert; about 50 min: docs/training.md,
+# "Session 12"; this session reused session 12's folders, made by the same commands at commit 83b26d4).
 set -euo pipefail
 TAG=${1:?usage: run.sh wp|ctl|wpn}
 HERE=models/pignav-sim-apt0/eval/wpweights
