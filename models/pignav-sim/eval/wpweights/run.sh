@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Session 14: the many-scene model with the near waypoints weighted up (--waypoint-weights 1 + 30/k^2). Session 11's
+# Session 14: the many-scene model with the near waypoints weighted up (--waypoint-weights 1 + 30/k^2, scaled to
+# sum to 10 so the waypoints term keeps its share against the other heads: apt0's run.sh wpn; not yet run). Session 11's
 # runs/pre2 (built by models/pignav-sim/eval/pre2/run.sh) learned no goal-conditioned steering: open loop it scored
 # what "always straight ahead" does. This continues it for 3000 steps on the same data (scenes 1-199, never 0 or
 # >= 1000) with the weights, then measures open-loop steering in an unseen layout and a training scene, and, only
@@ -15,7 +16,7 @@ RESUME=""
   --epochs 1 --steps-per-epoch 3000 --batch-size 64 --lr 3e-4 --warmup-steps 200 --max-goal-frames 16 \
   --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --negative-prob 0.2 \
   --negative-min-distance 3 --negative-max-distance 8 --save-every 250 --seed 82 \
-  --waypoint-weights 31,8.5,4.33,2.88,2.2,1.83,1.61,1.47,1.37,1.3 $RESUME && touch runs/pre_wp/done; }
+  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 $RESUME && touch runs/pre_wp/done; }
 for s in 1000 5; do
   [ -f $HERE/diagnose_pre_wp_s$s.json ] || python -m pignav_demo.diagnose --model runs/pre_wp/last --scene $s \
     --goal-range 1.5 4 --json $HERE/diagnose_pre_wp_s$s.json
