@@ -7,17 +7,7 @@
 # About 35 + 35 min of data, 35 min of training, 10 min of evaluation on 2 cores.
 set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/context
-CL="--clearance-weight 3 --preferred-clearance 0.3"
-bash $HERE/data_expert.sh   # data/turn_cl, data/branch_cl
-ON="pignav-demo onpolicy --model models/pignav-sim-apt0 --scene 0 --max-frames 16 --context-prefix 2 --workers 2 $CL"
-[ -f data/ctx_collide/dataset.json ] || $ON --rollouts 800 --handovers 4 --handover-at collision --resume-after 3 \
-  --out data/ctx_collide --seed 131
-[ -f data/ctx_onpolicy/dataset.json ] || $ON --rollouts 500 --handovers 4 --min-steps 2 --max-steps 40 \
-  --out data/ctx_onpolicy --seed 132
-[ -f data/ctx_neargoal_g/dataset.json ] || $ON --rollouts 500 --handovers 6 --handover-at near-goal --guard \
-  --min-length 2 --max-length 8 --max-steps 60 --out data/ctx_neargoal_g --seed 133
-[ -f data/ctx_neargoal_d/dataset.json ] || $ON --rollouts 300 --handovers 6 --handover-at near-goal \
-  --min-length 2 --max-length 6 --max-steps 60 --out data/ctx_neargoal_d --seed 134
+bash $HERE/data_onpolicy.sh models/pignav-sim-apt0   # expert folders + rollouts of version 4
 RESUME=""
 [ -f runs/ctx1/last/trainer_state.json ] && RESUME="--resume"
 [ -f runs/ctx1/done ] || { pignav train --data data/ctx_neargoal_g --data data/ctx_neargoal_g --data data/ctx_neargoal_g \

@@ -19,17 +19,7 @@ if [ ! -f $V4/model.safetensors ]; then
   git show 609726d:models/pignav-sim-apt0/config.json > $V4/config.json
   git show 609726d:models/pignav-sim-apt0/model.safetensors > $V4/model.safetensors
 fi
-bash models/pignav-sim-apt0/eval/context/data_expert.sh   # data/turn_cl, data/branch_cl
-CL="--clearance-weight 3 --preferred-clearance 0.3"
-ON="pignav-demo onpolicy --model $V4 --scene 0 --max-frames 16 --context-prefix 2 --workers 2 $CL"
-[ -f data/ctx_collide/dataset.json ] || $ON --rollouts 800 --handovers 4 --handover-at collision --resume-after 3 \
-  --out data/ctx_collide --seed 131
-[ -f data/ctx_onpolicy/dataset.json ] || $ON --rollouts 500 --handovers 4 --min-steps 2 --max-steps 40 \
-  --out data/ctx_onpolicy --seed 132
-[ -f data/ctx_neargoal_g/dataset.json ] || $ON --rollouts 500 --handovers 6 --handover-at near-goal --guard \
-  --min-length 2 --max-length 8 --max-steps 60 --out data/ctx_neargoal_g --seed 133
-[ -f data/ctx_neargoal_d/dataset.json ] || $ON --rollouts 300 --handovers 6 --handover-at near-goal \
-  --min-length 2 --max-length 6 --max-steps 60 --out data/ctx_neargoal_d --seed 134
+bash models/pignav-sim-apt0/eval/context/data_onpolicy.sh $V4   # data/turn_cl, branch_cl, ctx_* (if missing)
 OUT=runs/wp_$TAG
 W=""
 [ "$TAG" = wp ] && W="--waypoint-weights 31,8.5,4.33,2.88,2.2,1.83,1.61,1.47,1.37,1.3"

@@ -3,8 +3,8 @@
 # sum to 10 so the waypoints term keeps its share against the other heads: apt0's run.sh wpn; not yet run). Session 11's
 # runs/pre2 (built by models/pignav-sim/eval/pre2/run.sh) learned no goal-conditioned steering: open loop it scored
 # what "always straight ahead" does. This continues it for 3000 steps on the same data (scenes 1-199, never 0 or
-# >= 1000) with the weights, then measures open-loop steering in an unseen layout and a training scene, and, only
-# if it steers better than straight ahead, the three unseen layouts in closed loop.
+# >= 1000) with the weights, then measures open-loop steering in an unseen layout and a training scene, and then
+# the three unseen layouts in closed loop (OPEN_LOOP_ONLY=1 stops after the open-loop check: look at it first).
 # Resumable. About 25-50 min of training on 2 cores, 2 min open loop, 13 min closed loop.
 set -euo pipefail
 HERE=models/pignav-sim/eval/wpweights
