@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Session 14: the many-scene model with the near waypoints weighted up (--waypoint-weights 1 + 30/k^2, scaled to
-# sum to 10 so the waypoints term keeps its share against the other heads: apt0's run.sh wpn; not yet run). Session 11's
+# sum to 10 so the waypoints term keeps its share against the other heads: apt0's run.sh wpn; run in session 15: no
+# steering, the same closed-loop rates as runs/pre2, docs/training.md "Session 15"). Session 11's
 # runs/pre2 (built by models/pignav-sim/eval/pre2/run.sh) learned no goal-conditioned steering: open loop it scored
 # what "always straight ahead" does. This continues it for 3000 steps on the same data (scenes 1-199, never 0 or
 # >= 1000) with the weights, then measures open-loop steering in an unseen layout and a training scene, and then
