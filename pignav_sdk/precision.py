@@ -211,15 +211,16 @@ def _cls_only_last_block(model: nn.Module) -> None:
 
 class InFloat32(nn.Module):
     """Runs `module` in float32 with autocast off: for the heads, whose one-row matmuls are 3-4x faster in
-    float32 than through a bfloat16 / int8 kernel's fixed overhead (and more accurate)."""
+    float32 than through a bfloat16 / int8 kernel's fixed overhead (and more accurate). Keyword arguments
+    pass through (a `Block`'s ``first_only``)."""
 
     def __init__(self, module: nn.Module) -> None:
         super().__init__()
         self.module = module
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor, **kwargs) -> torch.Tensor:
         with torch.autocast(x.device.type, enabled=False):
-            return self.module(x.float())
+            return self.module(x.float(), **kwargs)
 
 
 def _heads_in_float32(model: nn.Module) -> None:

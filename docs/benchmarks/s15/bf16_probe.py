@@ -23,18 +23,6 @@ from pignav_sdk.bench import deviation, load_frame_pairs
 from pignav_sdk.precision import InFloat32
 
 
-class BlockPartInFloat32(nn.Module):
-    """A float32 copy of a block's part, run with autocast off (keyword arguments passed through)."""
-
-    def __init__(self, module: nn.Module) -> None:
-        super().__init__()
-        self.module = module
-
-    def forward(self, x: torch.Tensor, **kwargs) -> torch.Tensor:
-        with torch.autocast(x.device.type, enabled=False):
-            return self.module(x.float(), **kwargs)
-
-
 class SdpaInFloat32(nn.Module):
     """The copy's bf16 qkv / proj linears around softmax(QK^T)V computed in float32."""
 
@@ -56,7 +44,7 @@ class SdpaInFloat32(nn.Module):
 def variants(fp32: nn.Module):
     def attention(fast):
         for i, b in enumerate(fast.blocks):
-            b.attn = BlockPartInFloat32(copy.deepcopy(fp32.blocks[i].attn))
+            b.attn = InFloat32(copy.deepcopy(fp32.blocks[i].attn))
 
     def sdpa(fast):
         for b in fast.blocks:
@@ -71,7 +59,7 @@ def variants(fp32: nn.Module):
 
     def block(j):
         def put(fast):
-            fast.blocks[j] = BlockPartInFloat32(copy.deepcopy(fp32.blocks[j]))
+            fast.blocks[j] = InFloat32(copy.deepcopy(fp32.blocks[j]))
 
         return put
 

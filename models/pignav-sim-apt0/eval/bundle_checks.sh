@@ -5,7 +5,7 @@
 # open-loop diagnostic. Each JSON is skipped if it exists, so the script resumes after a kill.
 # Usage: bash models/pignav-sim-apt0/eval/bundle_checks.sh MODEL OUTDIR
 #   e.g. bash models/pignav-sim-apt0/eval/bundle_checks.sh runs/r2/last models/pignav-sim-apt0/eval/v5
-# About 80 min on 2 cores (guard 2-4 min a level, map runs 10-13 min, --map-scores 3-5 min each).
+# About 80 min on 2 cores (guard 2-4 min a level, map runs 10-13 min, --map-scores 5-7 min each).
 set -euo pipefail
 M=${1:?usage: bundle_checks.sh MODEL OUTDIR}
 D=${2:?usage: bundle_checks.sh MODEL OUTDIR}

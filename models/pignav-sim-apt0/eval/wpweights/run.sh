@@ -34,6 +34,7 @@ RESUME=""
   --out $OUT --epochs 1 --steps-per-epoch 3000 --batch-size 64 --lr 2e-4 --warmup-steps 200 \
   --max-goal-frames 16 --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --negative-prob 0.2 \
   --negative-min-distance 3 --negative-max-distance 8 --save-every 250 --seed 81 $W $RESUME && touch $OUT/done; }
+cp $OUT/log.jsonl $HERE/${TAG}_log.jsonl
 [ -f $HERE/diagnose_$TAG.json ] || python -m pignav_demo.diagnose --model $OUT/last --goal-range 1.5 4 \
   --json $HERE/diagnose_$TAG.json
 [ -f $HERE/eval_${TAG}_s0.json ] || pignav-demo eval --model $OUT/last --level all --episodes 50 \

@@ -18,6 +18,7 @@ RESUME=""
   --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --negative-prob 0.2 \
   --negative-min-distance 3 --negative-max-distance 8 --save-every 250 --seed 82 \
   --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 $RESUME && touch runs/pre_wp/done; }
+cp runs/pre_wp/log.jsonl $HERE/pre_wp_log.jsonl
 for s in 1000 5; do
   [ -f $HERE/diagnose_pre_wp_s$s.json ] || python -m pignav_demo.diagnose --model runs/pre_wp/last --scene $s \
     --goal-range 1.5 4 --json $HERE/diagnose_pre_wp_s$s.json
