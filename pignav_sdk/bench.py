@@ -270,12 +270,28 @@ def _torch_threads(threads: int | None) -> Iterator[None]:
 
 def _kernels(policy: Policy) -> str:
     """Which Linear implementation the policy's inference model runs (for the record of a result)."""
-    from .precision import InFloat32, Int8Block, Int8Linear, PackedLinear, PackedPatchEmbed
+    from .precision import (
+        Float32PatchEmbed,
+        FusedHeads,
+        InFloat32,
+        Int8Block,
+        Int8Linear,
+        PackedLinear,
+        PackedPatchEmbed,
+    )  # fmt: skip
 
     fast = policy._inference_model()
     types = {type(m) for m in fast.modules()}
-    embed = {PackedPatchEmbed: ", patch embedding packed bf16", InFloat32: ", patch embedding float32"}.get(
-        type(getattr(fast, "patch_embed", None)), "")
+    embed = {
+        PackedPatchEmbed: ", patch embedding packed bf16",
+        Float32PatchEmbed: ", patch embedding float32",
+        InFloat32: ", patch embedding float32",
+    }.get(type(getattr(fast, "patch_embed", None)), "")
+    blocks = [i for i, b in enumerate(getattr(fast, "blocks", ())) if isinstance(b, InFloat32)]
+    if blocks:
+        embed += f", block{'s' if len(blocks) > 1 else ''} {', '.join(map(str, blocks))} float32"
+    if FusedHeads in types:
+        embed += ", heads fused float32"
     if Int8Block in types:
         return f"int8: oneDNN qlinear_pointwise (Int8Block: residual adds fused, three-kernel attention){embed}"
     if Int8Linear in types:

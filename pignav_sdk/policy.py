@@ -99,6 +99,19 @@ def _device_and_dtype(
     return dev, dtype
 
 
+#: bfloat16 copies of models of at most this many GFLOP per step keep their first encoder block in float32.
+#: For the bundled checkpoints (0.4 GFLOP) it halves the worst waypoint deviation from float32 on held-out
+#: frames and costs a few percent of a step, which per-call overheads dominate; for ViT-B (68 GFLOP), whose
+#: step is matmul-bound, one float32 block of 12 would cost about 20% (docs/benchmarks.md, "Session 16").
+FLOAT32_FIRST_BLOCK_MAX_GFLOP = 2.0
+
+
+def _float32_blocks(model: torch.nn.Module) -> tuple[int, ...]:
+    flops = getattr(model, "flops_per_step", None)
+    small = flops is not None and flops() <= FLOAT32_FIRST_BLOCK_MAX_GFLOP * 1e9
+    return (0,) if small and len(getattr(model, "blocks", ())) > 1 else ()
+
+
 class Policy:
     """A PIG-Nav policy: images in, waypoints / goal pose / distance / global path out, in metres.
 
@@ -351,7 +364,8 @@ class Policy:
                         copy_ = int8_copy(self.model)
                     else:  # the heads' one-row matmuls: faster and ~50x closer to float32 in float32;
                         # the patch embedding: the pixels' rounding to bf16 is ~40% of the copy's deviation
-                        copy_ = bfloat16_copy(self.model, heads_in_float32=True, embed_in_float32=True)
+                        copy_ = bfloat16_copy(self.model, heads_in_float32=True, embed_in_float32=True,
+                                              float32_blocks=_float32_blocks(self.model))  # fmt: skip
                     fast = self._fast = (WeightsWatch(self.model), copy_)
         return fast[1]
 

@@ -24,7 +24,7 @@ from __future__ import annotations
 import copy
 import functools
 import warnings
-from collections.abc import Hashable
+from collections.abc import Hashable, Sequence
 
 import torch
 import torch.nn.functional as F
@@ -159,16 +159,23 @@ def _packing_works(device: torch.device) -> bool:
 
 
 def bfloat16_copy(
-    model: nn.Module, *, pack: bool = True, heads_in_float32: bool = False, embed_in_float32: bool = False
+    model: nn.Module,
+    *,
+    pack: bool = True,
+    heads_in_float32: bool = False,
+    embed_in_float32: bool = False,
+    float32_blocks: Sequence[int] = (),
 ) -> nn.Module:
     """A copy of `model` with Linear and Conv2d parameters in bfloat16; run it under bfloat16 autocast.
 
     With `pack`, where oneDNN supports it, Linear layers become `PackedLinear`s (a following exact GELU folded
     in) and the patch embedding a `PackedPatchEmbed`: faster, and the same numbers as autocast on the float32
     model up to rounding. With ``pack=False`` the copy computes exactly what autocast on the float32 model does.
-    `heads_in_float32` keeps the heads float32 and `embed_in_float32` the patch embedding (what `Policy` does:
-    the embedding sees the raw pixels, whose rounding to bfloat16 is about 40% of the whole copy's deviation
-    from float32 on the bundled checkpoint; see docs/benchmarks.md).
+    `heads_in_float32` keeps the heads float32 (as one `FusedHeads` where their shapes allow),
+    `embed_in_float32` the patch embedding and `float32_blocks` the encoder blocks of those indices (what
+    `Policy` does: the embedding sees the raw pixels, whose rounding to bfloat16 is about 40% of the whole copy's
+    deviation from float32 on the bundled checkpoint; a small model's first block another large share; see
+    docs/benchmarks.md).
     """
     fast = copy.deepcopy(model)
     _cls_only_last_block(fast)
@@ -176,6 +183,8 @@ def bfloat16_copy(
     with torch.no_grad():
         if heads_in_float32:
             _heads_in_float32(fast)
+        if float32_blocks:
+            _blocks_in_float32(fast, float32_blocks)
         if embed_in_float32:
             _embeds_in_float32(fast)
             _motion_in_float32(fast)
@@ -192,8 +201,28 @@ def bfloat16_copy(
 
 
 def _embeds_in_float32(module: nn.Module) -> None:
-    """Wrap every `PatchEmbed` under `module` in `InFloat32`."""
-    _replace_each(module, PatchEmbed, InFloat32)
+    """Replace every `PatchEmbed` under `module` by a `Float32PatchEmbed`."""
+    _replace_each(module, PatchEmbed, Float32PatchEmbed)
+
+
+class Float32PatchEmbed(nn.Module):
+    """`PatchEmbed` in float32 with autocast off, as a matmul over the image's flattened patches (its
+    convolution has stride = kernel size): the same function as the convolution up to float32 summation order,
+    about half its time for the bundled checkpoints' 64 px images. Returns float32 (B, N, C) tokens."""
+
+    def __init__(self, embed: PatchEmbed) -> None:
+        super().__init__()
+        conv = embed.proj
+        self.patch_size = conv.kernel_size[0]
+        self.weight = nn.Parameter(conv.weight.detach().reshape(conv.out_channels, -1).float().clone(), False)
+        self.bias = None if conv.bias is None else nn.Parameter(conv.bias.detach().float().clone(), False)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        B, c, H, W = x.shape
+        p = self.patch_size
+        patches = x.float().reshape(B, c, H // p, p, W // p, p).permute(0, 2, 4, 1, 3, 5)  # row-major grid
+        with torch.autocast(x.device.type, enabled=False):
+            return F.linear(patches.reshape(B, (H // p) * (W // p), c * p * p), self.weight, self.bias)
 
 
 def _motion_in_float32(model: nn.Module) -> None:
@@ -224,10 +253,95 @@ class InFloat32(nn.Module):
 
 
 def _heads_in_float32(model: nn.Module) -> None:
+    """Run `model`'s heads in float32: as one `FusedHeads` where it can (a `PigNavModel`), else each in an
+    `InFloat32`."""
     heads = getattr(model, "heads", None)
-    if isinstance(heads, nn.ModuleDict):
-        for name in list(heads):
-            heads[name] = InFloat32(heads[name])
+    if not isinstance(heads, nn.ModuleDict):
+        return
+    if hasattr(model, "fused_heads") and FusedHeads.fits(heads):
+        model.fused_heads = FusedHeads(heads)
+    for name in list(heads):  # also what a `FusedHeads` calls `finish` on, which keeps them out of the bf16 cast
+        heads[name] = InFloat32(heads[name])
+
+
+def _blocks_in_float32(model: nn.Module, indices: Sequence[int]) -> None:
+    """Wrap `model.blocks[i]` for each i in `indices` in `InFloat32`."""
+    blocks = getattr(model, "blocks", None)
+    if not isinstance(blocks, nn.ModuleList):
+        raise ConfigError("float32_blocks: this model has no `blocks` list of transformer blocks")
+    for i in indices:
+        if not -len(blocks) <= i < len(blocks):
+            raise ConfigError(f"float32_blocks: block {i} does not exist; the model has {len(blocks)} blocks")
+        if not isinstance(blocks[i], InFloat32):
+            blocks[i] = InFloat32(blocks[i])
+
+
+class FusedHeads(nn.Module):
+    """Every head's MLP (Linear, GELU, Linear, GELU, Linear, the same input and hidden widths) at once, in
+    float32 with autocast off: one matmul for all first layers (their weights concatenated), one batched matmul
+    each for the second and third layers (the third's outputs zero-padded to the widest), then each head's own
+    `finish`. The same function as running the heads one by one, up to float32 summation order; about a
+    quarter of the time on the bundled checkpoints' one-row features (4 heads: 12 matmuls and 8 GELUs become 3
+    and 2, and one autocast switch instead of four). Returns ``{name: output}`` in the heads' order."""
+
+    def __init__(self, heads: nn.ModuleDict) -> None:
+        super().__init__()
+        if not self.fits(heads):
+            raise ConfigError("FusedHeads: the heads are not all Linear-GELU-Linear-GELU-Linear MLPs of one width")
+        self.heads = heads  # for `finish`; shared with the model, not copied
+        mlps = [_unwrap(h).mlp for h in heads.values()]
+        first, second, third = ([m[i] for m in mlps] for i in (0, 2, 4))
+        self.hidden = first[0].out_features
+        self.dims = [lin.out_features for lin in third]
+        H, D = len(mlps), max(self.dims)
+        w3, b3 = torch.zeros(H, self.hidden, D), torch.zeros(H, 1, D)
+        for i, lin in enumerate(third):
+            w3[i, :, : lin.out_features] = lin.weight.detach().t()
+            b3[i, 0, : lin.out_features] = lin.bias.detach()
+        as_buffer = {
+            "w1": torch.cat([lin.weight.detach() for lin in first]),  # (H * hidden, in)
+            "b1": torch.cat([lin.bias.detach() for lin in first]),
+            "w2": torch.stack([lin.weight.detach().t() for lin in second]),  # (H, hidden, hidden), x @ w
+            "b2": torch.stack([lin.bias.detach() for lin in second]).unsqueeze(1),
+            "w3": w3,
+            "b3": b3,
+        }
+        for name, t in as_buffer.items():
+            self.register_buffer(name, t.float().contiguous().to(first[0].weight.device), persistent=False)
+
+    @staticmethod
+    def fits(heads: nn.ModuleDict) -> bool:
+        """Whether every head is an MLP of the form `FusedHeads` computes, all of one input and hidden width."""
+        shapes = set()
+        for head in heads.values():
+            head = _unwrap(head)
+            mlp = getattr(head, "mlp", None)
+            if not (hasattr(head, "finish") and isinstance(mlp, nn.Sequential) and len(mlp) == 5):
+                return False
+            kinds = [type(m) for m in mlp]
+            if kinds != [nn.Linear, nn.GELU, nn.Linear, nn.GELU, nn.Linear]:
+                return False
+            if any(m.approximate != "none" for m in (mlp[1], mlp[3])) or any(mlp[i].bias is None for i in (0, 2, 4)):
+                return False
+            shapes.add((mlp[0].in_features, mlp[0].out_features, mlp[2].out_features, mlp[4].in_features))
+        # one shape for all: (in, hidden, hidden, hidden)
+        return len(shapes) == 1 and len(set(next(iter(shapes))[1:])) == 1
+
+    def forward(self, feature: torch.Tensor) -> dict[str, torch.Tensor]:
+        with torch.autocast(feature.device.type, enabled=False):
+            f = feature.float()
+            B, H = f.shape[0], len(self.dims)
+            h = F.gelu(F.linear(f, self.w1, self.b1)).view(B, H, self.hidden).transpose(0, 1)  # (H, B, hidden)
+            h = F.gelu(torch.baddbmm(self.b2, h, self.w2))
+            out = torch.baddbmm(self.b3, h, self.w3)  # (H, B, widest)
+            return {
+                name: _unwrap(head).finish(out[i, :, :d])
+                for i, ((name, head), d) in enumerate(zip(self.heads.items(), self.dims, strict=True))
+            }
+
+
+def _unwrap(module: nn.Module) -> nn.Module:
+    return module.module if isinstance(module, InFloat32) else module
 
 
 class InBfloat16(nn.Module):

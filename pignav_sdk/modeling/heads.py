@@ -1,4 +1,5 @@
-"""Output heads on the encoder's CLS feature; one small module per head.
+"""Output heads on the encoder's CLS feature; one small module per head: ``forward(feature)`` =
+``finish(mlp(feature))`` (inference copies may run every head's MLP at once, `pignav_sdk.precision.FusedHeads`).
 
 All heads predict in *normalised* units (metres / metric_waypoint_spacing). A pose is the 4-vector
 ``[dx, dy, cos dyaw, sin dyaw]`` relative to the robot at observation time; the (cos, sin) pair is
@@ -31,7 +32,11 @@ class PoseSequenceHead(nn.Module):
         self.mlp = _mlp(in_dim, hidden, num_poses * 4)
 
     def forward(self, feature: torch.Tensor) -> torch.Tensor:
-        return _unit_circle(self.mlp(feature).reshape(-1, self.num_poses, 4))
+        return self.finish(self.mlp(feature))
+
+    def finish(self, out: torch.Tensor) -> torch.Tensor:
+        """The MLP's (B, 4N) output -> (B, N, 4) poses."""
+        return _unit_circle(out.reshape(-1, self.num_poses, 4))
 
 
 class PoseHead(nn.Module):
@@ -42,7 +47,11 @@ class PoseHead(nn.Module):
         self.mlp = _mlp(in_dim, hidden, 4)
 
     def forward(self, feature: torch.Tensor) -> torch.Tensor:
-        return _unit_circle(self.mlp(feature))
+        return self.finish(self.mlp(feature))
+
+    def finish(self, out: torch.Tensor) -> torch.Tensor:
+        """The MLP's (B, 4) output -> (B, 4) pose."""
+        return _unit_circle(out)
 
 
 class DistanceHead(nn.Module):
@@ -53,4 +62,8 @@ class DistanceHead(nn.Module):
         self.mlp = _mlp(in_dim, hidden, 1)
 
     def forward(self, feature: torch.Tensor) -> torch.Tensor:
-        return self.mlp(feature).squeeze(-1)
+        return self.finish(self.mlp(feature))
+
+    def finish(self, out: torch.Tensor) -> torch.Tensor:
+        """The MLP's (B, 1) output -> (B,) distance."""
+        return out.squeeze(-1)

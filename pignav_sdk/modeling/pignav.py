@@ -76,6 +76,9 @@ class PigNavModel(nn.Module):
         #: episodes amplify. Off here, so float32 results stay those the committed benchmark JSONs were made
         #: with; the bf16 / int8 inference copies (`pignav_sdk.precision`) turn it on.
         self.cls_only_last_block = False
+        #: Inference copies may replace the per-head loop by one module computing every head
+        #: (`pignav_sdk.precision.FusedHeads`); None here.
+        self.fused_heads: nn.Module | None = None
         self.reset_parameters()
 
     def reset_parameters(self) -> None:
@@ -143,6 +146,8 @@ class PigNavModel(nn.Module):
         return torch.cat([cls_obs, cls_goal, cls_obs - cls_goal], dim=-1)
 
     def forward_heads(self, feature: torch.Tensor) -> dict[str, torch.Tensor]:
+        if self.fused_heads is not None:
+            return self.fused_heads(feature)
         return {name: head(feature) for name, head in self.heads.items()}
 
     def forward(

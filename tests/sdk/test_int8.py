@@ -124,10 +124,12 @@ def test_bfloat16_copy_matches_autocast_on_the_float32_model(lively_policy, rand
         torch.testing.assert_close(unpacked[name], value, rtol=0, atol=0)  # casting once changes nothing
         torch.testing.assert_close(packed[name], value, rtol=0.02, atol=0.02)  # GELU folded, embedding a matmul
     assert all(p.dtype == torch.float32 for p in p16.model.parameters())  # the policy's model stays float32
-    from pignav_sdk.precision import InFloat32
+    from pignav_sdk.precision import Float32PatchEmbed, FusedHeads, InFloat32
 
     fast = p16._inference_model()
-    assert isinstance(fast.patch_embed, InFloat32) and fast.patch_embed.module.proj.weight.dtype == torch.float32
+    assert isinstance(fast.patch_embed, Float32PatchEmbed) and fast.patch_embed.weight.dtype == torch.float32
+    assert isinstance(fast.fused_heads, FusedHeads)
+    assert isinstance(fast.blocks[0], InFloat32) and not isinstance(fast.blocks[1], InFloat32)  # a small model
     assert fast.cls_only_last_block and not ref.model.cls_only_last_block  # copies skip the unread rows
     assert Policy(ref.model, dtype="int8")._inference_model().cls_only_last_block
     obs, goals = [random_image(i) for i in range(4)], [random_image(10 + i) for i in range(4)]

@@ -1,0 +1,111 @@
+"""The bfloat16 copy's float32 parts (pignav_sdk.precision): `FusedHeads`, `Float32PatchEmbed` and
+``float32_blocks``, and which of them `Policy(dtype="bfloat16")` uses."""
+
+import copy
+
+import pytest
+import torch
+from torch import nn
+
+from pignav_sdk import ConfigError, Policy
+from pignav_sdk import policy as policy_module
+from pignav_sdk.modeling import PigNavModel
+from pignav_sdk.precision import Float32PatchEmbed, FusedHeads, InFloat32, PackedLinear, bfloat16_copy
+
+
+def _lively_model(tiny_config, make_lively, **changes) -> PigNavModel:
+    return make_lively(PigNavModel(tiny_config(**changes)).eval())
+
+
+@pytest.mark.parametrize("fusion", ["early", "late"])
+def test_fused_heads_compute_every_head(tiny_config, make_lively, fusion):
+    model = _lively_model(tiny_config, make_lively, fusion=fusion)
+    feature = torch.randn(5, 32 if fusion == "early" else 96, generator=torch.Generator().manual_seed(0))
+    with torch.inference_mode():
+        expected = model.forward_heads(feature)
+        fused = FusedHeads(model.heads)(feature)
+        with torch.autocast("cpu", dtype=torch.bfloat16):  # switches autocast off itself
+            under_autocast = FusedHeads(model.heads)(feature.bfloat16())
+    assert list(fused) == list(expected) == list(model.config.heads)
+    for name, value in expected.items():
+        assert fused[name].shape == value.shape and fused[name].dtype == torch.float32
+        torch.testing.assert_close(fused[name], value, rtol=1e-5, atol=1e-5)
+        assert under_autocast[name].dtype == torch.float32
+        # the input's bf16 rounding only
+        torch.testing.assert_close(under_autocast[name], value, rtol=0.05, atol=0.05)
+    assert expected["distance"].abs().max() > 0.1  # a lively model: the comparison is not of zeros
+
+
+def test_fused_heads_subset_of_heads(tiny_config, make_lively):
+    model = _lively_model(tiny_config, make_lively, heads=("distance", "waypoints"))
+    feature = torch.randn(3, 32)
+    with torch.inference_mode():
+        expected, fused = model.forward_heads(feature), FusedHeads(model.heads)(feature)
+    assert list(fused) == list(expected) and set(fused) == {"distance", "waypoints"}
+    for name in expected:
+        torch.testing.assert_close(fused[name], expected[name], rtol=1e-5, atol=1e-5)
+
+
+def test_heads_that_do_not_fit_run_one_by_one(tiny_config, make_lively):
+    model = _lively_model(tiny_config, make_lively)
+    model.heads["distance"].mlp[1] = nn.GELU(approximate="tanh")  # not the exact GELU FusedHeads computes
+    assert not FusedHeads.fits(model.heads)
+    with pytest.raises(ConfigError, match="FusedHeads"):
+        FusedHeads(model.heads)
+    fast = bfloat16_copy(model, heads_in_float32=True)
+    assert fast.fused_heads is None and all(isinstance(h, InFloat32) for h in fast.heads.values())
+    feature = torch.randn(2, 32)
+    with torch.inference_mode():
+        expected, got = model.forward_heads(feature), fast.forward_heads(feature)
+    for name in expected:
+        torch.testing.assert_close(got[name], expected[name], rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("context_frames", [0, 2])
+def test_float32_patch_embed_is_the_convolution(tiny_config, make_lively, context_frames):
+    model = _lively_model(tiny_config, make_lively, context_frames=context_frames)
+    embeds = [model.patch_embed] + ([model.context_embed] if context_frames else [])
+    for embed in embeds:
+        channels = embed.proj.in_channels
+        x = torch.randn(3, channels, 32, 32, generator=torch.Generator().manual_seed(channels))
+        with torch.inference_mode():
+            expected = embed(x)
+            got = Float32PatchEmbed(embed)(x)
+            with torch.autocast("cpu", dtype=torch.bfloat16):
+                under_autocast = Float32PatchEmbed(embed)(x)
+        assert got.dtype == under_autocast.dtype == torch.float32
+        torch.testing.assert_close(got, expected, rtol=1e-5, atol=1e-5)
+        torch.testing.assert_close(under_autocast, expected, rtol=1e-5, atol=1e-5)
+
+
+def test_float32_blocks(tiny_config, make_lively):
+    model = _lively_model(tiny_config, make_lively, depth=3)
+    fast = bfloat16_copy(model, float32_blocks=(0, -1))
+    assert isinstance(fast.blocks[0], InFloat32) and isinstance(fast.blocks[2], InFloat32)
+    assert not isinstance(fast.blocks[1], InFloat32)
+    def bf16_linears(module):
+        return [m for m in module.modules() if isinstance(m, PackedLinear) or
+                (isinstance(m, nn.Linear) and m.weight.dtype == torch.bfloat16)]  # fmt: skip
+
+    assert all(p.dtype == torch.float32 for p in fast.blocks[0].parameters()) and not bf16_linears(fast.blocks[0])
+    assert len(bf16_linears(fast.blocks[1])) == 4  # qkv, proj, fc1, fc2
+    obs, goal = torch.randn(2, 3, 32, 32), torch.randn(2, 3, 32, 32)
+    with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16):
+        got, all_bf16 = fast(obs, goal), bfloat16_copy(model)(obs, goal)
+    with torch.inference_mode():
+        expected = model(obs, goal)
+    for name in expected:
+        torch.testing.assert_close(got[name].float(), expected[name], rtol=0.05, atol=0.05)
+    # two of three blocks in float32: closer to float32 than every block in bfloat16
+    err = sum((got[n].float() - expected[n]).abs().sum() for n in expected)
+    assert err < sum((all_bf16[n].float() - expected[n]).abs().sum() for n in expected)
+    with pytest.raises(ConfigError, match="block 3 does not exist; the model has 3 blocks"):
+        bfloat16_copy(model, float32_blocks=(3,))
+
+
+def test_policy_keeps_the_first_block_float32_for_small_models_only(tiny_config, monkeypatch):
+    small = Policy.from_config(tiny_config(), dtype="bfloat16")
+    assert isinstance(small._inference_model().blocks[0], InFloat32)
+    monkeypatch.setattr(policy_module, "FLOAT32_FIRST_BLOCK_MAX_GFLOP", 1e-6)  # as if the model were large
+    large = Policy(copy.deepcopy(small.model), dtype="bfloat16")
+    assert not any(isinstance(b, InFloat32) for b in large._inference_model().blocks)
