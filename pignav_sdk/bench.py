@@ -19,7 +19,9 @@ matmul FLOPs (`PigNavModel.flops_per_step`); ``achieved_gflops`` = gflop_per_ste
 ``peak_gflops`` from the peak's p50; ``achieved_over_peak``; ``speedup_vs_reference`` = reference p50 /
 model p50 (model paths only, preprocessing excluded from both); ``deviation``: how far this dtype's outputs
 are from float32's on the same weights and frames (waypoint and relative-pose positions in cm, yaw in
-degrees, distance in m); ``onnx`` (with ``with_onnx``): onnxruntime's latency on the exported float32 model.
+degrees, distance in m), all pairs in one `step_batch`; ``deviation_step``: the same with one `step` per pair
+(what a robot's loop runs; the bf16 copy of a small model keeps its first block float32 there only);
+``onnx`` (with ``with_onnx``): onnxruntime's latency on the exported float32 model.
 ``machine.loadavg`` is the 1-minute load average before and after the run; ``kernels`` names the Linear
 implementation the run's dtype used (e.g. oneDNN's int8 ``qlinear_pointwise`` or torch.ao's fallback).
 """
@@ -28,6 +30,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import math
 import os
 import platform
@@ -444,7 +447,9 @@ def run_benchmark(
         result["deviation"] = None
         if dtype != "float32":
             say(f"deviation of {dtype} from float32 on {deviation_pairs} frame pairs ...")
-            result["deviation"] = _deviation_vs_float32(policy, deviation_pairs, frames_dir, (H, W))
+            result["deviation"], result["deviation_step"] = _deviation_vs_float32(
+                policy, deviation_pairs, frames_dir, (H, W)
+            )
         result["deviation_frames"] = str(frames_dir) if frames_dir else "synthetic"
         if profile:
             say("profiling a few steps ...")
@@ -477,14 +482,25 @@ def profile_step(step: Callable[[], Any], *, calls: int = 5, top: int = 10) -> l
 
 def _deviation_vs_float32(
     policy: Policy, pairs: int, frames_dir: str | os.PathLike | None, frame_size: tuple[int, int]
-) -> dict[str, float]:
+) -> tuple[dict[str, float], dict[str, float]]:
+    """(batched, stepped): the deviation of one `step_batch` over all pairs, and of one `step` per pair (the two
+    can differ: `Policy(dtype="bfloat16")` keeps a small model's first block float32 in small calls only)."""
     if frames_dir:
         obs, goals = load_frame_pairs(frames_dir, pairs)
     else:
         frames = synthetic_frames(2 * pairs, *frame_size, seed=3)
         obs, goals = frames[:pairs], frames[pairs:]
     fp32 = Policy(policy.model, dtype="float32")
-    return deviation(fp32.step_batch(obs, goals), policy.step_batch(obs, goals))
+    reference = fp32.step_batch(obs, goals)
+    steps = [policy.step(o, g) for o, g in zip(obs, goals, strict=True)]
+
+    def stacked(name: str) -> np.ndarray | None:
+        values = [getattr(out, name) for out in steps]
+        return None if values[0] is None else np.stack([np.asarray(v) for v in values])
+
+    stepped = dataclasses.replace(reference, **{k: stacked(k) for k in ("waypoints", "relative_pose", "distance",
+                                                                        "global_path")})  # fmt: skip
+    return deviation(reference, policy.step_batch(obs, goals)), deviation(reference, stepped)
 
 
 def _onnx_setup(
@@ -547,17 +563,20 @@ def format_result(r: dict[str, Any]) -> str:
     )
     if r["speedup_vs_reference"] is not None:
         lines.append(f"speed-up   {r['speedup_vs_reference']:.2f}x vs the naive float32 reference (model paths)")
-    d = r.get("deviation")
-    if d:
+    for key, how in (("deviation_step", "one step per pair"), ("deviation", "one step_batch")):
+        d = r.get(key)
+        if not d:
+            continue
         extra = f", distance {d['distance_m_max']:.4f} m" if "distance_m_max" in d else ""
         lines.append(
-            f"deviation  vs float32 ({r['deviation_frames']} frames): waypoints max {d['waypoints_cm_max']:.3f} cm "
-            f"(mean {d['waypoints_cm_mean']:.3f} cm, yaw {d['waypoints_yaw_deg_max']:.3f} deg){extra}; "
-            f"float32 waypoints |xy| mean {d['waypoints_m_mean_abs']:.3f} m"
+            f"deviation  vs float32 ({r['deviation_frames']} frames, {how}): waypoints max "
+            f"{d['waypoints_cm_max']:.3f} cm (mean {d['waypoints_cm_mean']:.3f} cm, yaw "
+            f"{d['waypoints_yaw_deg_max']:.3f} deg){extra}; float32 waypoints |xy| mean "
+            f"{d['waypoints_m_mean_abs']:.3f} m"
         )
-        if r["deviation_frames"] == "synthetic" and r["model"].get("weights") == "checkpoint":
-            lines.append("           (smooth-noise frames understate a trained model's deviation: measure it on "
-                         "your own recordings with --frames DIR)")
+    if r.get("deviation") and r["deviation_frames"] == "synthetic" and r["model"].get("weights") == "checkpoint":
+        lines.append("           (smooth-noise frames understate a trained model's deviation: measure it on "
+                     "your own recordings with --frames DIR)")
     for row in r.get("profile") or []:
         lines.append(f"profile    {row['self_ms']:8.3f} ms {100 * row['share']:5.1f}%  {row['calls']:4d}x  {row['op']}")
     return "\n".join(lines)
@@ -572,7 +591,9 @@ def markdown_table(results: list[dict[str, Any]]) -> str:
     )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in results:
-        t, m, d = r["timings"], r["model"], r.get("deviation") or {}
+        t, m = r["timings"], r["model"]
+        d = r.get("deviation_step") or r.get("deviation") or {}  # the B = 1 row: one step per pair where measured
+        batched = r.get("deviation") if r.get("deviation_step") else None  # older results: one figure for both
         load = r["machine"]["loadavg"]
         name = f"{m['name']} {m['image_size']}px p{m['patch_size']} d{m['depth']}"
         ref = f"{t['reference']['p50_ms']:.1f}" if "reference" in t else "-"
@@ -586,12 +607,14 @@ def markdown_table(results: list[dict[str, Any]]) -> str:
             f"| {r['achieved_gflops']:.0f} | {r['peak_gflops']:.0f} | {100 * r['achieved_over_peak']:.0f}% "
             f"| {ref} | {speed} | {wp} | {dist} |"
         )
-        if "batch" in t:
+        if "batch" in t:  # the batched deviation (one step_batch over the deviation pairs) goes with it
+            bwp = f"{batched['waypoints_cm_max']:.3f}" if batched else "-"
+            bdist = f"{batched['distance_m_max']:.4f}" if batched and "distance_m_max" in batched else "-"
             lines.append(
                 f"| {name} | {r['model']['weights']} | {r['dtype']} | {r['batch']} (1 obs) | {load[0]}-{load[-1]} "
                 f"| {t['batch']['p50_ms']:.2f} / {t['batch']['p90_ms']:.2f} | - | - "
                 f"| {r['batch_goals_per_s']:.0f} goals/s | - | - | - | - | - "
-                f"| {r['batch_over_single']:.1f}x one step | - | - |"
+                f"| {r['batch_over_single']:.1f}x one step | {bwp} | {bdist} |"
             )
         if "batch_prepared" in t:
             bp = t["batch_prepared"]

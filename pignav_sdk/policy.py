@@ -99,11 +99,14 @@ def _device_and_dtype(
     return dev, dtype
 
 
-#: bfloat16 copies of models of at most this many GFLOP per step keep their first encoder block in float32.
-#: For the bundled checkpoints (0.4 GFLOP) it halves the worst waypoint deviation from float32 on held-out
-#: frames and costs a few percent of a step, which per-call overheads dominate; for ViT-B (68 GFLOP), whose
-#: step is matmul-bound, one float32 block of 12 would cost about 20% (docs/benchmarks.md, "Session 16").
+#: bfloat16 copies of models of at most this many GFLOP per step keep their first encoder block in float32, in
+#: calls of at most `FLOAT32_FIRST_BLOCK_MAX_BATCH` samples (`step`, small `step_batch` calls; the encoder's
+#: rows: late fusion has two per pair). On the bundled checkpoints (0.4 GFLOP) it lowers the worst and the mean
+#: waypoint deviation from float32 on every held-out frame set and costs about a tenth of a single step, which
+#: per-call overheads dominate; a 64-goal batch is matmul-bound and would take 60% longer, and so would ViT-B's
+#: step by about 20% (docs/benchmarks.md, "Session 16").
 FLOAT32_FIRST_BLOCK_MAX_GFLOP = 2.0
+FLOAT32_FIRST_BLOCK_MAX_BATCH = 8
 
 
 def _float32_blocks(model: torch.nn.Module) -> tuple[int, ...]:
@@ -365,7 +368,8 @@ class Policy:
                     else:  # the heads' one-row matmuls: faster and ~50x closer to float32 in float32;
                         # the patch embedding: the pixels' rounding to bf16 is ~40% of the copy's deviation
                         copy_ = bfloat16_copy(self.model, heads_in_float32=True, embed_in_float32=True,
-                                              float32_blocks=_float32_blocks(self.model))  # fmt: skip
+                                              float32_blocks=_float32_blocks(self.model),
+                                              float32_blocks_max_batch=FLOAT32_FIRST_BLOCK_MAX_BATCH)  # fmt: skip
                     fast = self._fast = (WeightsWatch(self.model), copy_)
         return fast[1]
 

@@ -165,6 +165,7 @@ def bfloat16_copy(
     heads_in_float32: bool = False,
     embed_in_float32: bool = False,
     float32_blocks: Sequence[int] = (),
+    float32_blocks_max_batch: int | None = None,
 ) -> nn.Module:
     """A copy of `model` with Linear and Conv2d parameters in bfloat16; run it under bfloat16 autocast.
 
@@ -172,10 +173,11 @@ def bfloat16_copy(
     in) and the patch embedding a `PackedPatchEmbed`: faster, and the same numbers as autocast on the float32
     model up to rounding. With ``pack=False`` the copy computes exactly what autocast on the float32 model does.
     `heads_in_float32` keeps the heads float32 (as one `FusedHeads` where their shapes allow),
-    `embed_in_float32` the patch embedding and `float32_blocks` the encoder blocks of those indices (what
-    `Policy` does: the embedding sees the raw pixels, whose rounding to bfloat16 is about 40% of the whole copy's
-    deviation from float32 on the bundled checkpoint; a small model's first block another large share; see
-    docs/benchmarks.md).
+    `embed_in_float32` the patch embedding and `float32_blocks` the encoder blocks of those indices, for calls
+    of at most `float32_blocks_max_batch` rows if that is set (a `ByBatchSize` holds both versions; larger
+    batches run the blocks in bfloat16). `Policy` keeps heads and embedding float32 (the embedding sees the raw
+    pixels, whose rounding to bfloat16 is about 40% of the copy's deviation from float32 on the bundled
+    checkpoint) and, for small models, block 0 in its single steps (docs/benchmarks.md, "Session 16").
     """
     fast = copy.deepcopy(model)
     _cls_only_last_block(fast)
@@ -184,7 +186,7 @@ def bfloat16_copy(
         if heads_in_float32:
             _heads_in_float32(fast)
         if float32_blocks:
-            _blocks_in_float32(fast, float32_blocks)
+            _blocks_in_float32(fast, float32_blocks, max_batch=float32_blocks_max_batch)
         if embed_in_float32:
             _embeds_in_float32(fast)
             _motion_in_float32(fast)
@@ -264,16 +266,38 @@ def _heads_in_float32(model: nn.Module) -> None:
         heads[name] = InFloat32(heads[name])
 
 
-def _blocks_in_float32(model: nn.Module, indices: Sequence[int]) -> None:
-    """Wrap `model.blocks[i]` for each i in `indices` in `InFloat32`."""
+def _blocks_in_float32(model: nn.Module, indices: Sequence[int], *, max_batch: int | None = None) -> None:
+    """Wrap `model.blocks[i]` for each i in `indices` in `InFloat32` (with `max_batch`: in a `ByBatchSize`
+    that runs it for batches of at most `max_batch` and a copy, left to the bfloat16 cast, for larger ones)."""
     blocks = getattr(model, "blocks", None)
     if not isinstance(blocks, nn.ModuleList):
         raise ConfigError("float32_blocks: this model has no `blocks` list of transformer blocks")
+    if max_batch is not None and (isinstance(max_batch, bool) or not isinstance(max_batch, int) or max_batch < 1):
+        raise ConfigError(f"float32_blocks_max_batch must be a positive int or None, got {max_batch!r}")
     for i in indices:
         if not -len(blocks) <= i < len(blocks):
             raise ConfigError(f"float32_blocks: block {i} does not exist; the model has {len(blocks)} blocks")
-        if not isinstance(blocks[i], InFloat32):
-            blocks[i] = InFloat32(blocks[i])
+        if isinstance(blocks[i], InFloat32 | ByBatchSize):
+            continue
+        float32 = InFloat32(blocks[i])
+        blocks[i] = float32 if max_batch is None else ByBatchSize(float32, copy.deepcopy(float32.module), max_batch)
+
+
+class ByBatchSize(nn.Module):
+    """Runs `small` on inputs of at most `max_batch` samples (dimension 0) and `large` on bigger ones: two
+    versions of one function, e.g. a float32 block for single steps and its bfloat16 twin for a topological
+    map's 64-goal batches, where the float32 matmuls would cost 60% more (docs/benchmarks.md, "Session 16").
+    Keyword arguments pass through."""
+
+    def __init__(self, small: nn.Module, large: nn.Module, max_batch: int) -> None:
+        super().__init__()
+        self.small, self.large, self.max_batch = small, large, max_batch
+
+    def forward(self, x: torch.Tensor, **kwargs) -> torch.Tensor:
+        return (self.small if x.shape[0] <= self.max_batch else self.large)(x, **kwargs)
+
+    def extra_repr(self) -> str:
+        return f"max_batch={self.max_batch}"
 
 
 class FusedHeads(nn.Module):

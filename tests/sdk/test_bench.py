@@ -91,16 +91,24 @@ def test_run_benchmark_end_to_end(lively_policy, tmp_path):
     lively_policy().save_pretrained(tmp_path / "ckpt")
     threads = torch.get_num_threads()
     r = run_benchmark(str(tmp_path / "ckpt"), dtype="bfloat16", batch=4, frame_size=(48, 64), seconds=0.2,
-                      rounds=2, peak_n=128, deviation_pairs=3, threads=1)  # fmt: skip
-    _check_result(r, dtype="bfloat16", batch=4)
+                      rounds=2, peak_n=128, deviation_pairs=10, threads=1)  # fmt: skip
+    _check_result(r, dtype="bfloat16", batch=4)  # 10 pairs: more than a float32 first block's 8
     assert r["machine"]["threads"] == 1 and torch.get_num_threads() == threads  # restored
     assert r["batch_over_single"] > 0 and r["batch_goals_per_s"] > 0
     assert r["timings"]["batch_prepared"]["n"] > 0 and r["batch_prepared_over_single"] > 0
     assert 0 < r["deviation"]["waypoints_cm_max"] < 5.0
+    # one step per pair: the float32 first block of a small model's single steps
+    assert 0 < r["deviation_step"]["waypoints_cm_max"] < 5.0
+    assert r["deviation_step"]["waypoints_cm_mean"] != r["deviation"]["waypoints_cm_mean"]
     json.dumps(r)  # JSON-able
     text = format_result(r)
     assert "p50" in text and "peak" in text and "speed-up" in text and "deviation" in text
-    assert "goals prepared beforehand" in text and "goals prepared" in markdown_table([r])
+    assert "one step per pair" in text and "one step_batch" in text
+    table = markdown_table([r])
+    assert "goals prepared beforehand" in text and "goals prepared" in table
+    step_row, batch_row = table.splitlines()[2:4]
+    assert f"| {r['deviation_step']['waypoints_cm_max']:.3f} |" in step_row
+    assert f"| {r['deviation']['waypoints_cm_max']:.3f} |" in batch_row
 
 
 def test_cli_bench_json_and_table(lively_policy, tmp_path, capsys):

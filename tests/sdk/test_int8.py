@@ -129,7 +129,7 @@ def test_bfloat16_copy_matches_autocast_on_the_float32_model(lively_policy, rand
     fast = p16._inference_model()
     assert isinstance(fast.patch_embed, Float32PatchEmbed) and fast.patch_embed.weight.dtype == torch.float32
     assert isinstance(fast.fused_heads, FusedHeads)
-    assert isinstance(fast.blocks[0], InFloat32) and not isinstance(fast.blocks[1], InFloat32)  # a small model
+    assert isinstance(fast.blocks[0].small, InFloat32) and not isinstance(fast.blocks[1], InFloat32)  # small model
     assert fast.cls_only_last_block and not ref.model.cls_only_last_block  # copies skip the unread rows
     assert Policy(ref.model, dtype="int8")._inference_model().cls_only_last_block
     obs, goals = [random_image(i) for i in range(4)], [random_image(10 + i) for i in range(4)]

@@ -10,7 +10,14 @@ from torch import nn
 from pignav_sdk import ConfigError, Policy
 from pignav_sdk import policy as policy_module
 from pignav_sdk.modeling import PigNavModel
-from pignav_sdk.precision import Float32PatchEmbed, FusedHeads, InFloat32, PackedLinear, bfloat16_copy
+from pignav_sdk.precision import (
+    ByBatchSize,
+    Float32PatchEmbed,
+    FusedHeads,
+    InFloat32,
+    PackedLinear,
+    bfloat16_copy,
+)
 
 
 def _lively_model(tiny_config, make_lively, **changes) -> PigNavModel:
@@ -89,13 +96,14 @@ def test_float32_blocks(tiny_config, make_lively):
 
     assert all(p.dtype == torch.float32 for p in fast.blocks[0].parameters()) and not bf16_linears(fast.blocks[0])
     assert len(bf16_linears(fast.blocks[1])) == 4  # qkv, proj, fc1, fc2
-    obs, goal = torch.randn(2, 3, 32, 32), torch.randn(2, 3, 32, 32)
+    gen = torch.Generator().manual_seed(0)
+    obs, goal = torch.randn(16, 3, 32, 32, generator=gen), torch.randn(16, 3, 32, 32, generator=gen)
     with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16):
         got, all_bf16 = fast(obs, goal), bfloat16_copy(model)(obs, goal)
     with torch.inference_mode():
         expected = model(obs, goal)
     for name in expected:
-        torch.testing.assert_close(got[name].float(), expected[name], rtol=0.05, atol=0.05)
+        torch.testing.assert_close(got[name].float(), expected[name], rtol=0.1, atol=0.1)  # (cos, sin) near 0
     # two of three blocks in float32: closer to float32 than every block in bfloat16
     err = sum((got[n].float() - expected[n]).abs().sum() for n in expected)
     assert err < sum((all_bf16[n].float() - expected[n]).abs().sum() for n in expected)
@@ -103,9 +111,34 @@ def test_float32_blocks(tiny_config, make_lively):
         bfloat16_copy(model, float32_blocks=(3,))
 
 
+def test_float32_blocks_for_small_batches_only(tiny_config, make_lively):
+    model = _lively_model(tiny_config, make_lively)
+    fast = bfloat16_copy(model, float32_blocks=(0,), float32_blocks_max_batch=2)
+    switch = fast.blocks[0]
+    assert isinstance(switch, ByBatchSize) and isinstance(switch.small, InFloat32)
+    assert all(p.dtype == torch.float32 for p in switch.small.parameters())
+    assert not isinstance(switch.large, InFloat32)
+    calls = []
+    for name in ("small", "large"):
+        getattr(switch, name).register_forward_hook(lambda *_, name=name: calls.append(name))
+    gen = torch.Generator().manual_seed(1)
+    obs, goal = torch.randn(3, 3, 32, 32, generator=gen), torch.randn(3, 3, 32, 32, generator=gen)
+    with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16):
+        pair, three = fast(obs[:2], goal[:2]), fast(obs, goal)
+        reference = bfloat16_copy(model, float32_blocks=(0,))(obs[:2], goal[:2])
+        all_bf16 = bfloat16_copy(model)(obs, goal)
+    assert calls == ["small", "large"]
+    for name in pair:  # the small batch ran the float32 block, the larger one the bf16 block
+        torch.testing.assert_close(pair[name], reference[name], rtol=0, atol=0)
+        torch.testing.assert_close(three[name], all_bf16[name], rtol=0, atol=0)
+    with pytest.raises(ConfigError, match="float32_blocks_max_batch must be a positive int"):
+        bfloat16_copy(model, float32_blocks=(0,), float32_blocks_max_batch=0)
+
+
 def test_policy_keeps_the_first_block_float32_for_small_models_only(tiny_config, monkeypatch):
     small = Policy.from_config(tiny_config(), dtype="bfloat16")
-    assert isinstance(small._inference_model().blocks[0], InFloat32)
+    first = small._inference_model().blocks[0]
+    assert isinstance(first, ByBatchSize) and first.max_batch == policy_module.FLOAT32_FIRST_BLOCK_MAX_BATCH
     monkeypatch.setattr(policy_module, "FLOAT32_FIRST_BLOCK_MAX_GFLOP", 1e-6)  # as if the model were large
     large = Policy(copy.deepcopy(small.model), dtype="bfloat16")
-    assert not any(isinstance(b, InFloat32) for b in large._inference_model().blocks)
+    assert not any(isinstance(b, InFloat32 | ByBatchSize) for b in large._inference_model().blocks)
