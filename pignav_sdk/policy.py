@@ -103,8 +103,8 @@ def _device_and_dtype(
 #: calls of at most `FLOAT32_FIRST_BLOCK_MAX_BATCH` samples (`step`, small `step_batch` calls; the encoder's
 #: rows: late fusion has two per pair). On the bundled checkpoints (0.4 GFLOP) it lowers the worst and the mean
 #: waypoint deviation from float32 on every held-out frame set and costs about a tenth of a single step, which
-#: per-call overheads dominate; a 64-goal batch is matmul-bound and would take 60% longer, and so would ViT-B's
-#: step by about 20% (docs/benchmarks.md, "Session 16").
+#: per-call overheads dominate; a 64-goal batch is matmul-bound and would take 65% longer, and ViT-B's step
+#: about 15% longer (docs/benchmarks.md, "Session 16").
 FLOAT32_FIRST_BLOCK_MAX_GFLOP = 2.0
 FLOAT32_FIRST_BLOCK_MAX_BATCH = 8
 

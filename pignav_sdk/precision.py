@@ -286,7 +286,7 @@ def _blocks_in_float32(model: nn.Module, indices: Sequence[int], *, max_batch: i
 class ByBatchSize(nn.Module):
     """Runs `small` on inputs of at most `max_batch` samples (dimension 0) and `large` on bigger ones: two
     versions of one function, e.g. a float32 block for single steps and its bfloat16 twin for a topological
-    map's 64-goal batches, where the float32 matmuls would cost 60% more (docs/benchmarks.md, "Session 16").
+    map's 64-goal batches, which the float32 block would make 65% slower (docs/benchmarks.md, "Session 16").
     Keyword arguments pass through."""
 
     def __init__(self, small: nn.Module, large: nn.Module, max_batch: int) -> None:

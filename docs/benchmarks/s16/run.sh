@@ -9,6 +9,7 @@ mkdir -p "$OUT"
 python docs/benchmarks/s16/bf16_variants.py --json "$OUT/bf16_variants.json"
 # 2. step time, variants interleaved call by call: the bundled checkpoint, then ViT-B/16 (random weights)
 python docs/benchmarks/s16/step_ab.py --model pignav-sim-apt0 --rounds 2000 --json "$OUT/step_ab_apt0.json"
+python docs/benchmarks/s16/step_ab.py --model pignav-sim-apt0 --batch 64 --rounds 60 --json "$OUT/step_ab_apt0_b64.json"
 python docs/benchmarks/s16/step_ab.py --model base --rounds 40 --json "$OUT/step_ab_base.json"
 # 3. session 9's bundled rows (pignav bench, bf16 and int8, the benchmark's 48 pairs for the deviation)
 OUT="$OUT" bash docs/benchmarks/s15/run.sh
