@@ -31,7 +31,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from .expert import Expert, Planner, PlanningError, path_length, robot_to_world, world_to_robot
-from .robot import CameraConfig, World, wrap_angle
+from .robot import CameraConfig, World, WorldError, resolve_camera, wrap_angle
 
 LEVELS: dict[str, tuple[float, float]] = {"easy": (2.0, 4.0), "medium": (4.0, 8.0), "hard": (8.0, 16.0)}
 SUCCESS_RADIUS = 0.5  # m
@@ -248,6 +248,19 @@ def load_policy(name_or_dir: str | None):
                              f"or a checkpoint directory") from None
 
 
+def policy_camera(policy, image_size: int, *, hfov_deg: float | None = None, forward_m: float | None = None,
+                  height_m: float | None = None) -> tuple[CameraConfig, list[str]]:
+    """The camera to render for `policy`: the one its checkpoint was trained with (``provenance["camera"]``,
+    recorded by `pignav train` from its data), else the standard robot camera; the keyword arguments override it.
+    Returns the camera and a warning per override that differs from the recorded camera
+    (:func:`pignav_demo.robot.resolve_camera`)."""
+    recorded = (getattr(policy, "provenance", None) or {}).get("camera")
+    try:
+        return resolve_camera(recorded, image_size, hfov_deg=hfov_deg, forward_m=forward_m, height_m=height_m)
+    except WorldError as e:
+        raise BenchmarkError(f"camera: {e} (--camera-hfov / --camera-forward / --camera-height)") from None
+
+
 # -------------------------------------------------------------------------------------------- runner
 def _waypoints_from(out) -> np.ndarray:
     wps = getattr(out, "waypoints", None)
@@ -412,19 +425,23 @@ class EpisodeRunner:
 def evaluate(policy, *, scene: int = 0, levels=("easy", "medium", "hard"), episodes: int = 50, seed: int = 0,
              max_steps: int = MAX_STEPS, image_size: int = 96, plots_dir: str | None = None,
              progress: bool = True, world: World | None = None, mode: str = "direct", guard: bool | None = None,
-             map_dir: str | None = None, model_name: str = "", slide: bool = False) -> dict:
+             map_dir: str | None = None, model_name: str = "", slide: bool = False,
+             camera: CameraConfig | None = None) -> dict:
     """Run the benchmark; returns ``{"levels": summarize(...), "episodes": [...], "config": {...}}``.
 
     ``mode`` / ``guard`` / ``map_dir``: the navigation stack around the policy (see
     :func:`pignav_demo.navstack.build_navstack`); ``config`` records them. ``slide``: the diagnostic motion
-    rule of :class:`EpisodeRunner` (``config["blocked_move"]`` says which rule ran).
+    rule of :class:`EpisodeRunner` (``config["blocked_move"]`` says which rule ran). ``camera``: the robot's
+    camera (default: :func:`policy_camera`, the one the checkpoint was trained with, at ``image_size``);
+    ignored when ``world`` is given (its camera is used).
     """
     from .navstack import build_navstack, episode_stats
 
     for lv in levels:
         _check_level(lv)
     own = world is None
-    world = world or World(scene, image_size=image_size)
+    if own:
+        world = World(scene, camera=camera or policy_camera(policy, image_size)[0])
     try:
         planner = Planner(world.grid)
         policy, motion, stack = build_navstack(policy, world, mode=mode, guard=guard, map_dir=map_dir,
@@ -449,7 +466,8 @@ def evaluate(policy, *, scene: int = 0, levels=("easy", "medium", "hard"), episo
     rows = [{**r.to_dict(), **x} for r, x in zip(results, extras, strict=True)]
     return {"levels": summarize(results), "episodes": rows,
             "config": {"scene": scene, "seed": seed, "episodes_per_level": episodes, "max_steps": max_steps,
-                       "step_m": STEP_M, "success_radius_m": SUCCESS_RADIUS, "image_size": image_size,
+                       "step_m": STEP_M, "success_radius_m": SUCCESS_RADIUS,
+                       "image_size": world.camera.image_size, "camera": world.camera.mount(),
                        "levels": {k: list(LEVELS[k]) for k in levels},
                        "blocked_move": "slide (diagnostic)" if slide else "stop", **stack}}
 
@@ -470,12 +488,17 @@ def run_eval_cli(args) -> int:
         raise BenchmarkError(f"--episodes must be >= 1, got {args.episodes}")
     policy = load_policy(args.model)
     size = args.image_size or CameraConfig().image_size  # the robot's camera; the SDK resizes
+    camera, warnings = policy_camera(policy, size, hfov_deg=getattr(args, "camera_hfov", None),
+                                     forward_m=getattr(args, "camera_forward", None),
+                                     height_m=getattr(args, "camera_height", None))  # fmt: skip
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
     mode = getattr(args, "mode", "direct")
     try:
         res = evaluate(policy, scene=args.scene, levels=levels, episodes=args.episodes, seed=args.seed,
                        max_steps=args.max_steps, image_size=size, plots_dir=args.plots, progress=not args.quiet,
                        mode=mode, guard=getattr(args, "guard", None), map_dir=getattr(args, "map_dir", None),
-                       model_name=args.model or DEFAULT_MODEL, slide=getattr(args, "slide", False))
+                       model_name=args.model or DEFAULT_MODEL, slide=getattr(args, "slide", False), camera=camera)
     except PlanningError as exc:
         raise BenchmarkError(str(exc)) from None
     res["config"]["model"] = args.model or DEFAULT_MODEL

@@ -24,6 +24,7 @@ def _add_datagen(sub) -> None:
                    help="parallel processes (default 1; PyBullet holds the GIL, so use processes)")
     p.add_argument("--image-size", type=int, default=96, metavar="PX", help="square camera resolution (default 96)")
     p.add_argument("--seed", type=int, default=0, help="base random seed (default 0); same seed, same dataset")
+    _add_camera(p)
     p.add_argument("--spacing", type=float, default=0.25, metavar="M",
                    help="metres between frames, the metric_waypoint_spacing (default 0.25)")
     p.add_argument("--max-length", type=float, default=20.0, metavar="M",
@@ -55,6 +56,27 @@ def _add_clearance(p) -> None:
                    help="with --clearance-weight: metres beyond the margin the expert tries to keep (default 0.3)")
 
 
+def _add_camera(p, *, recorded: bool = False) -> None:
+    """--camera-hfov / --camera-forward / --camera-height. `recorded`: the command runs a checkpoint, whose
+    recorded camera is the default (else the standard robot camera is)."""
+    default = ("default: the camera the checkpoint was trained with, as `pignav train` recorded it from its data; "
+               "else the robot's standard camera, " if recorded else "default: the robot's standard camera, ")
+    p.add_argument("--camera-hfov", type=float, default=None, metavar="DEG",
+                   help=f"camera field of view, degrees, 10-170 ({default}90)")
+    p.add_argument("--camera-forward", type=float, default=None, metavar="M",
+                   help=f"camera ahead of the robot's centre, metres, -0.5-0.5; the robot's radius is 0.37 "
+                        f"({default}0.2)")
+    p.add_argument("--camera-height", type=float, default=None, metavar="M",
+                   help=f"camera above the floor, metres, 0.1-2 ({default}0.55)")
+
+
+def _camera_fields(args) -> dict:
+    """The datagen / onpolicy config fields of the --camera-* options that were given."""
+    given = {"camera_hfov_deg": args.camera_hfov, "camera_forward_m": args.camera_forward,
+             "camera_height_m": args.camera_height}
+    return {k: v for k, v in given.items() if v is not None}
+
+
 def _cmd_datagen(args) -> int:
     from .datagen import DatagenConfig, generate_dataset
 
@@ -63,7 +85,7 @@ def _cmd_datagen(args) -> int:
                         max_length_m=args.max_length, write_npy=not args.no_npy, branches=args.branches,
                         max_frames=args.max_frames, recovery_prob=args.recovery_prob,
                         branch_prefix=args.branch_prefix, clearance_weight=args.clearance_weight,
-                        preferred_clearance=args.preferred_clearance)
+                        preferred_clearance=args.preferred_clearance, **_camera_fields(args))
     meta = generate_dataset(cfg, progress=not args.quiet)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0
@@ -85,6 +107,7 @@ def _add_eval(sub) -> None:
     p.add_argument("--image-size", type=int, default=None, metavar="PX",
                    help="camera resolution (default 96, the robot's camera as in datagen; the SDK resizes "
                         "frames to the model's input)")
+    _add_camera(p, recorded=True)
     p.add_argument("--json", default=None, metavar="OUT", help="write results (levels + episodes) to this JSON file")
     p.add_argument("--plots", default=None, metavar="DIR", help="write a top-down map per episode to this folder")
     p.add_argument("--mode", default="direct", choices=["direct", "topomap"],
@@ -137,6 +160,7 @@ def _add_serve(sub) -> None:
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; the next free one if busy)")
     p.add_argument("--image-size", type=int, default=None, metavar="PX",
                    help="camera resolution (default 96, as in datagen; the SDK resizes frames to the model)")
+    _add_camera(p, recorded=True)
     p.add_argument("--guard", action=argparse.BooleanOptionalAction, default=True,
                    help="start with the lidar guard on (stop / slow-down zones, a steer or a turn away at a stop, "
                         "recoveries; default on: the bundled model alone stays pinned against walls it cannot see; "
@@ -218,6 +242,7 @@ def _add_onpolicy(sub) -> None:
     p.add_argument("--workers", type=int, default=1, metavar="W", help="parallel processes (default 1)")
     p.add_argument("--image-size", type=int, default=96, metavar="PX", help="square camera resolution (default 96)")
     p.add_argument("--seed", type=int, default=0, help="base random seed (default 0)")
+    _add_camera(p, recorded=True)
     _add_clearance(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -231,7 +256,8 @@ def _cmd_onpolicy(args) -> int:
                        workers=args.workers, image_size=args.image_size, seed=args.seed,
                        handover_at=args.handover_at, resume_after=args.resume_after, rewind=args.rewind,
                        near_radius=args.near_radius, guard=args.guard, clearance_weight=args.clearance_weight,
-                       preferred_clearance=args.preferred_clearance, context_prefix=args.context_prefix)
+                       preferred_clearance=args.preferred_clearance, context_prefix=args.context_prefix,
+                       **_camera_fields(args))
     meta = generate_onpolicy(cfg, progress=not args.quiet)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0

@@ -34,8 +34,9 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -43,18 +44,19 @@ from tqdm import tqdm
 
 from pignav_sdk.config import MAX_CONTEXT_FRAMES
 
-from .benchmark import LEVELS, SUCCESS_RADIUS, Episode, EpisodeRunner, load_policy
+from .benchmark import LEVELS, SUCCESS_RADIUS, Episode, EpisodeRunner, load_policy, policy_camera
 from .datagen import (
     DatagenConfig,
     DatagenError,
     Trajectory,
     _sample_task,
+    _validate_camera,
     _validate_clearance,
     drive_expert,
     write_trajectory,
 )
 from .expert import Planner, path_length
-from .robot import World, wrap_angle
+from .robot import CameraConfig, World, wrap_angle
 
 GENERATOR_VERSION = "pignav_demo.dagger/1"
 HANDOVER_AT = ("steps", "collision", "near-goal")
@@ -86,6 +88,9 @@ class DaggerConfig:
             the expert's frames it resumed after), marked ``"context_prefix": K`` in the sidecar's row: context
             frames for a model with `PigNavConfig.context_frames`, never samples (`NavDataset` skips them). A
             drive that starts at the episode's start gets fewer (its row says how many).
+        camera_hfov_deg, camera_forward_m, camera_height_m: the robot camera (None: the one `model` was
+            trained with, as its checkpoint records it, else the standard robot camera's); ``dataset.json``
+            records the camera rendered.
     """
 
     model: str
@@ -111,6 +116,18 @@ class DaggerConfig:
     clearance_weight: float = 0.0
     preferred_clearance: float = 0.3
     context_prefix: int = 0
+    camera_hfov_deg: float | None = None
+    camera_forward_m: float | None = None
+    camera_height_m: float | None = None
+
+    @property
+    def camera(self) -> CameraConfig:
+        """The camera given by the ``camera_*`` fields, the standard robot camera's values where None
+        (`generate_onpolicy` fills them from the model's recorded camera first)."""
+        std = CameraConfig(image_size=self.image_size)
+        return replace(std, **{name: float(v) for name, v in (("hfov_deg", self.camera_hfov_deg),
+                                                              ("forward_m", self.camera_forward_m),
+                                                              ("height_m", self.camera_height_m)) if v is not None})
 
     def validate(self) -> None:
         if not self.scenes or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.scenes):
@@ -133,6 +150,7 @@ class DaggerConfig:
             raise DatagenError(f"near_radius must be in ({SUCCESS_RADIUS}, 10] metres (beyond the benchmark's "
                                f"success radius), got {self.near_radius!r}")
         _validate_clearance(self.clearance_weight, self.preferred_clearance)
+        _validate_camera(self)
         if isinstance(self.context_prefix, bool) or not isinstance(self.context_prefix, int) or not (
             0 <= self.context_prefix <= MAX_CONTEXT_FRAMES
         ):
@@ -145,14 +163,14 @@ _STATE: dict = {}
 
 
 def _setup(cfg: DaggerConfig, scene: int):
-    key = (scene, cfg.image_size, cfg.model, cfg.clearance_weight, cfg.preferred_clearance)
+    key = (scene, cfg.camera, cfg.model, cfg.clearance_weight, cfg.preferred_clearance)
     if _STATE.get("key") != key:
         if "world" in _STATE:
             _STATE["world"].close()
         import torch
 
         torch.set_num_threads(1)  # one process per core
-        world = World(scene, image_size=cfg.image_size)
+        world = World(scene, camera=cfg.camera)
         _STATE.update(key=key, world=world, planner=Planner(world.grid), policy=load_policy(cfg.model),
                       expert=Planner(world.grid, clearance_weight=cfg.clearance_weight,
                                      preferred_clearance=cfg.preferred_clearance))
@@ -293,7 +311,13 @@ def generate_onpolicy(cfg: DaggerConfig, *, progress: bool = True) -> dict:
     out = Path(cfg.out)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise DatagenError(f"output folder {out} exists and is not empty; choose a new --out")
-    load_policy(cfg.model)  # fail early, in this process, with the loader's clear message
+    policy = load_policy(cfg.model)  # fail early, in this process, with the loader's clear message
+    camera, warnings = policy_camera(policy, cfg.image_size, hfov_deg=cfg.camera_hfov_deg,
+                                     forward_m=cfg.camera_forward_m, height_m=cfg.camera_height_m)  # fmt: skip
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    cfg = replace(cfg, camera_hfov_deg=camera.hfov_deg, camera_forward_m=camera.forward_m,
+                  camera_height_m=camera.height_m)  # what the workers render: the model's camera unless overridden
     out.mkdir(parents=True, exist_ok=True)
     jobs = [(asdict(cfg), s, k) for s in cfg.scenes for k in range(cfg.rollouts)]
     rows: list[dict] = []
@@ -312,6 +336,7 @@ def generate_onpolicy(cfg: DaggerConfig, *, progress: bool = True) -> dict:
         "generator": GENERATOR_VERSION,
         "metric_waypoint_spacing": cfg.spacing,
         "image_size": cfg.image_size,
+        "camera": cfg.camera.to_dict(),
         "model": cfg.model,
         "scenes": list(cfg.scenes),
         "options": {k: v for k, v in asdict(cfg).items() if k not in ("out", "workers", "scenes")},

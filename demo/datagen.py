@@ -49,7 +49,7 @@ import numpy as np
 from tqdm import tqdm
 
 from .expert import Expert, Planner, PlanningError, check_clearance_options, path_length
-from .robot import World, wrap_angle
+from .robot import CameraConfig, World, WorldError, wrap_angle
 
 GENERATOR_VERSION = "pignav_demo.datagen/1"
 
@@ -78,6 +78,9 @@ class DatagenConfig:
         workers: processes (PyBullet holds the GIL; one World per process).
         clearance_weight, preferred_clearance: the expert's clearance-keeping paths
             (:class:`pignav_demo.expert.Planner`; weight 0: shortest paths).
+        camera_hfov_deg, camera_forward_m, camera_height_m: the robot camera's field of view and mounting
+            (:class:`pignav_demo.robot.CameraConfig`; the defaults are the standard robot's). ``dataset.json``
+            records the camera, and `pignav train` copies it into the checkpoints trained on the data.
     """
 
     scenes: list[int] = field(default_factory=lambda: [0])
@@ -99,6 +102,14 @@ class DatagenConfig:
     branch_prefix: int = 8
     clearance_weight: float = 0.0
     preferred_clearance: float = 0.3
+    camera_hfov_deg: float = CameraConfig.hfov_deg
+    camera_forward_m: float = CameraConfig.forward_m
+    camera_height_m: float = CameraConfig.height_m
+
+    @property
+    def camera(self) -> CameraConfig:
+        return CameraConfig(image_size=self.image_size, hfov_deg=self.camera_hfov_deg,
+                            forward_m=self.camera_forward_m, height_m=self.camera_height_m)
 
     def validate(self) -> None:
         for s in self.scenes:
@@ -123,6 +134,15 @@ class DatagenConfig:
         if isinstance(self.branch_prefix, bool) or not isinstance(self.branch_prefix, int) or self.branch_prefix < 0:
             raise DatagenError(f"branch_prefix must be an integer >= 0 (frames), got {self.branch_prefix!r}")
         _validate_clearance(self.clearance_weight, self.preferred_clearance)
+        _validate_camera(self)
+
+
+def _validate_camera(cfg) -> None:
+    """The ``camera_*`` fields of a datagen / onpolicy config make a valid `CameraConfig`."""
+    try:
+        cfg.camera  # noqa: B018 (validates)
+    except WorldError as e:
+        raise DatagenError(f"camera: {e} (--camera-hfov / --camera-forward / --camera-height)") from None
 
 
 def _validate_clearance(weight, preferred) -> None:
@@ -292,12 +312,13 @@ def write_trajectory(traj: Trajectory, out: Path, *, write_npy: bool = True, jpe
 _WORLDS: dict[tuple, tuple[World, Planner]] = {}
 
 
-def _world_for(scene: int, image_size: int, clearance: tuple[float, float] = (0.0, 0.3)) -> tuple[World, Planner]:
-    key = (scene, image_size, clearance)
+def _world_for(scene: int, camera: CameraConfig,
+               clearance: tuple[float, float] = (0.0, 0.3)) -> tuple[World, Planner]:  # fmt: skip
+    key = (scene, camera, clearance)
     if key not in _WORLDS:
         for k in list(_WORLDS):  # keep one world per process
             _WORLDS.pop(k)[0].close()
-        world = World(scene, image_size=image_size)
+        world = World(scene, camera=camera)
         _WORLDS[key] = (world, Planner(world.grid, clearance_weight=clearance[0], preferred_clearance=clearance[1]))
     return _WORLDS[key]
 
@@ -305,7 +326,7 @@ def _world_for(scene: int, image_size: int, clearance: tuple[float, float] = (0.
 def _job(args: tuple[dict, int, int]) -> list[dict]:
     cfg_d, scene, index = args
     cfg = DatagenConfig(**cfg_d)
-    world, planner = _world_for(scene, cfg.image_size, (cfg.clearance_weight, cfg.preferred_clearance))
+    world, planner = _world_for(scene, cfg.camera, (cfg.clearance_weight, cfg.preferred_clearance))
     base = generate_trajectory(world, planner, cfg, scene, index)
     if cfg.branches > 1:
         base.name = traj_name(scene, index * cfg.branches)
@@ -353,13 +374,11 @@ def generate_dataset(cfg: DatagenConfig, *, progress: bool = True) -> dict:
                 bar.update(1)
     bar.close()
     results.sort(key=lambda r: r["name"])
-    from .robot import CameraConfig
-
     meta = {
         "generator": GENERATOR_VERSION,
         "metric_waypoint_spacing": cfg.spacing,
         "image_size": cfg.image_size,
-        "camera": CameraConfig(image_size=cfg.image_size).to_dict(),
+        "camera": cfg.camera.to_dict(),
         "scenes": list(cfg.scenes),
         "trajectories_per_scene": cfg.trajectories,
         "seed": cfg.seed,

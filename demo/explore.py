@@ -43,7 +43,7 @@ from pignav_sdk import TopoMap, TopoMapBuildConfig
 from pignav_sdk.topomap import select_keyframes
 
 from .expert import Planner, path_length
-from .robot import World, wrap_angle
+from .robot import CameraConfig, World, wrap_angle
 from .scene import SceneDescription
 
 TOUR_VERSION = 3  # part of the cache key: bump when the tour changes
@@ -229,8 +229,11 @@ def map_cache_path(world: World, fingerprint: str, map_dir: str | os.PathLike | 
     root = Path(map_dir).expanduser() if map_dir is not None else default_map_dir()
     scene = world.scene
     rule = hashlib.sha256(json.dumps(asdict(build_config()), sort_keys=True).encode()).hexdigest()[:6]
+    mount = world.camera.mount()  # a non-standard camera sees other images: a map of its own
+    cam = "" if mount == CameraConfig().mount() else \
+        "_cam" + hashlib.sha256(json.dumps(mount, sort_keys=True).encode()).hexdigest()[:6]  # fmt: skip
     return root / (f"scene{scene.seed}-{scene.digest()[:8]}_{fingerprint[:16]}_"
-                   f"{world.camera.image_size}px_tour{TOUR_VERSION}_build{rule}")
+                   f"{world.camera.image_size}px{cam}_tour{TOUR_VERSION}_build{rule}")
 
 
 def load_or_build_map(world: World, policy: Any, *, map_dir: str | os.PathLike | None = None,

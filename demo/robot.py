@@ -19,7 +19,7 @@ import math
 import os
 import shutil
 import tempfile
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from importlib import resources
 
 import cv2
@@ -67,9 +67,46 @@ class CameraConfig:
             raise WorldError(f"image_size must be an integer in [16, 1024] pixels, got {self.image_size!r}")
         if not 10.0 <= self.hfov_deg <= 170.0:
             raise WorldError(f"hfov_deg must be in [10, 170] degrees, got {self.hfov_deg!r}")
+        if not -0.5 <= self.forward_m <= 0.5:
+            raise WorldError(f"forward_m must be in [-0.5, 0.5] m (0: the robot's centre, {ROBOT_RADIUS} its front "
+                             f"edge), got {self.forward_m!r}")
+        if not 0.1 <= self.height_m <= 2.0:
+            raise WorldError(f"height_m must be in [0.1, 2.0] m above the floor, got {self.height_m!r}")
 
     def to_dict(self) -> dict:
         return {**asdict(self), "renderer": "ER_TINY_RENDERER", "frame": "x forward, y left, z up"}
+
+    @classmethod
+    def from_dict(cls, d: dict, *, image_size: int | None = None) -> CameraConfig:
+        """The camera a `to_dict` described (extra keys ignored), at `image_size` if given."""
+        if not isinstance(d, dict):
+            raise WorldError(f"a camera description must be a JSON object, got {type(d).__name__}")
+        known = {f: d[f] for f in ("image_size", "hfov_deg", "height_m", "forward_m", "near_m", "far_m") if f in d}
+        if image_size is not None:
+            known["image_size"] = image_size
+        return cls(**known)
+
+    def mount(self) -> dict:
+        """What a policy trained on this camera's frames depends on: field of view and mounting, not the
+        resolution (the SDK resizes frames) or the clipping planes."""
+        return {"hfov_deg": float(self.hfov_deg), "forward_m": float(self.forward_m), "height_m": float(self.height_m)}
+
+
+def resolve_camera(recorded: dict | None, image_size: int, *, hfov_deg: float | None = None,
+                   forward_m: float | None = None, height_m: float | None = None) -> tuple[CameraConfig, list[str]]:
+    """The camera to render for a policy: the one its checkpoint records (``provenance["camera"]``, written by
+    `pignav train` from its data folders' ``dataset.json``) or the standard robot camera where it records none,
+    with any of ``hfov_deg`` / ``forward_m`` / ``height_m`` set by the caller instead. Returns the camera and
+    warnings: one per override that differs from what the checkpoint was trained with."""
+    base = CameraConfig.from_dict(recorded, image_size=image_size) if recorded else CameraConfig(image_size=image_size)
+    overrides = {"hfov_deg": hfov_deg, "forward_m": forward_m, "height_m": height_m}
+    warnings = [
+        f"camera {name} = {value} differs from the {getattr(base, name)} this checkpoint was trained with"
+        for name, value in overrides.items()
+        if value is not None and recorded and float(value) != float(getattr(base, name))
+    ]
+    changes = {name: float(value) for name, value in overrides.items() if value is not None}
+    return (replace(base, **changes) if changes else base), warnings
 
 
 @dataclass(frozen=True)

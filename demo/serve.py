@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from .benchmark import BenchmarkError, policy_camera
 from .robot import CameraConfig, World
 from .scene import SceneError, generate_scene
 from .serve_scene import R_ROBOT_CV, draw_apartment, draw_props, draw_urdf, husky_urdf_path, matrix_wxyz, yaw_wxyz
@@ -299,7 +300,8 @@ class DemoServer:
 
     def __init__(self, *, model: str | None = None, scene: int | str = 0, host: str = "127.0.0.1",
                  port: int = 8080, image_size: int | None = None, step_hz: float = 10.0, map_dir=None,
-                 guard: bool = False) -> None:
+                 guard: bool = False, camera_hfov: float | None = None, camera_forward: float | None = None,
+                 camera_height: float | None = None) -> None:
         import viser
 
         try:
@@ -320,8 +322,15 @@ class DemoServer:
         except Exception as e:
             raise ServeError(f"--model {spec.name!r} could not be loaded: {e}") from None
         size = image_size or CameraConfig().image_size  # the robot's camera; the SDK resizes
+        try:  # the camera the model was trained with (its checkpoint's record), unless overridden
+            camera, warnings = policy_camera(policy, size, hfov_deg=camera_hfov,
+                                             forward_m=camera_forward, height_m=camera_height)  # fmt: skip
+        except BenchmarkError as e:
+            raise ServeError(str(e)) from None
+        for w in warnings:
+            print(f"warning: {w}", file=sys.stderr)
         try:
-            self.world = World(scene_obj, image_size=size)
+            self.world = World(scene_obj, camera=camera)
         except ValueError as e:
             raise ServeError(f"--image-size: {e}") from None
         self.server = viser.ViserServer(host=host, port=port, label="PIG-Nav demo", verbose=False)
@@ -360,7 +369,9 @@ def run(args) -> int:
     try:
         demo = DemoServer(model=args.model, scene=args.scene, host=args.host, port=args.port,
                           image_size=args.image_size, map_dir=getattr(args, "map_dir", None),
-                          guard=getattr(args, "guard", True))
+                          guard=getattr(args, "guard", True), camera_hfov=getattr(args, "camera_hfov", None),
+                          camera_forward=getattr(args, "camera_forward", None),
+                          camera_height=getattr(args, "camera_height", None))
     except ServeError as e:
         print(f"pignav-demo serve: error: {e}", file=sys.stderr)
         return 2

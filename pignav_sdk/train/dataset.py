@@ -55,6 +55,7 @@ import io
 import json
 import pickle
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -148,6 +149,27 @@ def dataset_spacing(root: Path) -> float | None:
             if isinstance(meta, dict) and "metric_waypoint_spacing" in meta:
                 return float(meta["metric_waypoint_spacing"])
     return None
+
+
+def data_camera(roots: Sequence[str | Path]) -> tuple[dict | None, list[dict]]:
+    """The recording camera the data folders' ``dataset.json`` sidecars declare (their ``"camera"`` object, as
+    `pignav-demo datagen` / ``onpolicy`` write it, without its ``image_size``: frames are resized anyway).
+    Returns ``(camera, cameras)``: the camera when every folder that declares one declares the same (None when
+    none does, or they differ), and the distinct ones found. Folders without a sidecar camera (public datasets,
+    older generators) are skipped."""
+    found: list[dict] = []
+    for root in roots:
+        path = _parse_root(root)[0] / "dataset.json"
+        try:
+            meta = json.loads(path.read_text()) if path.is_file() else {}
+        except json.JSONDecodeError:
+            continue
+        camera = meta.get("camera") if isinstance(meta, dict) else None
+        if isinstance(camera, dict):
+            camera = {k: v for k, v in camera.items() if k != "image_size"}
+            if camera not in found:
+                found.append(camera)
+    return (found[0] if len(found) == 1 else None), found
 
 
 def frame_groups(root: Path) -> dict[str, str]:

@@ -19,6 +19,7 @@ import json
 import math
 import os
 import shutil
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -33,7 +34,7 @@ from ..config import MAX_CONTEXT_FRAMES, PigNavConfig
 from ..errors import ConfigError
 from ..modeling.pignav import PigNavModel
 from ..vit_import import load_vit_weights
-from .dataset import NavDataset
+from .dataset import NavDataset, data_camera
 from .losses import check_waypoint_weights, pignav_loss
 
 
@@ -150,6 +151,8 @@ def build_model(
         state = match_state_dict(model, state, source=str(ckpt.path), resize_pos_embed_to_model=resize)
         model.load_state_dict(state)
         prov = {"init": str(init), "init_sha256": ckpt.sha256}
+        if isinstance(ckpt.provenance.get("camera"), dict):
+            prov["init_camera"] = ckpt.provenance["camera"]  # (`Trainer` records it where the data has none)
         if added:
             prov["context_frames_added"] = context_frames
         return model, prov
@@ -182,6 +185,7 @@ class Trainer:
             self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
         else:
             self.model, self.provenance = build_model(model_config, config.init, config.context_frames)
+            self._record_camera(config)
         self.model.to(self.device)
         mc = self.model.config
         check_waypoint_weights(config.waypoint_weights, mc.num_waypoints)  # before minutes of decoding
@@ -218,6 +222,20 @@ class Trainer:
             self._load_state(resume_dir)
 
     # -- state ----------------------------------------------------------------------------------
+
+    def _record_camera(self, config) -> None:
+        """``provenance["camera"]``: the camera the data was recorded with (`data_camera`), else the init
+        checkpoint's; the demo renders a checkpoint's own camera (`pignav_demo.benchmark.policy_camera`)."""
+        camera, cameras = data_camera(config.data)
+        if len(cameras) > 1:
+            self.provenance["data_cameras"] = cameras
+            print(f"warning: the --data folders were recorded with {len(cameras)} different cameras; the checkpoint "
+                  "records them as data_cameras and no single camera", file=sys.stderr)
+        init_camera = self.provenance.pop("init_camera", None)
+        if camera is None and not cameras:
+            camera = init_camera  # data without a camera of its own: fine-tuning keeps the init's
+        if camera is not None:
+            self.provenance["camera"] = camera
 
     def _load_state(self, directory: Path) -> None:
         state = json.loads((directory / "trainer_state.json").read_text())

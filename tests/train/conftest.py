@@ -30,3 +30,9 @@ def write_gnm_dataset(root, num_traj=6, length=30, spacing=0.25, size=40, seed=0
 @pytest.fixture
 def gnm_dataset(tmp_path):
     return write_gnm_dataset(tmp_path / "data")
+
+
+@pytest.fixture
+def make_gnm_dataset():
+    """Factory: ``make_gnm_dataset(root, **options)`` -> `write_gnm_dataset`'s folder."""
+    return write_gnm_dataset
