@@ -505,6 +505,9 @@ def run_eval_cli(args) -> int:
     from .navstack import describe
 
     print(describe(res["config"]))
+    if camera.mount() != CameraConfig().mount():
+        print(f"camera: {camera.hfov_deg:g} deg field of view, {camera.forward_m:g} m ahead of the centre, "
+              f"{camera.height_m:g} m up (not the standard robot camera)")
     if res["config"]["blocked_move"] != "stop":
         print("blocked moves SLIDE along obstacles (--slide): a diagnostic, not the benchmark's rule")
     print(format_table(res["levels"]))
