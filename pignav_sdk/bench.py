@@ -274,6 +274,7 @@ def _torch_threads(threads: int | None) -> Iterator[None]:
 def _kernels(policy: Policy) -> str:
     """Which Linear implementation the policy's inference model runs (for the record of a result)."""
     from .precision import (
+        ByBatchSize,
         Float32PatchEmbed,
         FusedHeads,
         InFloat32,
@@ -290,9 +291,11 @@ def _kernels(policy: Policy) -> str:
         Float32PatchEmbed: ", patch embedding float32",
         InFloat32: ", patch embedding float32",
     }.get(type(getattr(fast, "patch_embed", None)), "")
-    blocks = [i for i, b in enumerate(getattr(fast, "blocks", ())) if isinstance(b, InFloat32)]
+    blocks = [(i, b) for i, b in enumerate(getattr(fast, "blocks", ())) if isinstance(b, InFloat32 | ByBatchSize)]
     if blocks:
-        embed += f", block{'s' if len(blocks) > 1 else ''} {', '.join(map(str, blocks))} float32"
+        limit = {b.max_batch for _, b in blocks if isinstance(b, ByBatchSize)}
+        embed += (f", block{'s' if len(blocks) > 1 else ''} {', '.join(str(i) for i, _ in blocks)} float32"
+                  + (f" in calls of <= {min(limit)} samples" if limit else ""))
     if FusedHeads in types:
         embed += ", heads fused float32"
     if Int8Block in types:

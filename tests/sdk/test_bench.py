@@ -100,6 +100,7 @@ def test_run_benchmark_end_to_end(lively_policy, tmp_path):
     # one step per pair: the float32 first block of a small model's single steps
     assert 0 < r["deviation_step"]["waypoints_cm_max"] < 5.0
     assert r["deviation_step"]["waypoints_cm_mean"] != r["deviation"]["waypoints_cm_mean"]
+    assert "block 0 float32 in calls of <= 8 samples" in r["kernels"] and "heads fused float32" in r["kernels"]
     json.dumps(r)  # JSON-able
     text = format_result(r)
     assert "p50" in text and "peak" in text and "speed-up" in text and "deviation" in text
