@@ -27,3 +27,10 @@ cp $OUT/log.jsonl $HERE/${TAG}_log.jsonl
   --json $HERE/eval_${TAG}_easy_s0.json
 [ -f $HERE/eval_${TAG}_medium_s0.json ] || pignav-demo eval --model $OUT/last --level medium --episodes 50 --quiet \
   --json $HERE/eval_${TAG}_medium_s0.json
+# both done: episode by episode, std against wide (gained / lost / sign test)
+if [ -f $HERE/eval_std_medium_s0.json ] && [ -f $HERE/eval_wide_medium_s0.json ]; then
+  for lv in easy medium; do
+    python -m pignav_demo.diagnose --compare $HERE/eval_std_${lv}_s0.json $HERE/eval_wide_${lv}_s0.json \
+      --json $HERE/compare_std_wide_${lv}.json
+  done
+fi
