@@ -77,12 +77,23 @@ def test_page_loads_click_floor_sets_goal_and_robot_moves(demo_server):
                 time.sleep(0.1)
             client = next(iter(demo_server.server.get_clients().values()))
             time.sleep(1.0)  # let the scene's meshes arrive and render once
-            box = canvas.bounding_box()
-            cam = client.camera
-            u, v, goal_xy = _pick_floor_pixel(demo_server, cam, width=cam.image_width, height=cam.image_height)
-            page.mouse.click(box["x"] + u * box["width"] / cam.image_width,
-                             box["y"] + v * box["height"] / cam.image_height)
-            page.get_by_text("Goal set at").first.wait_for(timeout=30_000)  # the page says a goal was set
+            # On a busy machine the browser may report its camera before the first frame settles (or the click
+            # reaches the page before its handlers), and that click sets no goal: try again, each time with the
+            # camera it reports then and another floor point (2 of 6 runs failed with a single click).
+            for attempt in range(3):
+                box = canvas.bounding_box()
+                cam = client.camera
+                u, v, goal_xy = _pick_floor_pixel(demo_server, cam, width=cam.image_width, height=cam.image_height,
+                                                  seed=attempt)  # fmt: skip
+                page.mouse.click(box["x"] + u * box["width"] / cam.image_width,
+                                 box["y"] + v * box["height"] / cam.image_height)
+                try:
+                    page.get_by_text("Goal set at").first.wait_for(timeout=15_000)  # the page says a goal was set
+                    break
+                except Exception:  # noqa: BLE001 - playwright's TimeoutError; the last try re-raises
+                    if attempt == 2:
+                        raise
+                    time.sleep(2.0)
             page.wait_for_function(
                 "() => /driven [1-9][0-9]*\\.[0-9]+ m|driven 0\\.[1-9]/.test(document.body.innerText)",
                 timeout=30_000)
