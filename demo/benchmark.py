@@ -258,7 +258,9 @@ def policy_camera(policy, image_size: int, *, hfov_deg: float | None = None, for
     try:
         return resolve_camera(recorded, image_size, hfov_deg=hfov_deg, forward_m=forward_m, height_m=height_m)
     except WorldError as e:
-        raise BenchmarkError(f"camera: {e} (--camera-hfov / --camera-forward / --camera-height)") from None
+        raise BenchmarkError(
+            f"camera: {e} (--image-size / --camera-hfov / --camera-forward / --camera-height)"
+        ) from None
 
 
 # -------------------------------------------------------------------------------------------- runner

@@ -56,7 +56,7 @@ from .datagen import (
     write_trajectory,
 )
 from .expert import Planner, path_length
-from .robot import CameraConfig, World, wrap_angle
+from .robot import CameraConfig, World, resolve_camera, wrap_angle
 
 GENERATOR_VERSION = "pignav_demo.dagger/1"
 HANDOVER_AT = ("steps", "collision", "near-goal")
@@ -124,10 +124,8 @@ class DaggerConfig:
     def camera(self) -> CameraConfig:
         """The camera given by the ``camera_*`` fields, the standard robot camera's values where None
         (`generate_onpolicy` fills them from the model's recorded camera first)."""
-        std = CameraConfig(image_size=self.image_size)
-        return replace(std, **{name: float(v) for name, v in (("hfov_deg", self.camera_hfov_deg),
-                                                              ("forward_m", self.camera_forward_m),
-                                                              ("height_m", self.camera_height_m)) if v is not None})
+        return resolve_camera(None, self.image_size, hfov_deg=self.camera_hfov_deg, forward_m=self.camera_forward_m,
+                              height_m=self.camera_height_m)[0]
 
     def validate(self) -> None:
         if not self.scenes or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.scenes):

@@ -142,7 +142,7 @@ def _validate_camera(cfg) -> None:
     try:
         cfg.camera  # noqa: B018 (validates)
     except WorldError as e:
-        raise DatagenError(f"camera: {e} (--camera-hfov / --camera-forward / --camera-height)") from None
+        raise DatagenError(f"camera: {e} (--image-size / --camera-hfov / --camera-forward / --camera-height)") from None
 
 
 def _validate_clearance(weight, preferred) -> None:

@@ -289,7 +289,6 @@ def _kernels(policy: Policy) -> str:
     embed = {
         PackedPatchEmbed: ", patch embedding packed bf16",
         Float32PatchEmbed: ", patch embedding float32",
-        InFloat32: ", patch embedding float32",
     }.get(type(getattr(fast, "patch_embed", None)), "")
     blocks = [(i, b) for i, b in enumerate(getattr(fast, "blocks", ())) if isinstance(b, InFloat32 | ByBatchSize)]
     if blocks:

@@ -93,10 +93,15 @@ class PackedPatchEmbed(nn.Module):
         self.linear = PackedLinear(linear)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        B, c, H, W = x.shape
-        p = self.patch_size
-        patches = x.reshape(B, c, H // p, p, W // p, p).permute(0, 2, 4, 1, 3, 5)  # row-major over the grid
-        return self.linear(patches.reshape(B, (H // p) * (W // p), c * p * p))
+        return self.linear(_flat_patches(x, self.patch_size))
+
+
+def _flat_patches(x: torch.Tensor, p: int) -> torch.Tensor:
+    """(B, c, H, W) images -> (B, N, c * p * p) non-overlapping p x p patches, row-major over the grid, each
+    flattened channel-major: the rows a stride-p convolution's kernel (reshaped to (C, c * p * p)) multiplies."""
+    B, c, H, W = x.shape
+    patches = x.reshape(B, c, H // p, p, W // p, p).permute(0, 2, 4, 1, 3, 5)
+    return patches.reshape(B, (H // p) * (W // p), c * p * p)
 
 
 def _replace_each(module: nn.Module, kind: type, make) -> None:
@@ -210,7 +215,9 @@ def _embeds_in_float32(module: nn.Module) -> None:
 class Float32PatchEmbed(nn.Module):
     """`PatchEmbed` in float32 with autocast off, as a matmul over the image's flattened patches (its
     convolution has stride = kernel size): the same function as the convolution up to float32 summation order,
-    about half its time for the bundled checkpoints' 64 px images. Returns float32 (B, N, C) tokens."""
+    and 4% of a bundled checkpoint's bf16 step faster (docs/benchmarks/s16/step_ab.py). Returns float32 (B, N, C)
+    tokens. Its weights
+    are plain parameters, not an nn.Linear, so that `bfloat16_copy`'s cast and packing pass them by."""
 
     def __init__(self, embed: PatchEmbed) -> None:
         super().__init__()
@@ -220,11 +227,8 @@ class Float32PatchEmbed(nn.Module):
         self.bias = None if conv.bias is None else nn.Parameter(conv.bias.detach().float().clone(), False)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        B, c, H, W = x.shape
-        p = self.patch_size
-        patches = x.float().reshape(B, c, H // p, p, W // p, p).permute(0, 2, 4, 1, 3, 5)  # row-major grid
         with torch.autocast(x.device.type, enabled=False):
-            return F.linear(patches.reshape(B, (H // p) * (W // p), c * p * p), self.weight, self.bias)
+            return F.linear(_flat_patches(x.float(), self.patch_size), self.weight, self.bias)
 
 
 def _motion_in_float32(model: nn.Module) -> None:
@@ -304,9 +308,9 @@ class FusedHeads(nn.Module):
     """Every head's MLP (Linear, GELU, Linear, GELU, Linear, the same input and hidden widths) at once, in
     float32 with autocast off: one matmul for all first layers (their weights concatenated), one batched matmul
     each for the second and third layers (the third's outputs zero-padded to the widest), then each head's own
-    `finish`. The same function as running the heads one by one, up to float32 summation order; about a
-    quarter of the time on the bundled checkpoints' one-row features (4 heads: 12 matmuls and 8 GELUs become 3
-    and 2, and one autocast switch instead of four). Returns ``{name: output}`` in the heads' order."""
+    `finish`. The same function as running the heads one by one, up to float32 summation order, in fewer calls
+    (4 heads: 12 matmuls and 8 GELUs become 3 and 2, and one autocast switch instead of four): 8% of a bundled
+    checkpoint's bf16 step (docs/benchmarks/s16/step_ab.py). Returns ``{name: output}`` in the heads' order."""
 
     def __init__(self, heads: nn.ModuleDict) -> None:
         super().__init__()
