@@ -139,6 +139,7 @@ def _add_explore(sub) -> None:
                                    "build its topological map with a checkpoint (cached per scene and checkpoint) "
                                    "and optionally draw the graph over the floor plan.")
     add_arguments(p)
+    _add_camera(p, recorded=True)
 
 
 def _cmd_explore(args) -> int:
@@ -189,6 +190,7 @@ def _add_record(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="episode-sampling seed, as for eval (default 0)")
     p.add_argument("--max-steps", type=int, default=100, metavar="N", help="policy steps (default 100)")
     p.add_argument("--out", required=True, metavar="FILE.html", help="where to write the replay")
+    _add_camera(p, recorded=True)
 
 
 def _cmd_record(args) -> int:

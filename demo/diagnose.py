@@ -52,18 +52,28 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
 
 
-def goal_sensitivity(policy, scene: int = 0, n: int = 24, seed: int = 0, image_size: int = 96) -> dict:
-    """Standard deviations of the outputs when only the goal varies, and when only the observation varies."""
-    from .expert import Planner
+def _world(scene: int, policy, image_size: int, camera=None):
+    """The world these checks render: through `camera` (a `CameraConfig`), else the camera `policy`'s checkpoint
+    records (the standard robot camera when it records none), as `pignav-demo eval` renders it."""
+    from .benchmark import policy_camera
     from .robot import World
 
+    return World(scene, camera=camera if camera is not None else policy_camera(policy, image_size)[0])
+
+
+def goal_sensitivity(policy, scene: int = 0, n: int = 24, seed: int = 0, image_size: int = 96,
+                     camera=None) -> dict:
+    """Standard deviations of the outputs when only the goal varies, and when only the observation varies."""
+    from .expert import Planner
+
     rng = np.random.default_rng(seed)
-    with World(scene, image_size=image_size) as world:
+    with _world(scene, policy, image_size, camera) as world:
         planner = Planner(world.grid)
         poses = []
         while len(poses) < n:
@@ -87,16 +97,16 @@ def goal_sensitivity(policy, scene: int = 0, n: int = 24, seed: int = 0, image_s
 
 
 def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image_size: int = 96,
-                       lo: float = 1.5, hi: float = 8.0) -> dict:
+                       lo: float = 1.5, hi: float = 8.0, camera=None) -> dict:
     """Model vs expert heading of the first 0.5 m, from random poses to random goals (see the module doc)."""
     import math
 
     from .benchmark import sample_range_episodes
     from .expert import Expert, Planner, world_to_robot
-    from .robot import World, wrap_angle
+    from .robot import wrap_angle
 
     rng = np.random.default_rng(np.random.SeedSequence([seed, scene, 7]))
-    with World(scene, image_size=image_size) as world:
+    with _world(scene, policy, image_size, camera) as world:
         planner = Planner(world.grid)
         expert = Expert(planner, spacing=0.25)
         obs, goals, want, bearing = [], [], [], []
@@ -130,15 +140,14 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 25, seed: int = 0,
-                  image_size: int = 96) -> dict:
+                  image_size: int = 96, camera=None) -> dict:
     """Closed-loop look at the steps where the policy's move is blocked at once (see the module docstring)."""
     import math
 
     from .benchmark import EpisodeRunner, _waypoints_from, sample_episodes
     from .expert import Expert, Planner, world_to_robot
-    from .robot import World
 
-    world = World(scene, image_size=image_size)
+    world = _world(scene, policy, image_size, camera)
     try:
         planner = Planner(world.grid)
         expert = Expert(planner, spacing=0.25, n_waypoints=1)
@@ -346,16 +355,15 @@ def _pose_along(path, at: float) -> np.ndarray:
 
 
 def near_goal(policy, scene: int = 0, level: str = "hard", episodes: int = 50, seed: int = 0,
-              image_size: int = 96, distances=(0.25, 0.5, 0.75, 1.0, 1.5, 2.0)) -> dict:
+              image_size: int = 96, distances=(0.25, 0.5, 0.75, 1.0, 1.5, 2.0), camera=None) -> dict:
     """The last metres: at each of `distances` metres before each episode's goal along its shortest path (facing
     along it), the predicted distance to the goal image (both directions, as the navigator scores it) against the
     true remaining path, and how far the first waypoint steps. A policy that calls a goal 1 m away "reached"
     stops short of it: ``share_predicted_below_0.25m`` per true distance."""
     from .benchmark import sample_episodes
     from .expert import Planner
-    from .robot import World
 
-    world = World(scene, image_size=image_size)
+    world = _world(scene, policy, image_size, camera)
     rows = []
     try:
         planner = Planner(world.grid)
@@ -387,7 +395,7 @@ def near_goal(policy, scene: int = 0, level: str = "hard", episodes: int = 50, s
 
 def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, seed: int = 0,
                image_size: int = 96, states_per_episode: int = 4, near: float = 1.5,
-               map_dir: str | None = None) -> dict:
+               map_dir: str | None = None, camera=None) -> dict:
     """Goal and robot localisation errors of the distance head in the scene's map (see the module docstring)."""
     from pignav_sdk import NavigatorConfig, TopoNavigator
     from pignav_sdk.topomap import model_inputs
@@ -395,9 +403,8 @@ def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, 
     from .benchmark import sample_episodes
     from .expert import Planner
     from .explore import load_or_build_map
-    from .robot import World
 
-    world = World(scene, image_size=image_size)
+    world = _world(scene, policy, image_size, camera)
     try:
         planner = Planner(world.grid)
         topomap, _, _ = load_or_build_map(world, policy, map_dir=map_dir, planner=planner)
@@ -472,7 +479,7 @@ def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, 
 
 
 def route_stats(policy, scene: int = 0, level: str = "hard", episodes: int = 50, seed: int = 0,
-                image_size: int = 96, map_dir: str | None = None) -> dict:
+                image_size: int = 96, map_dir: str | None = None, camera=None) -> dict:
     """How long the map's routes are against the shortest path, and how many of their hops head toward an image
     facing away, from the true nearest nodes (position, and heading at 0.3 m per radian) of each episode's start
     and goal: the tour and its loop closures alone, with the odometry links, and with the navigator's
@@ -481,9 +488,8 @@ def route_stats(policy, scene: int = 0, level: str = "hard", episodes: int = 50,
     from .expert import Planner
     from .explore import load_or_build_map
     from .navstack import navigator_config
-    from .robot import World
 
-    world = World(scene, image_size=image_size)
+    world = _world(scene, policy, image_size, camera)
     try:
         planner = Planner(world.grid)
         topomap, _, _ = load_or_build_map(world, policy, map_dir=map_dir, planner=planner)
@@ -562,6 +568,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--near-goal", type=int, default=0, metavar="N",
                     help="only measure the last metres: predicted distance and first waypoint at 0.25-2 m before "
                          "the goals of the first N episodes of --level (default 0: skip), and exit")
+    from .cli import _add_camera
+
+    _add_camera(ap, recorded=True)
     ap.add_argument("--json", default=None, metavar="OUT", help="also write the results to this JSON file")
     args = ap.parse_args(argv)
     # the checks of an eval file: no model needed
@@ -584,22 +593,32 @@ def main(argv: list[str] | None = None) -> int:
             return 0
     from pignav_sdk import Policy
 
+    from .benchmark import BenchmarkError, policy_camera
+
     policy = Policy.from_pretrained(args.model)
+    try:  # the camera the checkpoint was trained with, unless overridden (as eval renders it)
+        camera, warnings = policy_camera(policy, 96, hfov_deg=args.camera_hfov, forward_m=args.camera_forward,
+                                         height_m=args.camera_height)  # fmt: skip
+    except BenchmarkError as e:
+        ap.error(str(e).replace("--image-size / ", ""))  # diagnose has no --image-size
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    cam = {"camera": camera}
     if args.near_goal > 0:  # on its own: the last metres
-        res = near_goal(policy, args.scene, args.level, args.near_goal, args.seed)
+        res = near_goal(policy, args.scene, args.level, args.near_goal, args.seed, **cam)
     elif args.routes > 0:  # on its own: the map's routes
-        res = route_stats(policy, args.scene, args.level, args.routes, args.seed)
+        res = route_stats(policy, args.scene, args.level, args.routes, args.seed, **cam)
     elif args.map_scores > 0:  # on its own: the map checks
-        res = map_scores(policy, args.scene, args.level, args.map_scores, args.seed)
+        res = map_scores(policy, args.scene, args.level, args.map_scores, args.seed, **cam)
     else:
-        res = goal_sensitivity(policy, args.scene, args.n, args.seed)
+        res = goal_sensitivity(policy, args.scene, args.n, args.seed, **cam)
         if args.pinned > 0:
-            res["pinned"] = pinned_states(policy, args.scene, args.level, args.pinned, args.seed)
+            res["pinned"] = pinned_states(policy, args.scene, args.level, args.pinned, args.seed, **cam)
         if args.pairs > 0:
             lo, hi = args.goal_range
             if not 0 <= lo < hi:
                 ap.error(f"--goal-range needs 0 <= LO < HI, got {lo} {hi}")
-            res["steering"] = steering_agreement(policy, args.scene, args.pairs, args.seed, lo=lo, hi=hi)
+            res["steering"] = steering_agreement(policy, args.scene, args.pairs, args.seed, lo=lo, hi=hi, **cam)
     text = json.dumps(res, indent=1)
     print(text)
     if args.json:

@@ -89,3 +89,30 @@ def test_map_cache_is_per_camera(tmp_path):
         assert a != b and "_cam" in b.name and "_cam" not in a.name
         frames = [w.render() for w in (std, wide)]
     assert not np.array_equal(*frames)
+
+
+@pytest.mark.parametrize("argv", [
+    ["explore", "--scene", "0", "--tour-only"],
+    ["record", "--model", "oracle", "--out", "{out}/replay.html"],
+])
+def test_explore_and_record_reject_a_bad_camera_in_one_line(tmp_path, argv):
+    argv = [a.format(out=tmp_path) for a in argv]
+    r = subprocess.run([sys.executable, "-m", "pignav_demo.cli", *argv, "--camera-hfov", "200"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 2, r.stderr
+    err = [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")]
+    assert len(err) == 1 and "hfov_deg" in err[0] and "--camera-hfov" in err[0], err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_diagnose_rejects_a_bad_camera_and_renders_the_recorded_one():
+    from pignav_demo.diagnose import _world
+
+    r = subprocess.run([sys.executable, "-m", "pignav_demo.diagnose", "--camera-forward", "3", "--pairs", "0"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 2 and "forward_m must be in [-0.5, 0.5]" in r.stderr.splitlines()[-1], r.stderr
+    with _world(0, _Recorded(WIDE), 32) as wide, _world(0, _Recorded(None), 32) as std:
+        assert (wide.camera.hfov_deg, wide.camera.forward_m) == (120.0, 0.0)
+        assert std.camera.mount() == CameraConfig().mount() and std.camera.image_size == 32
+    with _world(0, _Recorded(WIDE), 32, CameraConfig(image_size=32)) as given:  # an explicit camera wins
+        assert given.camera.hfov_deg == 90.0

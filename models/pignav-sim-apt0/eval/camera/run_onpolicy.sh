@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Session 17: the camera test with an on-policy round (issue #4; docs/training.md, "Session 17"). Session 16's
+# expert-only fine-tunes (run.sh std|wide) lack the labels DAgger gives: rollouts of the policy itself, the expert
+# taking over where it is blocked or wanders. If the standard camera cannot see the wall that blocks the robot,
+# those labels are ambiguous for it and learnable through a wider one. Here each arm's session-16 checkpoint
+# (runs/cam_TAG) drives through its own camera (the checkpoint records it; onpolicy renders it), the
+# clearance-keeping expert relabels (same seeds for both arms), and it is fine-tuned 1500 more steps on its
+# expert data plus the new rollouts; then the policy alone on the benchmark's first 50 easy and 50 medium episodes.
+# Usage: bash models/pignav-sim-apt0/eval/camera/run_onpolicy.sh std|wide   (after run.sh TAG; resumable)
+# About 20 min of rollouts, 16 of training, 8 of evaluation per arm on 2 cores.
+set -euo pipefail
+TAG=${1:?usage: run_onpolicy.sh std|wide}
+HERE=models/pignav-sim-apt0/eval/camera
+IN=runs/cam_$TAG
+[ -f $IN/done ] || bash $HERE/run.sh "$TAG"
+P=data/camop_$TAG
+CL="--clearance-weight 3 --preferred-clearance 0.3"
+ON="pignav-demo onpolicy --model $IN/last --scene 0 --max-frames 16 --workers 2 --quiet $CL"
+[ -f ${P}_collide/dataset.json ] || $ON --rollouts 500 --handovers 4 --handover-at collision --resume-after 3 \
+  --out ${P}_collide --seed 271
+[ -f ${P}_onpolicy/dataset.json ] || $ON --rollouts 300 --handovers 4 --min-steps 2 --max-steps 40 \
+  --out ${P}_onpolicy --seed 272
+[ -f ${P}_neargoal_d/dataset.json ] || $ON --rollouts 200 --handovers 6 --handover-at near-goal \
+  --min-length 2 --max-length 6 --max-steps 60 --out ${P}_neargoal_d --seed 274
+OUT=runs/camop_$TAG
+D="--data data/cam_$TAG"
+for f in collide collide collide onpolicy onpolicy onpolicy neargoal_d neargoal_d; do D="$D --data ${P}_$f"; done
+RESUME=""
+[ -f $OUT/last/trainer_state.json ] && RESUME="--resume"
+[ -f $OUT/done ] || { pignav train $D --init $IN/last --out $OUT --epochs 1 --steps-per-epoch 1500 \
+  --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
+  --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --save-every 250 --seed 162 \
+  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 $RESUME && touch $OUT/done; }
+cp $OUT/log.jsonl $HERE/op_${TAG}_log.jsonl
+for lv in easy medium; do
+  [ -f $HERE/eval_op_${TAG}_${lv}_s0.json ] || pignav-demo eval --model $OUT/last --level $lv --episodes 50 --quiet \
+    --json $HERE/eval_op_${TAG}_${lv}_s0.json
+done
+if [ -f $HERE/eval_op_std_medium_s0.json ] && [ -f $HERE/eval_op_wide_medium_s0.json ]; then
+  for lv in easy medium; do
+    python -m pignav_demo.diagnose --compare $HERE/eval_op_std_${lv}_s0.json $HERE/eval_op_wide_${lv}_s0.json \
+      --json $HERE/compare_op_std_wide_${lv}.json
+  done
+fi
+echo "camera on-policy $TAG done"
