@@ -1,15 +1,15 @@
 #!/usr/bin/env bash
 # Session 17: the camera test with an on-policy round (issue #4; docs/training.md, "Session 17"). Session 16's
-# expert-only fine-tunes (run.sh std|wide) lack the labels DAgger gives: rollouts of the policy itself, the expert
+# expert-only fine-tunes (run.sh std|wide|rear) lack the labels DAgger gives: rollouts of the policy itself, the expert
 # taking over where it is blocked or wanders. If the standard camera cannot see the wall that blocks the robot,
 # those labels are ambiguous for it and learnable through a wider one. Here each arm's session-16 checkpoint
 # (runs/cam_TAG) drives through its own camera (the checkpoint records it; onpolicy renders it), the
 # clearance-keeping expert relabels (same seeds for both arms), and it is fine-tuned 1500 more steps on its
 # expert data plus the new rollouts; then the policy alone on the benchmark's first 50 easy and 50 medium episodes.
-# Usage: bash models/pignav-sim-apt0/eval/camera/run_onpolicy.sh std|wide   (after run.sh TAG; resumable)
+# Usage: bash models/pignav-sim-apt0/eval/camera/run_onpolicy.sh std|wide|rear   (after run.sh TAG; resumable)
 # About 20 min of rollouts, 16 of training, 8 of evaluation per arm on 2 cores.
 set -euo pipefail
-TAG=${1:?usage: run_onpolicy.sh std|wide}
+TAG=${1:?usage: run_onpolicy.sh std|wide|rear}
 HERE=models/pignav-sim-apt0/eval/camera
 IN=runs/cam_$TAG
 [ -f $IN/done ] || bash $HERE/run.sh "$TAG"
@@ -36,10 +36,12 @@ for lv in easy medium; do
   [ -f $HERE/eval_op_${TAG}_${lv}_s0.json ] || pignav-demo eval --model $OUT/last --level $lv --episodes 50 --quiet \
     --json $HERE/eval_op_${TAG}_${lv}_s0.json
 done
-if [ -f $HERE/eval_op_std_medium_s0.json ] && [ -f $HERE/eval_op_wide_medium_s0.json ]; then
-  for lv in easy medium; do
-    python -m pignav_demo.diagnose --compare $HERE/eval_op_std_${lv}_s0.json $HERE/eval_op_wide_${lv}_s0.json \
-      --json $HERE/compare_op_std_wide_${lv}.json
-  done
-fi
+for other in wide rear; do  # each arm that is done, episode by episode against the standard camera's
+  if [ -f $HERE/eval_op_std_medium_s0.json ] && [ -f $HERE/eval_op_${other}_medium_s0.json ]; then
+    for lv in easy medium; do
+      python -m pignav_demo.diagnose --compare $HERE/eval_op_std_${lv}_s0.json $HERE/eval_op_${other}_${lv}_s0.json \
+        --json $HERE/compare_op_std_${other}_${lv}.json
+    done
+  fi
+done
 echo "camera on-policy $TAG done"
