@@ -9,7 +9,8 @@ what training changes) and runs a copy made here when its dtype is ``bfloat16`` 
   weight again on every call; casting once saves that traffic (about 0.5 GB per ViT-B step). `Policy`
   keeps the heads and the patch embedding in float32 (`bfloat16_copy`'s options).
 * ``int8``: dynamic quantization of the encoder's Linear layers (weights int8 per output channel,
-  activations quantized per tensor on each call). Where torch has oneDNN's quantized ops (x86 builds), each
+  activations quantized on each call: per tensor for one sample, per sample in a batch). Where torch has
+  oneDNN's quantized ops (x86 builds), each
   transformer block is an `Int8Block`: four `Int8Linear`s (one `onednn::qlinear_pointwise` call each, on the
   AMX / VNNI int8 kernels, with dequantization, bias, a following GELU or the residual add in the matmul's
   epilogue) around a three-kernel attention; elsewhere torch.ao's ``quantize_dynamic``. On CPUs with native
@@ -409,14 +410,39 @@ def quantize_uint8(x: torch.Tensor) -> tuple[torch.Tensor, float, int]:
     return u8.set_(q.untyped_storage(), q.storage_offset(), q.size(), q.stride()), scale, zero_point
 
 
+def quantize_uint8_per_sample(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """`quantize_uint8` for each sample of a batch on its own: ``(q, scale, zero_point)`` with (B,) float32 scales
+    and (B,) integer zero points (float32), ``x[b] ~ (q[b] - zero_point[b]) * scale[b]``; each sample's range
+    includes 0. One ``aminmax`` over the samples' rows, then two passes over `x`: the affine
+    map onto [0, 255] and one ``quantize_per_tensor`` with scale 1 that rounds it (torch's ``quantize_per_channel``
+    over the batch axis is not vectorised: about 30 times slower here)."""
+    x = x.detach().float()
+    B = x.shape[0]
+    flat = x.reshape(B, -1)
+    lo, hi = torch.aminmax(flat, dim=1)
+    lo, hi = lo.clamp(max=0.0), hi.clamp(min=0.0)
+    scale = ((hi - lo) / 255.0).clamp_(min=1e-8)
+    zero_point = torch.round(-lo / scale).clamp_(0, 255)
+    shape = (B,) + (1,) * (x.dim() - 1)
+    q = torch.quantize_per_tensor(torch.addcmul(zero_point.view(shape), x, (1.0 / scale).view(shape)), 1.0, 0,
+                                  torch.quint8)  # fmt: skip
+    u8 = torch.empty((0,), dtype=torch.uint8, device=q.device)
+    return u8.set_(q.untyped_storage(), q.storage_offset(), q.size(), q.stride()), scale, zero_point
+
+
 class Int8Linear(nn.Module):
     """An int8 Linear on oneDNN: weights quantized once per output channel (symmetric, [-127, 127]), the input
-    quantized per tensor on each call (`quantize_uint8`), one ``onednn::qlinear_pointwise`` call.
+    quantized on each call, one ``onednn::qlinear_pointwise`` call.
 
-    ``forward(x)`` approximates ``F.linear(x, weight, bias)`` (followed by the exact GELU with ``gelu=True``,
-    applied to the float32 accumulator in the matmul's epilogue), returned in `out_dtype`. Compared with
-    torch.ao's dynamic quantization on the same CPU this skips a separate GELU pass and uses the full 8-bit
-    range for the activations (about half the error: ``docs/benchmarks/int8_probe.py``). Inference only.
+    ``forward(x)`` approximates ``F.linear(x, weight, bias)`` (followed by the exact GELU with ``gelu=True``),
+    returned in `out_dtype`. An unbatched input (2-d, or a batch of one) is quantized per tensor
+    (`quantize_uint8`), and dequantization, bias and GELU happen in the matmul's epilogue. A batch of B > 1
+    samples (3-d input, batch first) is quantized per sample (`quantize_uint8_per_sample`), so that no sample's
+    result depends on the others in the call (one scale for the whole batch would be set by its widest sample);
+    oneDNN then returns the raw products and the per-sample dequantization, bias and GELU follow as separate
+    passes. Compared with torch.ao's dynamic quantization on the same CPU this skips a separate GELU pass and
+    uses the full 8-bit range for the activations (about half the error: ``docs/benchmarks/int8_probe.py``).
+    Inference only.
     """
 
     def __init__(self, linear: nn.Linear, *, gelu: bool = False, out_dtype: torch.dtype = torch.float32) -> None:
@@ -427,19 +453,36 @@ class Int8Linear(nn.Module):
         qweight = torch.round(weight / scale[:, None]).clamp_(-127, 127).to(torch.int8)
         self.packed = torch.ops.onednn.qlinear_prepack(qweight, None)
         self.weight_scale = scale
+        self.weight_sums = qweight.float().sum(1) * scale  # (out,): a zero point's share of each output
         self.weight_zero_point = torch.zeros(self.out_features, dtype=torch.int64)
         self.bias = None if linear.bias is None else linear.bias.detach().float().clone()
         self.out_dtype = out_dtype
         self.post_op, self.algorithm = ("gelu", "none") if gelu else ("none", "")
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if x.dim() == 3 and x.shape[0] > 1:
+            y = self._per_sample(x)
+            return (F.gelu(y) if self.post_op == "gelu" else y).to(self.out_dtype)
         qx, scale, zero_point = quantize_uint8(x)
         return torch.ops.onednn.qlinear_pointwise(
             qx, scale, zero_point, self.packed, self.weight_scale, self.weight_zero_point,
             self.bias, 1.0, 0, self.out_dtype, self.post_op, [], self.algorithm)
 
+    def _per_sample(self, x: torch.Tensor) -> torch.Tensor:
+        """float32 ``F.linear(x, weight, bias)`` of a (B, T, in) batch, each sample quantized on its own."""
+        qx, scale, zero_point = quantize_uint8_per_sample(x)
+        raw = torch.ops.onednn.qlinear_pointwise(  # sum_k q[b, t, k] * w[n, k]: scale 1, zero point 0
+            qx, 1.0, 0, self.packed, self.weight_scale, self.weight_zero_point,
+            None, 1.0, 0, torch.float32, "none", [], "")
+        shift = (scale * zero_point)[:, None, None] * -self.weight_sums  # (B, 1, out)
+        if self.bias is not None:
+            shift = shift + self.bias
+        return torch.addcmul(shift, raw, scale[:, None, None])
+
     def add_to(self, x: torch.Tensor, other: torch.Tensor) -> torch.Tensor:
         """``other + forward(x)`` (float32 `other`, no GELU), the addition in the matmul's epilogue."""
+        if x.dim() == 3 and x.shape[0] > 1:
+            return self._per_sample(x).add_(other)
         qx, scale, zero_point = quantize_uint8(x)
         other = other.float().contiguous()  # the post-op reads `other` densely (no copy when it already is)
         return torch.ops.onednn.qlinear_pointwise.binary(
@@ -530,18 +573,21 @@ def _onednn_int8_works() -> bool:
     checked once per process."""
     try:
         # fork_rng leaves the caller's RNG alone; torch warns once per process that quantized tensors (here
-        # only the transient one inside `quantize_uint8`) are deprecated: the probe takes that warning
+        # only the transient ones inside `quantize_uint8` / `quantize_uint8_per_sample`) are deprecated: the
+        # probe takes those warnings. Both paths are probed: one sample (epilogue post-ops) and a batch.
         with torch.random.fork_rng(devices=[]), torch.inference_mode(), warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             torch.manual_seed(0)
             probe = nn.Linear(64, 48)
-            x = torch.randn(2, 5, 64)
-            expected = nn.functional.gelu(probe(x))
-            got = Int8Linear(probe, gelu=True)(x)
-            other = torch.randn(2, 5, 48)
-            added = Int8Linear(probe).add_to(x, other)  # the residual post-op `Int8Block` uses
-        return (got.shape == expected.shape and float((got - expected).abs().max()) < 0.05
-                and float((added - other - probe(x)).abs().max()) < 0.05)
+            ok = True
+            for x in (torch.randn(1, 5, 64), torch.randn(2, 5, 64)):
+                expected = nn.functional.gelu(probe(x))
+                got = Int8Linear(probe, gelu=True)(x)
+                other = torch.randn(*x.shape[:2], 48)
+                added = Int8Linear(probe).add_to(x, other)  # the residual post-op `Int8Block` uses
+                ok = ok and (got.shape == expected.shape and float((got - expected).abs().max()) < 0.05
+                             and float((added - other - probe(x)).abs().max()) < 0.05)
+        return ok
     except (RuntimeError, AttributeError, TypeError, NotImplementedError):
         return False
 

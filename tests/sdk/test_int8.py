@@ -89,6 +89,44 @@ def test_int8_linear_close_to_the_float32_layer(gelu):
     torch.testing.assert_close(got16.float(), got, rtol=0.01, atol=0.01)
 
 
+@pytest.mark.parametrize("gelu", [False, True])
+def test_int8_linear_quantizes_each_sample_of_a_batch_on_its_own(gelu):
+    from pignav_sdk.precision import Int8Linear, _onednn_int8_works
+
+    if not _onednn_int8_works():
+        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    torch.manual_seed(1)
+    linear = torch.nn.Linear(64, 48)
+    layer = Int8Linear(linear, gelu=gelu)
+    x = torch.randn(4, 9, 64) * torch.tensor([1.0, 20.0, 0.05, 3.0])[:, None, None]  # very different ranges
+    other = torch.randn(4, 9, 48)
+    with torch.inference_mode():
+        batch, added = layer(x), layer.add_to(x, other)
+        alone = torch.cat([layer(x[i : i + 1]) for i in range(4)])  # per tensor = per sample, fused epilogue
+        wider = x.clone()
+        wider[1] *= 50  # one sample's range changes: the others' results must not
+        assert torch.equal(layer(wider)[[0, 2, 3]], batch[[0, 2, 3]])
+        expected = torch.nn.functional.gelu(linear(x)) if gelu else linear(x)
+    torch.testing.assert_close(batch, alone, rtol=1e-5, atol=1e-5 * float(expected.abs().max()))
+    for i in range(4):  # each sample within 2 % of its own range (a batch-wide scale would blur the small ones)
+        assert float((batch[i] - expected[i]).abs().max()) < 0.02 * float(expected[i].abs().max())
+    if not gelu:
+        torch.testing.assert_close(added, other + batch, rtol=1e-6, atol=1e-5)
+
+
+def test_int8_step_batch_pairs_do_not_depend_on_each_other(lively_policy, pair_batches):
+    from pignav_sdk.precision import _onednn_int8_works
+
+    if not _onednn_int8_works():
+        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    q = Policy(lively_policy().model, dtype="int8")
+    obs, goals = pair_batches
+    full = q.step_batch(obs, goals)
+    part = q.step_batch(obs[:3], goals[:3])  # the same pairs without the other three
+    np.testing.assert_array_equal(part.waypoints, full.waypoints[:3])
+    np.testing.assert_array_equal(part.distance, full.distance[:3])
+
+
 def test_int8_fallback_without_onednn(lively_policy, pair_batches, monkeypatch):
     """Where oneDNN's quantized linear is missing, int8 falls back to torch.ao's dynamic quantization; the
     oneDNN path (full 8-bit range for the activations) is the closer of the two to float32 on average (the
