@@ -170,7 +170,7 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
                 rows.append((away + 180.0, math.degrees(math.atan2(wp[1], wp[0])),
                              math.degrees(math.atan2(exp[1], exp[0]))))
                 eps_pinned.add(ep.index)
-        half_fov = world.camera.hfov_deg / 2
+        half_fov, forward = world.camera.hfov_deg / 2, world.camera.forward_m
     finally:
         world.close()
     out = {"level": level, "episodes": episodes, "episodes_with_pinned_steps": len(eps_pinned),
@@ -185,13 +185,25 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
                                  "60-120 (beside)": float(np.mean((aw >= 60) & (aw < 120))),
                                  "behind >=120": float(np.mean(aw >= 120))},
         "wall_in_camera_view_share": float(np.mean(aw <= half_fov)),
+        # the contact point itself (on the robot's outline, toward the wall) as the camera sees it from its mount
+        "contact_in_camera_view_share": float(np.mean(_contact_visible(np.radians(aw), forward, half_fov))),
         "camera_half_fov_deg": float(half_fov),
+        "camera_forward_m": float(forward),
         "policy_move_deg_median_abs": float(np.median(np.abs(pol))),
         "angle_policy_to_wall_deg_median": float(np.median(_angle_deg(pol, wall))),
         "angle_expert_to_wall_deg_median": float(np.median(_angle_deg(exp, wall))),
         "angle_policy_to_expert_deg_median": float(np.median(_angle_deg(pol, exp))),
     })
     return out
+
+
+def _contact_visible(bearing: np.ndarray, forward_m: float, half_fov_deg: float) -> np.ndarray:
+    """Whether a camera `forward_m` ahead of the robot's centre sees the point of the robot's outline at `bearing`
+    (radians off the heading): the point lies ahead of the camera, within half its field of view."""
+    from .scene import ROBOT_RADIUS
+
+    x, y = ROBOT_RADIUS * np.cos(bearing) - forward_m, np.abs(ROBOT_RADIUS * np.sin(bearing))
+    return (x > 0) & (np.degrees(np.arctan2(y, x)) < half_fov_deg)
 
 
 def paired_comparison(base_json: str, other_json: str) -> dict:
