@@ -413,13 +413,13 @@ def quantize_uint8(x: torch.Tensor) -> tuple[torch.Tensor, float, int]:
 def quantize_uint8_per_sample(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """`quantize_uint8` for each sample of a batch on its own: ``(q, scale, zero_point)`` with (B,) float32 scales
     and (B,) integer zero points (float32), ``x[b] ~ (q[b] - zero_point[b]) * scale[b]``; each sample's range
-    includes 0. One ``aminmax`` over the samples' rows, then two passes over `x`: the affine
+    includes 0. Per-sample minima and maxima, then two passes over `x`: the affine
     map onto [0, 255] and one ``quantize_per_tensor`` with scale 1 that rounds it (torch's ``quantize_per_channel``
     over the batch axis is not vectorised: about 30 times slower here)."""
     x = x.detach().float()
     B = x.shape[0]
     flat = x.reshape(B, -1)
-    lo, hi = torch.aminmax(flat, dim=1)
+    lo, hi = flat.amin(1), flat.amax(1)  # two vectorised reductions: aminmax(dim=1) is not, here (2-7x slower)
     lo, hi = lo.clamp(max=0.0), hi.clamp(min=0.0)
     scale = ((hi - lo) / 255.0).clamp_(min=1e-8)
     zero_point = torch.round(-lo / scale).clamp_(0, 255)
@@ -477,7 +477,7 @@ class Int8Linear(nn.Module):
         shift = (scale * zero_point)[:, None, None] * -self.weight_sums  # (B, 1, out)
         if self.bias is not None:
             shift = shift + self.bias
-        return torch.addcmul(shift, raw, scale[:, None, None])
+        return raw.mul_(scale[:, None, None]).add_(shift)  # in place: a fresh output costs page faults here
 
     def add_to(self, x: torch.Tensor, other: torch.Tensor) -> torch.Tensor:
         """``other + forward(x)`` (float32 `other`, no GELU), the addition in the matmul's epilogue."""
