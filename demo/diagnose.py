@@ -545,7 +545,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default="pignav-sim-apt0", help="bundled checkpoint name or directory")
     ap.add_argument("--scene", type=int, default=0, help="scene seed (default 0)")
-    ap.add_argument("--n", type=int, default=24, help="number of random poses (default 24)")
+    ap.add_argument("--n", type=int, default=24,
+                    help="random poses for the goal-sensitivity check (default 24; at least 2, or 0: skip it)")
     ap.add_argument("--seed", type=int, default=0,
                     help="pose sampling seed (default 0); with --map-scores, the episode seed")
     ap.add_argument("--pairs", type=int, default=64,
@@ -607,6 +608,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from .benchmark import BenchmarkError, policy_camera
 
+    if args.n == 1 or args.n < 0:
+        ap.error(f"--n needs at least 2 poses (a standard deviation), or 0 to skip the check; got {args.n}")
     policy = Policy.from_pretrained(args.model)
     try:  # the camera the checkpoint was trained with, unless overridden (as eval renders it)
         camera, warnings = policy_camera(policy, 96, hfov_deg=args.camera_hfov, forward_m=args.camera_forward,
@@ -623,7 +626,7 @@ def main(argv: list[str] | None = None) -> int:
     elif args.map_scores > 0:  # on its own: the map checks
         res = map_scores(policy, args.scene, args.level, args.map_scores, args.seed, **cam)
     else:
-        res = goal_sensitivity(policy, args.scene, args.n, args.seed, **cam)
+        res = goal_sensitivity(policy, args.scene, args.n, args.seed, **cam) if args.n else {"scene": args.scene}
         if args.pinned > 0:
             res["pinned"] = pinned_states(policy, args.scene, args.level, args.pinned, args.seed, **cam)
         if args.pairs > 0:

@@ -215,3 +215,16 @@ def test_paired_comparison_counts_gains_losses_and_the_sign_test(tmp_path):
             paired_comparison(base, bad)
     with pytest.raises(SystemExit):  # the CLI turns it into a one-line usage error
         main(["--compare", base, disjoint])
+
+
+def test_cli_n_zero_skips_the_goal_check_and_one_is_refused():
+    import json
+    import subprocess
+    import sys
+
+    bad = subprocess.run([sys.executable, "-m", "pignav_demo.diagnose", "--n", "1"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "--n needs at least 2 poses" in bad.stderr.splitlines()[-1]
+    ok = subprocess.run([sys.executable, "-m", "pignav_demo.diagnose", "--n", "0", "--pairs", "0"],
+                        capture_output=True, text=True)  # fmt: skip
+    assert ok.returncode == 0, ok.stderr
+    assert json.loads(ok.stdout) == {"scene": 0}
