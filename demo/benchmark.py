@@ -263,6 +263,20 @@ def policy_camera(policy, image_size: int, *, hfov_deg: float | None = None, for
         ) from None
 
 
+
+def cli_camera(policy, image_size: int, args) -> CameraConfig:
+    """The camera a command renders for `policy` (None: no model, the standard camera): :func:`policy_camera` with
+    the command's ``--camera-hfov`` / ``--camera-forward`` / ``--camera-height`` (absent options count as not
+    given). Prints a warning per override that differs from the checkpoint's record; raises `BenchmarkError` on a
+    bad camera."""
+    camera, warnings = policy_camera(policy, image_size, hfov_deg=getattr(args, "camera_hfov", None),
+                                     forward_m=getattr(args, "camera_forward", None),
+                                     height_m=getattr(args, "camera_height", None))  # fmt: skip
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    return camera
+
+
 # -------------------------------------------------------------------------------------------- runner
 def _waypoints_from(out) -> np.ndarray:
     wps = getattr(out, "waypoints", None)
@@ -490,11 +504,7 @@ def run_eval_cli(args) -> int:
         raise BenchmarkError(f"--episodes must be >= 1, got {args.episodes}")
     policy = load_policy(args.model)
     size = args.image_size or CameraConfig().image_size  # the robot's camera; the SDK resizes
-    camera, warnings = policy_camera(policy, size, hfov_deg=getattr(args, "camera_hfov", None),
-                                     forward_m=getattr(args, "camera_forward", None),
-                                     height_m=getattr(args, "camera_height", None))  # fmt: skip
-    for w in warnings:
-        print(f"warning: {w}", file=sys.stderr)
+    camera = cli_camera(policy, size, args)
     mode = getattr(args, "mode", "direct")
     try:
         res = evaluate(policy, scene=args.scene, levels=levels, episodes=args.episodes, seed=args.seed,

@@ -52,7 +52,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -186,7 +185,7 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
                                  "behind >=120": float(np.mean(aw >= 120))},
         "wall_in_camera_view_share": float(np.mean(aw <= half_fov)),
         # the contact point itself (on the robot's outline, toward the wall) as the camera sees it from its mount
-        "contact_in_camera_view_share": float(np.mean(_contact_visible(np.radians(aw), forward, half_fov))),
+        "contact_in_camera_view_share": float(np.mean(contact_visible(np.radians(aw), forward, half_fov))),
         "camera_half_fov_deg": float(half_fov),
         "camera_forward_m": float(forward),
         "policy_move_deg_median_abs": float(np.median(np.abs(pol))),
@@ -197,7 +196,7 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
     return out
 
 
-def _contact_visible(bearing: np.ndarray, forward_m: float, half_fov_deg: float) -> np.ndarray:
+def contact_visible(bearing: np.ndarray, forward_m: float, half_fov_deg: float) -> np.ndarray:
     """Whether a camera `forward_m` ahead of the robot's centre sees the point of the robot's outline at `bearing`
     (radians off the heading): the point lies ahead of the camera, within half its field of view."""
     from .scene import ROBOT_RADIUS
@@ -606,18 +605,15 @@ def main(argv: list[str] | None = None) -> int:
             return 0
     from pignav_sdk import Policy
 
-    from .benchmark import BenchmarkError, policy_camera
+    from .benchmark import BenchmarkError, cli_camera
 
     if args.n == 1 or args.n < 0:
         ap.error(f"--n needs at least 2 poses (a standard deviation), or 0 to skip the check; got {args.n}")
     policy = Policy.from_pretrained(args.model)
     try:  # the camera the checkpoint was trained with, unless overridden (as eval renders it)
-        camera, warnings = policy_camera(policy, 96, hfov_deg=args.camera_hfov, forward_m=args.camera_forward,
-                                         height_m=args.camera_height)  # fmt: skip
+        camera = cli_camera(policy, 96, args)
     except BenchmarkError as e:
         ap.error(str(e).replace("--image-size / ", ""))  # diagnose has no --image-size
-    for w in warnings:
-        print(f"warning: {w}", file=sys.stderr)
     cam = {"camera": camera}
     if args.near_goal > 0:  # on its own: the last metres
         res = near_goal(policy, args.scene, args.level, args.near_goal, args.seed, **cam)

@@ -43,7 +43,7 @@ from pignav_sdk import TopoMap, TopoMapBuildConfig
 from pignav_sdk.topomap import select_keyframes
 
 from .expert import Planner, path_length
-from .robot import CameraConfig, World, WorldError, resolve_camera, wrap_angle
+from .robot import CameraConfig, World, wrap_angle
 from .scene import SceneDescription
 
 TOUR_VERSION = 3  # part of the cache key: bump when the tour changes
@@ -319,23 +319,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run_cli(args) -> int:
-    from .benchmark import BenchmarkError, load_policy, policy_camera
+    from .benchmark import cli_camera, load_policy
 
     size = args.image_size or CameraConfig().image_size
-    given = {"hfov_deg": getattr(args, "camera_hfov", None), "forward_m": getattr(args, "camera_forward", None),
-             "height_m": getattr(args, "camera_height", None)}
-    policy = None
-    if args.tour_only:  # no model: the standard camera, with the options given
-        try:
-            camera = resolve_camera(None, size, **given)[0]
-        except WorldError as e:
-            raise BenchmarkError(f"camera: {e} (--image-size / --camera-hfov / --camera-forward / "
-                                 "--camera-height)") from None
-    else:  # the camera the checkpoint was trained with, unless overridden: the map's frames are what it sees
-        policy = load_policy(args.model)
-        camera, warnings = policy_camera(policy, size, **given)
-        for w in warnings:
-            print(f"warning: {w}", file=sys.stderr)
+    # the camera the checkpoint was trained with, unless overridden: the map's frames are what it sees (the tour
+    # alone needs no model: the standard camera, with the options given)
+    policy = None if args.tour_only else load_policy(args.model)
+    camera = cli_camera(policy, size, args)
     with World(args.scene, camera=camera) as world:
         planner = Planner(world.grid)
         tour = plan_tour(world, planner)

@@ -250,7 +250,7 @@ def record_episode(policy, world, episode, *, planner=None, max_steps: int = 100
 
 def run(args) -> int:
     """Handler of ``pignav-demo record``."""
-    from .benchmark import BenchmarkError, policy_camera, sample_episodes
+    from .benchmark import BenchmarkError, cli_camera, sample_episodes
     from .expert import Planner
     from .robot import CameraConfig, World
     from .scene import SceneError, generate_scene
@@ -270,14 +270,10 @@ def run(args) -> int:
     policy = make_policy(spec)
     size = CameraConfig().image_size  # the robot's camera (as in datagen); the SDK resizes
     try:  # the camera the model was trained with (its checkpoint's record), unless overridden
-        camera, warnings = policy_camera(policy, size, hfov_deg=getattr(args, "camera_hfov", None),
-                                         forward_m=getattr(args, "camera_forward", None),
-                                         height_m=getattr(args, "camera_height", None))  # fmt: skip
+        camera = cli_camera(policy, size, args)
     except BenchmarkError as e:
         print(f"pignav-demo record: error: {e}", file=sys.stderr)
         return 2
-    for w in warnings:
-        print(f"warning: {w}", file=sys.stderr)
     with World(scene, camera=camera) as world:
         planner = Planner(world.grid)
         episode = sample_episodes(planner, args.scene, args.level, args.episode + 1, args.seed)[args.episode]

@@ -10,11 +10,11 @@ what training changes) and runs a copy made here when its dtype is ``bfloat16`` 
   keeps the heads and the patch embedding in float32 (`bfloat16_copy`'s options).
 * ``int8``: dynamic quantization of the encoder's Linear layers (weights int8 per output channel,
   activations quantized on each call: per tensor for one sample, per sample in a batch). Where torch has
-  oneDNN's quantized ops (x86 builds), each
-  transformer block is an `Int8Block`: four `Int8Linear`s (one `onednn::qlinear_pointwise` call each, on the
-  AMX / VNNI int8 kernels, with dequantization, bias, a following GELU or the residual add in the matmul's
-  epilogue) around a three-kernel attention; elsewhere torch.ao's ``quantize_dynamic``. On CPUs with native
-  bfloat16 the attention (softmax(QK^T)V) and the patch embedding run in bfloat16, the rest in float32.
+  oneDNN's quantized ops (x86 builds), each transformer block is an `Int8Block`: four `Int8Linear`s (one
+  `onednn::qlinear_pointwise` call each, on the AMX / VNNI int8 kernels, with dequantization, bias, a following
+  GELU or the residual add in the matmul's epilogue for a single sample) around a three-kernel attention; elsewhere
+  torch.ao's ``quantize_dynamic``. On CPUs with native bfloat16 the attention (softmax(QK^T)V) and the patch
+  embedding run in bfloat16, the rest in float32.
 
 `WeightsWatch` tells when the float32 model's weights changed (in-place updates bump a tensor's
 version counter), so that the copy can be rebuilt.
@@ -217,8 +217,8 @@ class Float32PatchEmbed(nn.Module):
     """`PatchEmbed` in float32 with autocast off, as a matmul over the image's flattened patches (its
     convolution has stride = kernel size): the same function as the convolution up to float32 summation order,
     and 4% of a bundled checkpoint's bf16 step faster (docs/benchmarks/s16/step_ab.py). Returns float32 (B, N, C)
-    tokens. Its weights
-    are plain parameters, not an nn.Linear, so that `bfloat16_copy`'s cast and packing pass them by."""
+    tokens. Its weights are plain parameters, not an nn.Linear, so that `bfloat16_copy`'s cast and packing pass
+    them by."""
 
     def __init__(self, embed: PatchEmbed) -> None:
         super().__init__()
@@ -413,9 +413,9 @@ def quantize_uint8(x: torch.Tensor) -> tuple[torch.Tensor, float, int]:
 def quantize_uint8_per_sample(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """`quantize_uint8` for each sample of a batch on its own: ``(q, scale, zero_point)`` with (B,) float32 scales
     and (B,) integer zero points (float32), ``x[b] ~ (q[b] - zero_point[b]) * scale[b]``; each sample's range
-    includes 0. Per-sample minima and maxima, then two passes over `x`: the affine
-    map onto [0, 255] and one ``quantize_per_tensor`` with scale 1 that rounds it (torch's ``quantize_per_channel``
-    over the batch axis is not vectorised: about 30 times slower here)."""
+    includes 0. Per-sample minima and maxima, then two passes over `x`: the affine map onto [0, 255] and one
+    ``quantize_per_tensor`` with scale 1 that rounds it (torch's ``quantize_per_channel`` over the batch axis is
+    not vectorised: about 30 times slower here)."""
     x = x.detach().float()
     B = x.shape[0]
     flat = x.reshape(B, -1)

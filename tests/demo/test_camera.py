@@ -119,10 +119,10 @@ def test_diagnose_rejects_a_bad_camera_and_renders_the_recorded_one():
 
 
 def test_pinned_contact_visibility_follows_the_camera_mount():
-    from pignav_demo.diagnose import _contact_visible
+    from pignav_demo.diagnose import contact_visible
 
     bearings = np.arange(181)
-    widest = {(fwd, half): int(bearings[_contact_visible(np.radians(bearings), fwd, half)].max())
+    widest = {(fwd, half): int(bearings[contact_visible(np.radians(bearings), fwd, half)].max())
               for fwd, half in ((0.2, 45.0), (0.0, 60.0), (-0.35, 60.0))}
     # the standard camera sees contacts only near the heading; a rear-mounted wide one sees the whole side
     assert widest == {(0.2, 45.0): 22, (0.0, 60.0): 60, (-0.35, 60.0): 115}

@@ -15,6 +15,13 @@ INT8_WAYPOINT_CM = 3.0
 BF16_WAYPOINT_CM = 1.0
 
 
+def _skip_without_onednn():
+    from pignav_sdk.precision import _onednn_int8_works
+
+    if not _onednn_int8_works():
+        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+
+
 def _frames(random_image, n, seed):
     return [random_image(seed + i) for i in range(n)]
 
@@ -71,10 +78,9 @@ def _assert_encoder_quantized(copy):
 
 @pytest.mark.parametrize("gelu", [False, True])
 def test_int8_linear_close_to_the_float32_layer(gelu):
-    from pignav_sdk.precision import Int8Linear, _onednn_int8_works
+    from pignav_sdk.precision import Int8Linear
 
-    if not _onednn_int8_works():
-        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    _skip_without_onednn()
     torch.manual_seed(0)
     linear = torch.nn.Linear(96, 40)
     x = torch.randn(3, 7, 96)
@@ -91,10 +97,9 @@ def test_int8_linear_close_to_the_float32_layer(gelu):
 
 @pytest.mark.parametrize("gelu", [False, True])
 def test_int8_linear_quantizes_each_sample_of_a_batch_on_its_own(gelu):
-    from pignav_sdk.precision import Int8Linear, _onednn_int8_works
+    from pignav_sdk.precision import Int8Linear
 
-    if not _onednn_int8_works():
-        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    _skip_without_onednn()
     torch.manual_seed(1)
     linear = torch.nn.Linear(64, 48)
     layer = Int8Linear(linear, gelu=gelu)
@@ -115,10 +120,7 @@ def test_int8_linear_quantizes_each_sample_of_a_batch_on_its_own(gelu):
 
 
 def test_int8_step_batch_pairs_do_not_depend_on_each_other(lively_policy, pair_batches):
-    from pignav_sdk.precision import _onednn_int8_works
-
-    if not _onednn_int8_works():
-        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    _skip_without_onednn()
     q = Policy(lively_policy().model, dtype="int8")
     obs, goals = pair_batches
     full = q.step_batch(obs, goals)
@@ -276,10 +278,9 @@ def test_int8_block_close_to_the_float32_block(first_only, attn_dtype, fused_att
     """`Int8Block` (scale folded into q, LayerScale folded into proj / fc2, residual adds in the matmul
     epilogue, three-kernel attention) computes what the float32 `Block` does, up to 8-bit rounding."""
     from pignav_sdk.modeling.vit import Block
-    from pignav_sdk.precision import Int8Block, _onednn_int8_works
+    from pignav_sdk.precision import Int8Block
 
-    if not _onednn_int8_works():
-        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    _skip_without_onednn()
     torch.manual_seed(0)
     block = Block(64, 4, 4.0, 0.5).eval()
     with torch.no_grad():
@@ -303,10 +304,9 @@ def test_int8_block_close_to_the_float32_block(first_only, attn_dtype, fused_att
 def test_int8_add_to_takes_non_contiguous_residuals():
     """`Int8Linear.add_to` = residual + layer(x) whatever the residual's memory layout (oneDNN's post-op reads
     it densely: a strided view must not be read as if it were packed)."""
-    from pignav_sdk.precision import Int8Linear, _onednn_int8_works
+    from pignav_sdk.precision import Int8Linear
 
-    if not _onednn_int8_works():
-        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    _skip_without_onednn()
     torch.manual_seed(0)
     linear = torch.nn.Linear(32, 24)
     x = torch.randn(3, 5, 32)
@@ -319,10 +319,9 @@ def test_int8_add_to_takes_non_contiguous_residuals():
 
 
 def test_int8_policy_runs_int8_blocks(lively_policy):
-    from pignav_sdk.precision import Int8Block, _onednn_int8_works
+    from pignav_sdk.precision import Int8Block
 
-    if not _onednn_int8_works():
-        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+    _skip_without_onednn()
     fast = Policy(lively_policy().model, dtype="int8")._inference_model()
     blocks = [m for m in fast.modules() if isinstance(m, Int8Block)]
     assert len(blocks) == fast.config.depth and fast.cls_only_last_block
