@@ -67,6 +67,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "31,8.5,4.33,2.88,2.2,1.83,1.61,1.47,1.37,1.3")
     o.add_argument("--max-goal-frames", type=int, default=40, help="goals are at most this many frames ahead")
     o.add_argument("--no-augment", action="store_true", help="disable crop and colour augmentation")
+    o.add_argument("--max-crop", type=float, default=0.1, metavar="F",
+                   help="augmentation crops keep 1 - U(0, F) of the image side at a random place, then resize "
+                        "(0: no crops, colour jitter only). A crop moves what is at the image's edge, e.g. a door "
+                        "frame beside the robot, while the labels stay")
     o.add_argument("--flip-prob", type=float, default=0.0,
                    help="share of samples mirrored left-right, images and labels together (needs a camera on the "
                         "robot's centre line)")
@@ -117,7 +121,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         data=args.data, out=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         weight_decay=args.weight_decay, warmup_steps=args.warmup_steps, clip_grad=args.clip_grad, bf16=args.bf16,
         seed=args.seed, val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames,
-        augment=not args.no_augment, flip_prob=args.flip_prob, loss_weights=weights,
+        augment=not args.no_augment, max_crop=args.max_crop, flip_prob=args.flip_prob, loss_weights=weights,
         waypoint_weights=wp_weights,
         negative_prob=args.negative_prob, negative_min_distance=args.negative_min_distance,
         negative_max_distance=args.negative_max_distance,

@@ -436,12 +436,14 @@ class NavDataset:
         return traj_id, t, g
 
     def batch(
-        self, indices: np.ndarray, rng: np.random.Generator, augment: bool = False, flip_prob: float = 0.0
+        self, indices: np.ndarray, rng: np.random.Generator, augment: bool = False, flip_prob: float = 0.0,
+        max_crop: float = 0.1,
     ) -> Batch:
         """Assemble a batch for sample `indices`; goals (and augmentation) drawn from `rng`.
 
         With `flip_prob` > 0, that share of the samples is mirrored left-right: both images flipped and every
         target pose mirrored (y -> -y, yaw -> -yaw; see `mirror_targets`), a valid sample of a mirrored world.
+        `max_crop` is `augment_images`' (0: colour jitter only).
         """
         obs, goal, targets, context, missing = [], [], [], [], []
         K = self.context_frames
@@ -476,7 +478,7 @@ class NavDataset:
                 obs_arr[b], goal_arr[b] = obs_arr[b, :, :, ::-1], goal_arr[b, :, ::-1]
                 targets[b] = mirror_targets(targets[b])
         if augment:
-            obs_arr, goal_arr = augment_images(obs_arr, rng), augment_images(goal_arr, rng)
+            obs_arr, goal_arr = augment_images(obs_arr, rng, max_crop), augment_images(goal_arr, rng, max_crop)
         if K:  # after augmenting (its draws do not depend on pixels): jitter must not lighten "no such frame"
             gone = np.concatenate([np.zeros((len(missing), 1), bool), np.stack(missing)], 1)  # (B, 1 + K)
             obs_arr[gone] = 0
@@ -537,6 +539,8 @@ def augment_images(images: np.ndarray, rng: np.random.Generator, max_crop: float
         return augment_images(images[:, None], rng, max_crop)[:, 0]
     B, F, S = images.shape[:3]
     out = np.empty_like(images)
+    if not 0 <= max_crop < 0.5:
+        raise InvalidInputError(f"max_crop must be in [0, 0.5), got {max_crop}")
     for b in range(B):
         side = int(round(S * (1 - rng.uniform(0, max_crop))))
         y0, x0 = rng.integers(0, S - side + 1, size=2)

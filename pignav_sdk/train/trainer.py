@@ -56,6 +56,7 @@ class TrainConfig:
     val_samples: int = 1024
     max_goal_frames: int = 40
     augment: bool = True
+    max_crop: float = 0.1  # random crops keep 1 - U(0, max_crop) of the side (0: colour jitter only)
     flip_prob: float = 0.0  # share of samples mirrored left-right, images and labels together
     negative_prob: float = 0.0  # share of samples whose goal is a look-alike place elsewhere (distance head only)
     negative_min_distance: float = 3.0  # metres (straight line) such a goal is at least from the observation
@@ -78,6 +79,8 @@ class TrainConfig:
                 raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
         if self.bf16 not in ("auto", "on", "off"):
             raise ConfigError(f"bf16 must be 'auto', 'on' or 'off', got {self.bf16!r}")
+        if not 0 <= self.max_crop < 0.5:
+            raise ConfigError(f"max_crop must be in [0, 0.5), got {self.max_crop}")
         if not 0 <= self.flip_prob <= 1:
             raise ConfigError(f"flip_prob must be in [0, 1], got {self.flip_prob}")
         if not 0 <= self.negative_prob <= 1:
@@ -337,7 +340,8 @@ class Trainer:
                 k = b % per_pass
                 idx = order[k * cfg.batch_size : (k + 1) * cfg.batch_size]
                 rng = np.random.default_rng([cfg.seed, epoch, b])
-                batch = self.train_set.batch(idx, rng, augment=cfg.augment, flip_prob=cfg.flip_prob)
+                batch = self.train_set.batch(idx, rng, augment=cfg.augment, flip_prob=cfg.flip_prob,
+                                             max_crop=cfg.max_crop)
                 stats = self.train_step(batch)
                 seen += len(idx)
                 elapsed = time.perf_counter() - t0

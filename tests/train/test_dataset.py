@@ -131,6 +131,19 @@ def test_augment_keeps_shape_and_changes_pixels():
     assert not np.array_equal(out, imgs)
 
 
+def test_max_crop_zero_keeps_geometry():
+    imgs = np.zeros((6, 32, 32, 3), np.uint8)
+    imgs[:, :, 2] = 200  # a bright column at the left edge (a door frame beside the robot)
+    kept = augment_images(imgs, np.random.default_rng(1), max_crop=0.0)
+    # geometry unchanged: the column's pixels stay the brightest, in place, in every image
+    assert (kept[:, :, 2].astype(int).sum(-1).min(-1) > kept[:, :, 3:].astype(int).sum(-1).max((-1, -2))).all()
+    cropped = augment_images(imgs, np.random.default_rng(1), max_crop=0.3)
+    assert not np.array_equal(cropped.argmax(2), kept.argmax(2))  # crops move (or cut off) the column
+    assert not np.array_equal(kept, imgs)  # colour jitter is still applied
+    with pytest.raises(InvalidInputError, match="max_crop"):
+        augment_images(imgs, np.random.default_rng(1), max_crop=0.5)
+
+
 def test_mirrored_samples():
     from pignav_sdk.train.dataset import mirror_targets
 
