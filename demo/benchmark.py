@@ -249,17 +249,20 @@ def load_policy(name_or_dir: str | None):
 
 
 def policy_camera(policy, image_size: int, *, hfov_deg: float | None = None, forward_m: float | None = None,
-                  height_m: float | None = None) -> tuple[CameraConfig, list[str]]:
+                  height_m: float | None = None,
+                  options: str = "--image-size / --camera-hfov / --camera-forward / --camera-height",
+                  ) -> tuple[CameraConfig, list[str]]:
     """The camera to render for `policy`: the one its checkpoint was trained with (``provenance["camera"]``,
     recorded by `pignav train` from its data), else the standard robot camera; the keyword arguments override it.
     Returns the camera and a warning per override that differs from the recorded camera
-    (:func:`pignav_demo.robot.resolve_camera`)."""
+    (:func:`pignav_demo.robot.resolve_camera`). A bad camera raises `BenchmarkError` naming `options`, the
+    caller's options that set it."""
     recorded = (getattr(policy, "provenance", None) or {}).get("camera")
     try:
         return resolve_camera(recorded, image_size, hfov_deg=hfov_deg, forward_m=forward_m, height_m=height_m)
     except WorldError as e:
         raise BenchmarkError(
-            f"camera: {e} (--image-size / --camera-hfov / --camera-forward / --camera-height)"
+            f"camera: {e} ({options})"
         ) from None
 
 
@@ -271,7 +274,10 @@ def cli_camera(policy, image_size: int, args) -> CameraConfig:
     bad camera."""
     camera, warnings = policy_camera(policy, image_size, hfov_deg=getattr(args, "camera_hfov", None),
                                      forward_m=getattr(args, "camera_forward", None),
-                                     height_m=getattr(args, "camera_height", None))  # fmt: skip
+                                     height_m=getattr(args, "camera_height", None),
+                                     options=" / ".join(["--image-size"] * hasattr(args, "image_size")
+                                                        + ["--camera-hfov", "--camera-forward", "--camera-height"]),
+                                     )  # fmt: skip
     for w in warnings:
         print(f"warning: {w}", file=sys.stderr)
     return camera

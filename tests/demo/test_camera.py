@@ -91,17 +91,18 @@ def test_map_cache_is_per_camera(tmp_path):
     assert not np.array_equal(*frames)
 
 
-@pytest.mark.parametrize("argv", [
-    ["explore", "--scene", "0", "--tour-only"],
-    ["record", "--model", "oracle", "--out", "{out}/replay.html"],
+@pytest.mark.parametrize("argv,has_image_size", [
+    (["explore", "--scene", "0", "--tour-only"], True),
+    (["record", "--model", "oracle", "--out", "{out}/replay.html"], False),
 ])
-def test_explore_and_record_reject_a_bad_camera_in_one_line(tmp_path, argv):
+def test_explore_and_record_reject_a_bad_camera_in_one_line(tmp_path, argv, has_image_size):
     argv = [a.format(out=tmp_path) for a in argv]
     r = subprocess.run([sys.executable, "-m", "pignav_demo.cli", *argv, "--camera-hfov", "200"],
                        capture_output=True, text=True)  # fmt: skip
     assert r.returncode == 2, r.stderr
     err = [ln for ln in r.stderr.splitlines() if not ln.startswith("pybullet build time")]
     assert len(err) == 1 and "hfov_deg" in err[0] and "--camera-hfov" in err[0], err
+    assert ("--image-size" in err[0]) == has_image_size, err  # names only the command's own options
     assert list(tmp_path.iterdir()) == []
 
 
