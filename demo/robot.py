@@ -230,6 +230,16 @@ class World:
             self.camera.hfov_deg, 1.0, self.camera.near_m, self.camera.far_m, physicsClientId=self._client
         )
 
+    def set_camera(self, camera: CameraConfig) -> None:
+        """Render through `camera` from now on (e.g. the camera another checkpoint was trained with)."""
+        self._check_open()
+        if not isinstance(camera, CameraConfig):
+            raise WorldError(f"camera must be a CameraConfig, got {type(camera).__name__}")
+        self.camera = camera
+        self._proj = p.computeProjectionMatrixFOV(
+            camera.hfov_deg, 1.0, camera.near_m, camera.far_m, physicsClientId=self._client
+        )
+
     # ----------------------------------------------------------------------------------------- building
     def _build(self) -> None:
         c = self._client

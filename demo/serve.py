@@ -78,7 +78,8 @@ class DemoView:
     def __init__(self, server, world: World, *, models: list[str], model: str, guard: bool = False) -> None:
         self.server = server
         self.sim: Simulation | None = None
-        self._seen = {"text": -1, "obs": -1, "goal": -1, "pred": -1, "trail": -1, "graph": -1, "plan": -1}
+        self._seen = {"text": -1, "obs": -1, "goal": -1, "pred": -1, "trail": -1, "graph": -1, "plan": -1,
+                      "camera": 0}
         self._rates_t = 0.0
         self._scene = server.scene
         cam = world.camera
@@ -170,6 +171,11 @@ class DemoView:
                 seen["obs"] = f.obs_version
                 self.frustum.image = f.obs_image
                 self.obs_img.image = f.obs_image
+            if f.camera_version != seen["camera"] and f.camera is not None:  # a model of another camera
+                seen["camera"] = f.camera_version
+                for frustum in (self.frustum, self.goal_frustum):
+                    frustum.fov = math.radians(f.camera.hfov_deg)
+                    frustum.position = (f.camera.forward_m, 0.0, f.camera.height_m)
             if f.goal_version != seen["goal"]:
                 seen["goal"] = f.goal_version
                 self.goal.visible = f.goal_pose is not None
@@ -339,8 +345,10 @@ class DemoServer:
             if spec.name not in models:
                 models = [spec.name, *models]
             self.view = DemoView(self.server, self.world, models=models, model=spec.name, guard=guard)
+            overrides = {"hfov_deg": camera_hfov, "forward_m": camera_forward, "height_m": camera_height}
             self.sim = Simulation(self.world, policy, model=spec.name, view=self.view, step_hz=step_hz,
-                                  notice=spec.notice, seed=seed, map_dir=map_dir, guard=guard)
+                                  notice=spec.notice, seed=seed, map_dir=map_dir, guard=guard,
+                                  camera_overrides=overrides)
             self.view.sim = self.sim
             self.sim.start()
         except Exception:

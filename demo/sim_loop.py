@@ -41,7 +41,7 @@ import numpy as np
 
 from pignav_sdk import TopoMap, TopoNavigator, list_pretrained
 
-from .benchmark import MAX_STEPS, STEP_M, Episode, EpisodeRunner, load_policy, spl
+from .benchmark import MAX_STEPS, STEP_M, BenchmarkError, Episode, EpisodeRunner, load_policy, policy_camera, spl
 from .expert import Planner, robot_to_world, world_to_robot
 from .explore import build_map, map_cache_path, plan_tour
 from .navstack import MODES, GuardedMotion, navigator_config, policy_fingerprint
@@ -339,6 +339,8 @@ class FrameState:
     pose_hz: float = 0.0
     latency_ms: float = 0.0
     episodes: int = 0  # episodes started so far
+    camera: Any = None  # the CameraConfig rendered (changes with a model trained on another camera)
+    camera_version: int = 0
 
 
 class View(Protocol):
@@ -380,8 +382,10 @@ class Simulation:
 
     def __init__(self, world: World, policy, *, model: str = "", view: View | None = None, step_hz: float = 10.0,
                  start_pose=None, notice: str = "", seed: int = 0, tick_hz: float = TICK_HZ,
-                 map_dir=None, guard: bool = False) -> None:
+                 map_dir=None, guard: bool = False, camera_overrides: dict | None = None) -> None:
         self.world = world
+        #: --camera-* options given to serve (policy_camera's keywords): they apply to every model switched to
+        self.camera_overrides = dict(camera_overrides or {})
         self.planner = Planner(world.grid)
         self.worker = PolicyWorker(policy, model)
         self.mode = "direct"
@@ -411,7 +415,8 @@ class Simulation:
         self._latencies: deque = deque(maxlen=5000)
         self._tick_costs: deque = deque(maxlen=20000)
         self._rates_t = 0.0
-        self.frame = FrameState(robot_pose=self.start_pose.copy(), model=model, notice=notice, guard=bool(guard))
+        self.frame = FrameState(robot_pose=self.start_pose.copy(), model=model, notice=notice, guard=bool(guard),
+                                camera=world.camera)
         if guard:
             self.runner.motion = self.guarded
         self.frame.trail = np.asarray([self.start_pose[:2]])
@@ -668,6 +673,29 @@ class Simulation:
         f.plan_version += 1
         f.text_version += 1
 
+    def _camera_for(self, policy) -> None:
+        """Render the camera `policy` was trained with (its checkpoint's record; the standard camera for one
+        without), with serve's --camera-* options on top, as serve does at start; says so in the notice."""
+        try:
+            camera, warnings = policy_camera(policy, self.world.camera.image_size, **self.camera_overrides)
+        except BenchmarkError as e:
+            self.frame.notice += f" Camera unchanged: {e}"
+            return
+        for w in warnings:
+            log.warning(w)
+        if camera == self.world.camera:
+            return
+        self.world.set_camera(camera)
+        f = self.frame
+        if self._episode is not None:  # the goal image as this camera sees it
+            self.runner.goal_image = self.world.render_goal(self._episode.goal)
+            f.goal_image, f.goal_version = self.runner.goal_image, f.goal_version + 1
+        f.notice += (f" Camera now {camera.hfov_deg:g} deg, {camera.forward_m:g} m ahead of the centre, "
+                     f"{camera.height_m:g} m up ("
+                     + ("the one this model was trained with)." if (getattr(policy, "provenance", None) or {}).get(
+                         "camera") else "the robot's standard camera: this model records none)."))
+        f.camera, f.camera_version = camera, f.camera_version + 1  # last: a reader sees the switch complete
+
     def _start_episode(self, goal: np.ndarray) -> None:
         if self.status in ("exploring", "building_map"):
             self._say("Exploring: wait for the map, then set a goal.")
@@ -736,6 +764,7 @@ class Simulation:
             what, name, msg = item
             if what == "loaded":
                 self.frame.model, self.frame.notice = name, f"Model {name!r} loaded."
+                self._camera_for(self.worker.policy)
                 if self.worker.topomap is not None:
                     self.frame.notice += " The map was built with the previous model: press Explore for this one's."
                 if self._episode is not None:

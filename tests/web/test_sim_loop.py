@@ -101,6 +101,35 @@ def test_model_switch_and_bad_model_name_keep_running(world, tiny_ckpt):
         sim.stop()
 
 
+def test_model_switch_renders_the_camera_the_model_was_trained_with(tmp_path):
+    from pignav_demo.robot import CameraConfig
+
+    wide = CameraConfig(image_size=64, hfov_deg=120.0, forward_m=0.0)
+    ckpt = Policy.from_config(PigNavConfig(size="tiny", image_size=64, patch_size=8, depth=2), seed=0)
+    ckpt.save_pretrained(tmp_path / "wide", provenance={"camera": wide.to_dict()})
+    w = World(0, image_size=64)
+    sim = Simulation(w, make_policy(resolve_model("oracle")), model="oracle")
+    sim.start()
+    try:
+        standard = w.camera
+        sim.submit("pause", paused=True)  # the episode stays under way while the model changes
+        sim.submit("random_goal")
+        _run_until(sim, lambda f: f.goal_image is not None and f.status == "navigating")
+        before = sim.snapshot().goal_image.copy()
+        sim.submit("model", name=str(tmp_path / "wide"))
+        _run_until(sim, lambda f: f.camera_version == 1 and "loaded" in f.notice)
+        f = sim.snapshot()
+        assert w.camera == wide and f.camera == wide and "120 deg" in f.notice
+        assert f.status == "navigating"  # the running episode's goal image, re-rendered through the new camera
+        assert not np.array_equal(f.goal_image, before)
+        sim.submit("model", name="oracle")  # no recorded camera: back to the standard one
+        _run_until(sim, lambda f: f.camera_version == 2)
+        assert w.camera == standard
+    finally:
+        sim.stop()
+        w.close()
+
+
 def test_stuck_rule():
     still = [(1.0, 1.0, 0.0)] * (sim_loop.STUCK_WINDOW + 1)
     assert sim_loop._is_stuck(still)
