@@ -266,7 +266,6 @@ def policy_camera(policy, image_size: int, *, hfov_deg: float | None = None, for
         ) from None
 
 
-
 def cli_camera(policy, image_size: int, args) -> CameraConfig:
     """The camera a command renders for `policy` (None: no model, the standard camera): :func:`policy_camera` with
     the command's ``--camera-hfov`` / ``--camera-forward`` / ``--camera-height`` (absent options count as not

@@ -613,7 +613,7 @@ def main(argv: list[str] | None = None) -> int:
     try:  # the camera the checkpoint was trained with, unless overridden (as eval renders it)
         camera = cli_camera(policy, 96, args)
     except BenchmarkError as e:
-        ap.error(str(e).replace("--image-size / ", ""))  # diagnose has no --image-size
+        ap.error(str(e))
     cam = {"camera": camera}
     if args.near_goal > 0:  # on its own: the last metres
         res = near_goal(policy, args.scene, args.level, args.near_goal, args.seed, **cam)

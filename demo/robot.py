@@ -226,9 +226,7 @@ class World:
         except Exception:
             self.close()
             raise
-        self._proj = p.computeProjectionMatrixFOV(
-            self.camera.hfov_deg, 1.0, self.camera.near_m, self.camera.far_m, physicsClientId=self._client
-        )
+        self.set_camera(self.camera)  # the projection matrix
 
     def set_camera(self, camera: CameraConfig) -> None:
         """Render through `camera` from now on (e.g. the camera another checkpoint was trained with)."""

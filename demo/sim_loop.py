@@ -690,10 +690,11 @@ class Simulation:
         if self._episode is not None:  # the goal image as this camera sees it
             self.runner.goal_image = self.world.render_goal(self._episode.goal)
             f.goal_image, f.goal_version = self.runner.goal_image, f.goal_version + 1
+        recorded = (getattr(policy, "provenance", None) or {}).get("camera")
+        which = ("the one this model was trained with" if recorded
+                 else "the robot's standard camera: this model records none")
         f.notice += (f" Camera now {camera.hfov_deg:g} deg, {camera.forward_m:g} m ahead of the centre, "
-                     f"{camera.height_m:g} m up ("
-                     + ("the one this model was trained with)." if (getattr(policy, "provenance", None) or {}).get(
-                         "camera") else "the robot's standard camera: this model records none)."))
+                     f"{camera.height_m:g} m up ({which}).")
         f.camera, f.camera_version = camera, f.camera_version + 1  # last: a reader sees the switch complete
 
     def _start_episode(self, goal: np.ndarray) -> None:

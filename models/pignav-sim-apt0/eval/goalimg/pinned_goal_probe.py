@@ -8,7 +8,7 @@ same state, at most `max_goal_frames` ahead). If the escape is much better with 
 learned the escape only from goal images that show it, and hand-over samples need the episode's real goal.
 
     python models/pignav-sim-apt0/eval/goalimg/pinned_goal_probe.py --model pignav-sim-apt0 --episodes 25 \
-        --json models/pignav-sim-apt0/eval/goalimg/pinned_goal_probe_v5_s0.json
+        --ahead 0.5 1 2 --json models/pignav-sim-apt0/eval/goalimg/pinned_goal_probe_v5_s0.json
 """
 
 import argparse
