@@ -35,6 +35,13 @@ def _add_datagen(sub) -> None:
     p.add_argument("--recovery-prob", type=float, default=0.3, metavar="P",
                    help="share of trajectories that start perturbed (off the route, rotated 35-90 deg), and "
                         "independently of drift-and-recover segments (default 0.3)")
+    p.add_argument("--contact-prob", type=float, default=0.0, metavar="P",
+                   help="share of trajectories that start touching an obstacle beside the route (a door jamb, a "
+                        "wall end, furniture), turned so a move ahead would be blocked, as a policy that grazed it "
+                        "is left pinned; the expert's first moves are the way out (default 0: none)")
+    p.add_argument("--contact-gap", type=float, default=0.05, metavar="M",
+                   help="with --contact-prob: a contact start is up to this far from touching, metres (uniform "
+                        "from 0; default 0.05)")
     p.add_argument("--branches", type=int, default=1, metavar="K",
                    help="trajectories per task: the task's route plus K-1 that leave it at a random frame for "
                         "another goal, so one observation has several goal-dependent futures (default 1: none)")
@@ -84,6 +91,7 @@ def _cmd_datagen(args) -> int:
                         image_size=args.image_size, seed=args.seed, spacing=args.spacing,
                         max_length_m=args.max_length, write_npy=not args.no_npy, branches=args.branches,
                         max_frames=args.max_frames, recovery_prob=args.recovery_prob,
+                        contact_prob=args.contact_prob, contact_gap=args.contact_gap,
                         branch_prefix=args.branch_prefix, clearance_weight=args.clearance_weight,
                         preferred_clearance=args.preferred_clearance, **_camera_fields(args))
     meta = generate_dataset(cfg, progress=not args.quiet)

@@ -22,6 +22,17 @@ small noise (``heading_noise_deg``), turns are rate-limited so a start that face
 frames, about ``recovery_prob`` of the trajectories start perturbed (off the path, rotated, maybe near a
 wall) and some drift off the path for a few frames at a random time and then recover.
 
+Contact starts (``contact_prob`` > 0, ``--contact-prob P``): that share of the trajectories starts where a policy
+that grazed an obstacle is left by a blocked move: at a tight spot of its route (a door jamb, a wall end, a
+furniture corner within 0.4 m of the robot's outline), moved sideways until the robot's outline touches the
+obstacle (then back by a gap drawn from [0, ``contact_gap``] metres), and turned so that the obstacle is 5-85
+degrees off the heading, on the side of the route's direction (a move straight ahead would be blocked). The expert
+drives from there, so the first frame is a contact state and its waypoints are the expert's way out (mostly
+backing away from the obstacle). A robot pinned this way sees the same frame at every blocked try, and the
+policy's rollouts reach only a few thousand such states; these cover every tight spot of the scene. Drawn from
+``SeedSequence([seed, s, k, 11])``, so ``contact_prob`` 0 (the default) leaves the other trajectories unchanged;
+a sidecar row says ``"contact_start": true`` for each.
+
 Branches (``branches`` > 1, ``--branches K``): each of the ``trajectories`` tasks becomes a group of K
 trajectories. The first is the task above; each further one leaves it at a random frame ``j`` and drives to a
 *different* random goal, keeping up to ``branch_prefix`` frames of the shared route before ``j`` (the same
@@ -48,7 +59,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from .expert import Expert, Planner, PlanningError, check_clearance_options, path_length
+from .expert import Expert, Planner, PlanningError, check_clearance_options, path_length, resample
 from .robot import CameraConfig, World, WorldError, wrap_angle
 
 GENERATOR_VERSION = "pignav_demo.datagen/1"
@@ -74,6 +85,8 @@ class DatagenConfig:
         heading_noise_deg: std of the heading noise, degrees.
         max_turn_deg: largest heading change between frames, degrees.
         recovery_prob: probability of a perturbed start, and (independently) of a drift-and-recover segment.
+        contact_prob: probability of a contact start (module docstring), instead of the plain or perturbed one.
+        contact_gap: a contact start is this far from touching at most, metres (uniform from 0).
         write_npy: also write ``frames.npy`` per trajectory.
         workers: processes (PyBullet holds the GIL; one World per process).
         clearance_weight, preferred_clearance: the expert's clearance-keeping paths
@@ -95,6 +108,8 @@ class DatagenConfig:
     heading_noise_deg: float = 3.0
     max_turn_deg: float = 40.0
     recovery_prob: float = 0.3
+    contact_prob: float = 0.0
+    contact_gap: float = 0.05
     write_npy: bool = True
     workers: int = 1
     jpeg_quality: int = 95
@@ -129,6 +144,10 @@ class DatagenConfig:
             raise DatagenError(f"max_frames must be an integer >= 2, got {self.max_frames!r}")
         if not 0 <= self.recovery_prob <= 1:
             raise DatagenError(f"recovery_prob must be in [0, 1], got {self.recovery_prob!r}")
+        if not 0 <= self.contact_prob <= 1:
+            raise DatagenError(f"contact_prob must be in [0, 1], got {self.contact_prob!r}")
+        if not 0 <= self.contact_gap <= 0.5:
+            raise DatagenError(f"contact_gap must be in [0, 0.5] metres, got {self.contact_gap!r}")
         if isinstance(self.branches, bool) or not isinstance(self.branches, int) or self.branches < 1:
             raise DatagenError(f"branches must be an integer >= 1 (1: no branching), got {self.branches!r}")
         if isinstance(self.branch_prefix, bool) or not isinstance(self.branch_prefix, int) or self.branch_prefix < 0:
@@ -164,6 +183,7 @@ class Trajectory:
     goal: np.ndarray  # (2,) metres
     perturbed_start: bool
     drift: bool
+    contact_start: bool = False
 
 
 def traj_name(scene: int, index: int) -> str:
@@ -201,7 +221,15 @@ def generate_trajectory(world: World, planner: Planner, cfg: DatagenConfig, scen
     heading = math.atan2(path[1, 1] - path[0, 1], path[1, 0] - path[0, 0]) if len(path) > 1 else 0.0
     perturbed = bool(rng.uniform() < cfg.recovery_prob)
     yaw = heading + rng.normal(0.0, 0.3)
-    if perturbed:  # off the path and rotated; keep it only where the robot fits
+    contact = None
+    if cfg.contact_prob > 0:  # its own stream: the other trajectories stay as without contact starts
+        crng = np.random.default_rng(np.random.SeedSequence([cfg.seed, scene, index, 11]))
+        if crng.uniform() < cfg.contact_prob:
+            contact = contact_pose(world, path, crng, cfg.contact_gap)
+    if contact is not None:
+        perturbed = False
+        start, yaw = contact[:2], float(contact[2])
+    elif perturbed:  # off the path and rotated; keep it only where the robot fits
         yaw = heading + rng.choice([-1, 1]) * rng.uniform(0.6, 1.6)
         for _ in range(10):
             cand = start + rng.uniform(-0.6, 0.6, size=2)
@@ -211,7 +239,53 @@ def generate_trajectory(world: World, planner: Planner, cfg: DatagenConfig, scen
     world.set_pose((start[0], start[1], yaw), check=False)
     drift_at = int(rng.integers(3, 30)) if rng.uniform() < cfg.recovery_prob else -1
     positions, yaws, frames, drifted = drive_expert(world, planner, cfg, rng, goal, drift_at=drift_at)
-    return Trajectory(traj_name(scene, index), scene, positions, yaws, frames, goal, perturbed, drifted)
+    return Trajectory(traj_name(scene, index), scene, positions, yaws, frames, goal, perturbed, drifted,
+                      contact is not None)
+
+
+def contact_pose(world: World, path: np.ndarray, rng: np.random.Generator, max_gap: float = 0.0,
+                 *, near_m: float = 0.4) -> np.ndarray | None:
+    """A pose ``(x, y, yaw)`` touching an obstacle beside ``path`` (see "Contact starts" in the module
+    docstring): at a point of the path within ``near_m`` of touching something, moved sideways until the
+    robot's outline touches it (the last free point of a 1 cm walk, as a blocked move stops), back by a gap
+    drawn from [0, max_gap], turned so the obstacle is 5-85 degrees off the heading on the route's side.
+    None where the path has no such point."""
+    grid, r = world.grid, world.robot_radius
+    length = path_length(path)
+    if len(path) < 2 or length < 0.2:
+        return None
+    pts = resample(path, np.arange(0.0, length, 0.05))
+    near = np.flatnonzero(grid.clearance_at(pts[:, 0], pts[:, 1]) < r + near_m)
+    near = near[near < len(pts) - 1]
+    if len(near) == 0:
+        return None
+    i = int(near[rng.integers(len(near))])
+    tangent = pts[i + 1] - pts[i]
+    tangent /= max(float(np.hypot(*tangent)), 1e-9)
+    steps = np.arange(1, int((near_m + 0.1) / 0.01) + 1) * 0.01
+    for side in rng.permutation([-1.0, 1.0]):  # the nearer side first would bias it; try both, random order
+        n = side * np.array([-tangent[1], tangent[0]])
+        walk = pts[i] + steps[:, None] * n
+        free = grid.clearance_at(walk[:, 0], walk[:, 1]) > r
+        if free.all() or not free[0]:
+            continue
+        k = int(np.argmin(free))  # first blocked point; k - 1 is the last free one
+        gap = float(rng.uniform(0.0, max_gap)) if max_gap > 0 else 0.0
+        at = walk[max(0, k - 1 - int(round(gap / 0.01)))]
+        # the obstacle's direction: down the clearance gradient (central differences over one cell)
+        h = grid.resolution
+        c = grid.clearance_at(at[0] + np.array([h, -h, 0.0, 0.0]), at[1] + np.array([0.0, 0.0, h, -h]))
+        g = np.array([c[0] - c[1], c[2] - c[3]], dtype=float)
+        toward = math.atan2(-g[1], -g[0]) if np.hypot(*g) > 0 else math.atan2(n[1], n[0])
+        # the heading has the obstacle 5-85 deg to one side: the side that keeps it nearer the route's direction
+        bearing = math.radians(float(rng.uniform(5.0, 85.0)))
+        cands = [wrap_angle(toward - bearing), wrap_angle(toward + bearing)]
+        route = math.atan2(tangent[1], tangent[0])
+        yaw = min(cands, key=lambda a: abs(wrap_angle(a - route)))
+        if not world.is_free(float(at[0]), float(at[1])):
+            continue
+        return np.array([float(at[0]), float(at[1]), float(yaw)])
+    return None
 
 
 def _sample_goal_from(planner: Planner, rng: np.random.Generator, start, lo: float, hi: float,
@@ -341,7 +415,8 @@ def _job(args: tuple[dict, int, int]) -> list[dict]:
         write_trajectory(traj, Path(cfg.out), write_npy=cfg.write_npy, jpeg_quality=cfg.jpeg_quality)
         out.append({"name": traj.name, "scene": scene, "index": index, "frames": len(traj.positions),
                     "length_m": round(path_length(traj.positions), 4), "perturbed_start": traj.perturbed_start,
-                    "drift": traj.drift, **({"branch": k} if cfg.branches > 1 else {})})
+                    "drift": traj.drift, **({"branch": k} if cfg.branches > 1 else {}),
+                    **({"contact_start": True} if traj.contact_start else {})})
     return out
 
 

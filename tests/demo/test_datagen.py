@@ -142,3 +142,32 @@ def test_clearance_options_are_validated(tmp_path):
         DatagenConfig(out=str(tmp_path / "x"), clearance_weight=-2).validate()
     with pytest.raises(DatagenError, match="preferred_clearance"):
         DatagenConfig(out=str(tmp_path / "x"), preferred_clearance=0).validate()
+
+
+def test_contact_starts_touch_an_obstacle_and_leave_the_rest_unchanged(tmp_path):
+    from pignav_demo.robot import World
+
+    cfg = dict(scenes=[0], trajectories=6, image_size=32, max_length_m=8.0, seed=3, max_frames=6)
+    plain = generate_dataset(DatagenConfig(out=str(tmp_path / "p"), **cfg), progress=False)
+    half = generate_dataset(DatagenConfig(out=str(tmp_path / "h"), contact_prob=0.5, contact_gap=0.0, **cfg),
+                            progress=False)
+    assert half["options"]["contact_prob"] == 0.5 and "contact_start" not in plain["trajectories"][0]
+    contact = [r for r in half["trajectories"] if r.get("contact_start")]
+    assert 1 <= len(contact) < 6
+    with World(0, image_size=32) as world:
+        blocked = 0
+        for r in half["trajectories"]:
+            pos, yaw, _ = read_gnm_trajectory(tmp_path / "h" / r["name"])
+            if not r.get("contact_start"):  # not drawn: byte for byte the trajectory without contact starts
+                assert _files(tmp_path / "h" / r["name"]) == _files(tmp_path / "p" / r["name"])
+                continue
+            # touching: free where it stands, an obstacle within 2 cm (one 1 cm walk step and grid rounding)
+            assert world.is_free(*pos[0])
+            assert world.clearance(*pos[0]) <= world.robot_radius + 0.06
+            world.set_pose((pos[0, 0], pos[0, 1], yaw[0]), check=False)
+            blocked += int(world.move_relative(0.25, 0.0, 0.0).collided)
+        assert blocked >= 1  # a move straight ahead runs into what it touches
+    with pytest.raises(DatagenError, match="contact_prob"):
+        DatagenConfig(out=str(tmp_path / "x"), contact_prob=1.5).validate()
+    with pytest.raises(DatagenError, match="contact_gap"):
+        DatagenConfig(out=str(tmp_path / "x"), contact_gap=-0.1).validate()
