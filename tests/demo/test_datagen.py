@@ -171,3 +171,12 @@ def test_contact_starts_touch_an_obstacle_and_leave_the_rest_unchanged(tmp_path)
         DatagenConfig(out=str(tmp_path / "x"), contact_prob=1.5).validate()
     with pytest.raises(DatagenError, match="contact_gap"):
         DatagenConfig(out=str(tmp_path / "x"), contact_gap=-0.1).validate()
+
+
+def test_contact_starts_figure(tmp_path):
+    import cv2
+    from pignav_demo.make_figures import contact_starts_figure
+
+    contact_starts_figure(tmp_path / "c.png", n=12, views=2)
+    img = cv2.imread(str(tmp_path / "c.png"))
+    assert img is not None and img.shape[1] > img.shape[0] > 300
