@@ -12,19 +12,7 @@ set -euo pipefail
 TAG=${1:?usage: run.sh contact}
 [ "$TAG" = contact ] || { echo "usage: run.sh contact" >&2; exit 2; }
 HERE=models/pignav-sim-apt0/eval/contact
-V5=runs/pignav-sim-apt0-v5
-if [ ! -f $V5/model.safetensors ]; then  # version 5 from git, so a later bundle does not change the start
-  mkdir -p $V5
-  git show a5bc6fa:models/pignav-sim-apt0/config.json > $V5/config.json
-  git show a5bc6fa:models/pignav-sim-apt0/model.safetensors > $V5/model.safetensors
-fi
-V4=runs/pignav-sim-apt0-v4
-if [ ! -f $V4/model.safetensors ]; then
-  mkdir -p $V4
-  git show 609726d:models/pignav-sim-apt0/config.json > $V4/config.json
-  git show 609726d:models/pignav-sim-apt0/model.safetensors > $V4/model.safetensors
-fi
-bash models/pignav-sim-apt0/eval/context/data_onpolicy.sh $V4   # version 5's data (if missing)
+source models/pignav-sim-apt0/eval/v5_finetune.sh   # V5, V5_MIX, V5_FT, eval_first50
 if [ ! -f data/contact_cl/dataset.json ]; then
   rm -rf data/contact_cl
   pignav-demo datagen --scene 0 --trajectories 5000 --out data/contact_cl --workers 2 --seed 191 \
@@ -43,24 +31,24 @@ for r in meta["trajectories"]:
 (dst / "dataset.json").write_text(json.dumps(meta, indent=1))
 PY
 OUT=runs/contact_$TAG
-RESUME=""
-[ -f $OUT/last/trainer_state.json ] && RESUME="--resume"
-F=""; for i in $(seq 4); do F="$F --data data/contact_cl_first"; done
-[ -f $OUT/done ] || { pignav train --data data/ctx_neargoal_g --data data/ctx_neargoal_g --data data/ctx_neargoal_g \
-  --data data/ctx_neargoal_g --data data/ctx_neargoal_d --data data/ctx_neargoal_d --data data/ctx_onpolicy \
-  --data data/ctx_onpolicy --data data/ctx_onpolicy --data data/ctx_collide --data data/ctx_collide \
-  --data data/ctx_collide --data data/turn_cl --data data/branch_cl --data data/contact_cl $F --init $V5 \
-  --out $OUT --epochs 1 --steps-per-epoch 1500 --batch-size 64 --lr 1e-4 --warmup-steps 100 \
-  --max-goal-frames 16 --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --negative-prob 0.2 \
-  --negative-min-distance 3 --negative-max-distance 8 --save-every 250 --seed 181 --max-crop 0.1 \
-  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 $RESUME && touch $OUT/done; }
+RESUME=()
+[ -f $OUT/last/trainer_state.json ] && RESUME=(--resume)
+F=(--data data/contact_cl)
+for i in 1 2 3 4; do F+=(--data data/contact_cl_first); done
+[ -f $OUT/done ] || { pignav train "${V5_MIX[@]}" "${F[@]}" "${V5_FT[@]}" --out $OUT --max-crop 0.1 "${RESUME[@]}" \
+  && touch $OUT/done; }
 cp $OUT/log.jsonl $HERE/${TAG}_log.jsonl
-for L in easy medium; do
-  [ -f $HERE/eval_${TAG}_${L}_s0.json ] || pignav-demo eval --model $OUT/last --scene 0 --level $L --episodes 50 \
-    --json $HERE/eval_${TAG}_${L}_s0.json
-done
+eval_first50 $OUT/last $HERE $TAG
 [ -f $HERE/pinned_${TAG}_s0.json ] || python -m pignav_demo.diagnose --model $OUT/last --pairs 0 --pinned 25 \
   --json $HERE/pinned_${TAG}_s0.json
 [ -f $HERE/diagnose_$TAG.json ] || python -m pignav_demo.diagnose --model $OUT/last --goal-range 1.5 4 \
   --json $HERE/diagnose_$TAG.json
+for L in easy medium; do
+  python -m pignav_demo.diagnose --compare models/pignav-sim-apt0/eval/crop/eval_crop_${L}_s0.json \
+    $HERE/eval_${TAG}_${L}_s0.json --json $HERE/compare_crop_${TAG}_${L}.json
+done
+for M in $V5 $OUT/last; do  # from contact starts along the benchmark's first 50 easy routes
+  J=$HERE/escape_$( [ $M = $V5 ] && echo v5 || echo $TAG )_easy.json
+  [ -f $J ] || python $HERE/escape_probe.py --model $M --json $J
+done
 echo run.sh $TAG done

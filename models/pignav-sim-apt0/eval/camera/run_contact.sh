@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# Session 19: contact states at scale through a camera that sees the contact (issue #4; docs/training.md, "Session
+# 19"). ../contact/run.sh gave version 5 (standard camera) 4,454 contact starts (`datagen --contact-prob 1`) and it
+# still drove straight on at its own pins, where the contact is in its view at 10 % of the steps. The rear camera
+# (120 deg at the robot's back edge) sees it at every pinned step, and session 17's rear model still drove straight
+# on, with only a few thousand hand-over states to learn from. Here: the same contact starts (same seed, so the same
+# poses and labels; only the frames differ) rendered through the arm's camera, and its session-17 checkpoint
+# (runs/camop_TAG, after run_onpolicy.sh TAG) fine-tuned 1500 more steps on its own data plus those (the contact
+# states x5); then the policy alone on the first 50 easy and 50 medium episodes and at its own pinned steps.
+# Usage: bash models/pignav-sim-apt0/eval/camera/run_contact.sh rear|std   (resumable; about 15 min of data, 17 of
+# training, 12 of evaluation on 2 cores)
+set -euo pipefail
+TAG=${1:?usage: run_contact.sh rear|std}
+HERE=models/pignav-sim-apt0/eval/camera
+case $TAG in rear) CAM="--camera-hfov 120 --camera-forward -0.35" ;; std) CAM="" ;;
+  *) echo "usage: run_contact.sh rear|std" >&2; exit 2 ;; esac
+IN=runs/camop_$TAG
+[ -f $IN/done ] || bash $HERE/run_onpolicy.sh "$TAG"
+C=data/contact_$TAG
+if [ ! -f $C/dataset.json ]; then
+  rm -rf $C
+  pignav-demo datagen --scene 0 --trajectories 5000 --out $C --workers 2 --seed 191 --quiet $CAM \
+    --clearance-weight 3 --contact-prob 1 --contact-gap 0.05 --recovery-prob 0 --max-length 8 --max-frames 10
+fi
+[ -f ${C}_first/dataset.json ] || python - "$C" <<'PY'
+import json, sys
+from pathlib import Path
+src = Path(sys.argv[1]); dst = Path(sys.argv[1] + "_first")
+dst.mkdir(exist_ok=True)
+meta = json.loads((src / "dataset.json").read_text())
+for r in meta["trajectories"]:
+    if not (dst / r["name"]).exists():
+        (dst / r["name"]).symlink_to((src / r["name"]).resolve())
+    r["sample_frames"] = 1  # only the contact state is an observation; the drive's frames stay targets
+(dst / "dataset.json").write_text(json.dumps(meta, indent=1))
+PY
+P=data/camop_$TAG
+OUT=runs/camct_$TAG
+D=(--data data/cam_$TAG --data $C)
+for f in collide collide collide onpolicy onpolicy onpolicy neargoal_d neargoal_d; do D+=(--data ${P}_$f); done
+for i in 1 2 3 4; do D+=(--data ${C}_first); done
+RESUME=()
+[ -f $OUT/last/trainer_state.json ] && RESUME=(--resume)
+[ -f $OUT/done ] || { pignav train "${D[@]}" --init $IN/last --out $OUT --epochs 1 --steps-per-epoch 1500 \
+  --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
+  --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --save-every 250 --seed 191 \
+  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 "${RESUME[@]}" && touch $OUT/done; }
+cp $OUT/log.jsonl $HERE/ct_${TAG}_log.jsonl
+for lv in easy medium; do
+  [ -f $HERE/eval_ct_${TAG}_${lv}_s0.json ] || pignav-demo eval --model $OUT/last --level $lv --episodes 50 --quiet \
+    --json $HERE/eval_ct_${TAG}_${lv}_s0.json
+  python -m pignav_demo.diagnose --compare $HERE/eval_op_${TAG}_${lv}_s0.json $HERE/eval_ct_${TAG}_${lv}_s0.json \
+    --json $HERE/compare_op_ct_${TAG}_${lv}.json
+done
+[ -f $HERE/pinned_ct_${TAG}_s0.json ] || python -m pignav_demo.diagnose --model $OUT/last --pairs 0 --pinned 25 \
+  --json $HERE/pinned_ct_${TAG}_s0.json
+echo "camera contact $TAG done"
