@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# Session 19's next step (not run yet): a second round for the best policy-alone model so far, runs/camct_rear
+# (run_contact.sh rear: the rear-mounted 120 deg camera, fine-tuned with contact starts; 0.62 / 0.46 easy / medium).
+# Its own on-policy round through its camera (hand-overs at its first 4 blocked moves, at random steps and near the
+# goal, as run_onpolicy.sh; the clearance-keeping expert relabels), 5,000 more contact starts (a new seed), then 3000
+# steps from it on all of the rear arm's data; then the policy alone on the first 50 episodes of each level, from
+# contact starts, and at its own pins.
+# Usage: bash models/pignav-sim-apt0/eval/camera/run_contact2.sh   (resumable; about 20 min of rollouts, 15 of
+# contact data, 35 of training, 20 of evaluation on 2 cores)
+set -euo pipefail
+HERE=models/pignav-sim-apt0/eval/camera
+IN=runs/camct_rear
+[ -f $IN/done ] || bash $HERE/run_contact.sh rear
+P=data/camct_rear
+CL="--clearance-weight 3 --preferred-clearance 0.3"
+ON="pignav-demo onpolicy --model $IN/last --scene 0 --max-frames 16 --workers 2 --quiet $CL"
+[ -f ${P}_collide/dataset.json ] || $ON --rollouts 500 --handovers 4 --handover-at collision --resume-after 3 \
+  --out ${P}_collide --seed 291
+[ -f ${P}_onpolicy/dataset.json ] || $ON --rollouts 300 --handovers 4 --min-steps 2 --max-steps 40 \
+  --out ${P}_onpolicy --seed 292
+[ -f ${P}_neargoal_d/dataset.json ] || $ON --rollouts 200 --handovers 6 --handover-at near-goal \
+  --min-length 2 --max-length 6 --max-steps 60 --out ${P}_neargoal_d --seed 294
+C=data/contact_rear2
+if [ ! -f $C/dataset.json ]; then
+  rm -rf $C
+  pignav-demo datagen --scene 0 --trajectories 5000 --out $C --workers 2 --seed 192 --quiet \
+    --camera-hfov 120 --camera-forward -0.35 --clearance-weight 3 --contact-prob 1 --contact-gap 0.05 \
+    --recovery-prob 0 --max-length 8 --max-frames 10
+fi
+[ -f ${C}_first/dataset.json ] || python - "$C" <<'PY'
+import json, sys
+from pathlib import Path
+src = Path(sys.argv[1]); dst = Path(sys.argv[1] + "_first")
+dst.mkdir(exist_ok=True)
+meta = json.loads((src / "dataset.json").read_text())
+for r in meta["trajectories"]:
+    if not (dst / r["name"]).exists():
+        (dst / r["name"]).symlink_to((src / r["name"]).resolve())
+    r["sample_frames"] = 1
+(dst / "dataset.json").write_text(json.dumps(meta, indent=1))
+PY
+OUT=runs/camct2_rear
+D=(--data data/cam_rear --data data/contact_rear --data $C)
+for f in collide collide onpolicy onpolicy neargoal_d; do D+=(--data data/camop_rear_$f --data ${P}_$f); done
+for i in 1 2 3 4; do D+=(--data data/contact_rear_first --data ${C}_first); done
+RESUME=()
+[ -f $OUT/last/trainer_state.json ] && RESUME=(--resume)
+[ -f $OUT/done ] || { pignav train "${D[@]}" --init $IN/last --out $OUT --epochs 1 --steps-per-epoch 3000 \
+  --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
+  --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --save-every 250 --seed 192 \
+  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 "${RESUME[@]}" && touch $OUT/done; }
+cp $OUT/log.jsonl $HERE/ct2_rear_log.jsonl
+for lv in easy medium hard; do
+  [ -f $HERE/eval_ct2_rear_${lv}_s0.json ] || pignav-demo eval --model $OUT/last --level $lv --episodes 50 --quiet \
+    --json $HERE/eval_ct2_rear_${lv}_s0.json
+  [ -f $HERE/eval_ct_rear_${lv}_s0.json ] && python -m pignav_demo.diagnose --compare $HERE/eval_ct_rear_${lv}_s0.json \
+    $HERE/eval_ct2_rear_${lv}_s0.json --json $HERE/compare_ct_ct2_rear_${lv}.json
+done
+[ -f $HERE/pinned_ct2_rear_s0.json ] || python -m pignav_demo.diagnose --model $OUT/last --pairs 0 --pinned 25 \
+  --json $HERE/pinned_ct2_rear_s0.json
+[ -f $HERE/escape_camct2_rear_easy.json ] || python models/pignav-sim-apt0/eval/contact/escape_probe.py \
+  --model $OUT/last --json $HERE/escape_camct2_rear_easy.json
+echo "camera contact round 2 done"
