@@ -25,18 +25,7 @@ if [ ! -f $C/dataset.json ]; then
   pignav-demo datagen --scene 0 --trajectories 5000 --out $C --workers 2 --seed 191 --quiet $CAM \
     --clearance-weight 3 --contact-prob 1 --contact-gap 0.05 --recovery-prob 0 --max-length 8 --max-frames 10
 fi
-[ -f ${C}_first/dataset.json ] || python - "$C" <<'PY'
-import json, sys
-from pathlib import Path
-src = Path(sys.argv[1]); dst = Path(sys.argv[1] + "_first")
-dst.mkdir(exist_ok=True)
-meta = json.loads((src / "dataset.json").read_text())
-for r in meta["trajectories"]:
-    if not (dst / r["name"]).exists():
-        (dst / r["name"]).symlink_to((src / r["name"]).resolve())
-    r["sample_frames"] = 1  # only the contact state is an observation; the drive's frames stay targets
-(dst / "dataset.json").write_text(json.dumps(meta, indent=1))
-PY
+python models/pignav-sim-apt0/eval/first_frames_view.py $C ${C}_first   # the contact states alone
 P=data/camop_$TAG
 OUT=runs/camct_$TAG
 D=(--data data/cam_$TAG --data $C)

@@ -30,18 +30,7 @@ if [ ! -f $C/dataset.json ]; then
     --camera-hfov 120 --camera-forward -0.35 --clearance-weight 3 --contact-prob 1 --contact-gap 0.05 \
     --recovery-prob 0 --max-length 8 --max-frames 10
 fi
-[ -f ${C}_first/dataset.json ] || python - "$C" <<'PY'
-import json, sys
-from pathlib import Path
-src = Path(sys.argv[1]); dst = Path(sys.argv[1] + "_first")
-dst.mkdir(exist_ok=True)
-meta = json.loads((src / "dataset.json").read_text())
-for r in meta["trajectories"]:
-    if not (dst / r["name"]).exists():
-        (dst / r["name"]).symlink_to((src / r["name"]).resolve())
-    r["sample_frames"] = 1
-(dst / "dataset.json").write_text(json.dumps(meta, indent=1))
-PY
+python models/pignav-sim-apt0/eval/first_frames_view.py $C ${C}_first   # the contact states alone
 OUT=runs/camct2_rear
 D=(--data data/cam_rear --data data/contact_rear --data $C)
 for f in collide collide onpolicy onpolicy neargoal_d; do D+=(--data data/camop_rear_$f --data ${P}_$f); done

@@ -18,18 +18,7 @@ if [ ! -f data/contact_cl/dataset.json ]; then
   pignav-demo datagen --scene 0 --trajectories 5000 --out data/contact_cl --workers 2 --seed 191 \
     --clearance-weight 3 --contact-prob 1 --contact-gap 0.05 --recovery-prob 0 --max-length 8 --max-frames 10
 fi
-[ -f data/contact_cl_first/dataset.json ] || python - <<'PY'
-import json
-from pathlib import Path
-src, dst = Path("data/contact_cl"), Path("data/contact_cl_first")
-dst.mkdir(exist_ok=True)
-meta = json.loads((src / "dataset.json").read_text())
-for r in meta["trajectories"]:
-    if not (dst / r["name"]).exists():
-        (dst / r["name"]).symlink_to((src / r["name"]).resolve())
-    r["sample_frames"] = 1  # only the contact state is an observation; the drive's frames stay targets
-(dst / "dataset.json").write_text(json.dumps(meta, indent=1))
-PY
+python models/pignav-sim-apt0/eval/first_frames_view.py data/contact_cl data/contact_cl_first   # the contact states alone
 OUT=runs/contact_$TAG
 RESUME=()
 [ -f $OUT/last/trainer_state.json ] && RESUME=(--resume)

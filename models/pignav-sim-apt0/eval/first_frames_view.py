@@ -1,0 +1,38 @@
+"""A view of a dataset whose samples are only each drive's first frame (after its context prefix): a folder of
+symlinks to SRC's trajectories with a `dataset.json` whose rows say `"sample_frames": 1` (the drive's other frames
+stay waypoint, goal and path targets; `pignav_sdk.train.dataset`). Repeating `--data DST` then weights the states
+the drives start from: the hand-over states of `pignav-demo onpolicy`, the contact states of `datagen
+--contact-prob`. `--blocked-tries N` also shows them as after N more blocked moves at the same pose.
+
+    python models/pignav-sim-apt0/eval/first_frames_view.py data/contact_cl data/contact_cl_first
+
+Does nothing if DST/dataset.json exists.
+"""
+
+import argparse
+import json
+from pathlib import Path
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("src", type=Path, help="dataset folder (with dataset.json)")
+    ap.add_argument("dst", type=Path, help="the view to write (created)")
+    ap.add_argument("--blocked-tries", type=int, default=0, metavar="N")
+    args = ap.parse_args()
+    if (args.dst / "dataset.json").exists():
+        return
+    meta = json.loads((args.src / "dataset.json").read_text())
+    args.dst.mkdir(parents=True, exist_ok=True)
+    for r in meta["trajectories"]:
+        link = args.dst / r["name"]
+        if not link.exists():
+            link.symlink_to((args.src / r["name"]).resolve())
+        r["sample_frames"] = 1
+        if args.blocked_tries:
+            r["blocked_tries"] = args.blocked_tries
+    (args.dst / "dataset.json").write_text(json.dumps(meta, indent=1))
+
+
+if __name__ == "__main__":
+    main()
