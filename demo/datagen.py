@@ -271,19 +271,14 @@ def contact_pose(world: World, path: np.ndarray, rng: np.random.Generator, max_g
             continue
         k = int(np.argmin(free))  # first blocked point; k - 1 is the last free one
         gap = float(rng.uniform(0.0, max_gap)) if max_gap > 0 else 0.0
-        at = walk[max(0, k - 1 - int(round(gap / 0.01)))]
-        # the obstacle's direction: down the clearance gradient (central differences over one cell)
-        h = grid.resolution
-        c = grid.clearance_at(at[0] + np.array([h, -h, 0.0, 0.0]), at[1] + np.array([0.0, 0.0, h, -h]))
-        g = np.array([c[0] - c[1], c[2] - c[3]], dtype=float)
+        at = walk[max(0, k - 1 - int(round(gap / 0.01)))]  # free: every walk point before k is
+        g = grid.clearance_gradient(at[0], at[1])  # the obstacle's direction: down the gradient
         toward = math.atan2(-g[1], -g[0]) if np.hypot(*g) > 0 else math.atan2(n[1], n[0])
         # the heading has the obstacle 5-85 deg to one side: the side that keeps it nearer the route's direction
         bearing = math.radians(float(rng.uniform(5.0, 85.0)))
         cands = [wrap_angle(toward - bearing), wrap_angle(toward + bearing)]
         route = math.atan2(tangent[1], tangent[0])
         yaw = min(cands, key=lambda a: abs(wrap_angle(a - route)))
-        if not world.is_free(float(at[0]), float(at[1])):
-            continue
         return np.array([float(at[0]), float(at[1]), float(yaw)])
     return None
 

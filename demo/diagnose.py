@@ -161,9 +161,7 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
                     continue
                 wp = _waypoints_from(info["output"])[0]
                 exp = world_to_robot(pose, expert.waypoints_world(pose, ep.goal[:2], n=1))[0]
-                h = 0.05  # clearance gradient by central differences, world frame -> robot frame
-                c = world.grid.clearance_at(pose[0] + np.array([h, -h, 0, 0]), pose[1] + np.array([0, 0, h, -h]))
-                gx, gy = c[0] - c[1], c[2] - c[3]
+                gx, gy = world.grid.clearance_gradient(pose[0], pose[1])  # world frame -> robot frame below
                 cy, sy = math.cos(pose[2]), math.sin(pose[2])
                 away = math.degrees(math.atan2(-sy * gx + cy * gy, cy * gx + sy * gy))
                 rows.append((away + 180.0, math.degrees(math.atan2(wp[1], wp[0])),

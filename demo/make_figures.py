@@ -76,7 +76,6 @@ def expert_clearance_figure(path: Path, *, tasks: int = 14) -> None:
                       path)
 
 
-
 def contact_starts_figure(path: Path, *, n: int = 400, views: int = 4) -> None:
     """Scene 0: where ``datagen --contact-prob 1`` starts its drives (the robot's outline touching an obstacle at a
     tight spot of a route, as the clearance-keeping expert plans them) and the camera's view from a few of them."""

@@ -383,9 +383,7 @@ class World:
     def _slide_direction(self, at: np.ndarray, rest: np.ndarray) -> np.ndarray | None:
         """`rest` without its component into the obstacle at `at` (clearance gradient by central differences
         over one grid cell); None when nothing is left to slide."""
-        h = self.grid.resolution
-        c = self.grid.clearance_at(at[0] + np.array([h, -h, 0.0, 0.0]), at[1] + np.array([0.0, 0.0, h, -h]))
-        g = np.array([c[0] - c[1], c[2] - c[3]], dtype=float)
+        g = self.grid.clearance_gradient(at[0], at[1])
         norm = float(np.hypot(*g))
         if norm == 0.0:
             return None

@@ -272,6 +272,13 @@ class OccupancyGrid:
         out[inside] = self.clearance[row[inside], col[inside]] if np.ndim(row) else self.clearance[row, col]
         return out
 
+    def clearance_gradient(self, x: float, y: float) -> np.ndarray:
+        """(2,) world-frame direction of growing clearance at a point, away from the nearest obstacle: central
+        differences of :meth:`clearance_at` over one cell (not normalised; zeros where clearance is flat)."""
+        h = self.resolution
+        c = self.clearance_at(x + np.array([h, -h, 0.0, 0.0]), y + np.array([0.0, 0.0, h, -h]))
+        return np.array([c[0] - c[1], c[2] - c[3]], dtype=float)
+
     def to_image(self) -> np.ndarray:
         """(H, W, 3) uint8 picture: free white, occupied dark; row 0 is the *bottom* (south) of the map."""
         img = np.full(self.occupied.shape + (3,), 255, np.uint8)

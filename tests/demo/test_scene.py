@@ -80,3 +80,14 @@ def test_textures_deterministic_and_valid():
         assert np.array_equal(a, b)
     with pytest.raises(ValueError, match="unknown texture kind"):
         render_texture(TextureSpec("nope", 0))
+
+
+def test_clearance_gradient_points_away_from_the_nearest_obstacle():
+    from pignav_demo.scene import OccupancyGrid
+
+    occ = np.zeros((40, 40), bool)
+    occ[:, :5] = True  # a wall along the west edge (x < 0.25 m)
+    grid = OccupancyGrid(occ, 0.05, (0.0, 0.0))
+    g = grid.clearance_gradient(0.6, 1.0)
+    assert g[0] > 0 and abs(g[1]) < 1e-6  # east, away from the wall
+    assert np.allclose(grid.clearance_gradient(1.5, 1.0)[1], 0.0)
