@@ -36,6 +36,8 @@ for L in easy medium; do
   python -m pignav_demo.diagnose --compare models/pignav-sim-apt0/eval/crop/eval_crop_${L}_s0.json \
     $HERE/eval_${TAG}_${L}_s0.json --json $HERE/compare_crop_${TAG}_${L}.json
 done
+[ -f $HERE/handover_fit_${TAG}_val.json ] || python models/pignav-sim-apt0/eval/context/handover_fit.py $OUT/last $V5 \
+  --data data/contact_cl --split val --json $HERE/handover_fit_${TAG}_val.json   # held-out contact starts, open loop
 for M in $V5 $OUT/last; do  # from contact starts along the benchmark's first 50 easy routes
   J=$HERE/escape_$( [ $M = $V5 ] && echo v5 || echo $TAG )_easy.json
   [ -f $J ] || python $HERE/escape_probe.py --model $M --json $J
