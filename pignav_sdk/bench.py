@@ -12,7 +12,8 @@ turn), so that a shared or throttled machine slows all of them alike and the rat
   on the preprocessed tensors alone;
 * ``reference``: the same network and weights written the naive way (`NaiveReference`: float32,
   eager, ``nn.MultiheadAttention``), on the preprocessed tensors;
-* ``peak``: one square 2048 matmul in the run's dtype (``int8``: int8 x int8 -> int32 `torch._int_mm`).
+* ``peak``: one square 2048 matmul in the run's dtype (``int8``: oneDNN's uint8 x int8 ``qlinear_pointwise``,
+  the kernel of `Int8Linear`, where torch has it; else `torch._int_mm`; ``peak_kernel`` names it).
 
 Derived figures (JSON keys): ``steps_per_s`` = 1000 / step p50; ``gflop_per_step`` = the model's analytic
 matmul FLOPs (`PigNavModel.flops_per_step`); ``achieved_gflops`` = gflop_per_step * steps_per_s;
@@ -50,6 +51,7 @@ from .config import SIZE_PRESETS, PigNavConfig
 from .errors import ConfigError
 from .modeling.pignav import GOAL, OBS, PigNavModel
 from .policy import Policy, StepOutput
+from .precision import _onednn_int8_works, _quantize_dynamic, int8_engine, native_bfloat16
 
 SIZES = tuple(SIZE_PRESETS)
 BENCH_DTYPES = ("float32", "bfloat16", "int8")
@@ -192,18 +194,37 @@ def time_interleaved(
     return {name: summarize(s) for name, s in samples.items()}
 
 
-def matmul_peak_fn(dtype: str, n: int = 2048) -> tuple[Callable[[], Any], float]:
-    """A function doing one n x n matmul in `dtype` (int8: `torch._int_mm`) and its GFLOP (GOP) count."""
+def matmul_peak_fn(dtype: str, n: int = 2048) -> tuple[Callable[[], Any], float, str]:
+    """A function doing one n x n matmul in `dtype`, its GFLOP (GOP) count and the kernel's name.
+
+    int8: the kernel the int8 copy of a model runs here (`pignav_sdk.precision.int8_copy`): oneDNN's
+    ``qlinear_pointwise`` (uint8 x int8, float32 out, as in `Int8Linear`) where it works, else torch.ao's dynamic
+    quantized Linear (activations quantized in the call, as the fallback's are), else `torch._int_mm` (int8 x int8
+    -> int32). On CPUs without VNNI / AMX-INT8, `torch._int_mm` is a reference loop (about 1 GOP/s on a 2-core
+    AVX-512 Xeon) that no model path runs, so it would make a meaningless peak there."""
     gen = torch.Generator().manual_seed(0)
     if dtype == "int8":
+        if _onednn_int8_works():
+            x = torch.randint(0, 256, (n, n), dtype=torch.uint8, generator=gen)
+            w = torch.randint(-127, 128, (n, n), dtype=torch.int8, generator=gen)
+            packed = torch.ops.onednn.qlinear_prepack(w, None)
+            w_scale, w_zero = torch.ones(n), torch.zeros(n, dtype=torch.int64)
+            fn = lambda: torch.ops.onednn.qlinear_pointwise(  # noqa: E731
+                x, 1.0, 0, packed, w_scale, w_zero, None, 1.0, 0, torch.float32, "none", [], "")
+            return fn, 2 * n**3 / 1e9, "onednn.qlinear_pointwise"
+        if int8_engine() is not None:
+            with torch.random.fork_rng(devices=[]):
+                torch.manual_seed(0)
+                layer = _quantize_dynamic(nn.Sequential(nn.Linear(n, n, bias=False))).eval()
+            x = torch.randn(n, n, generator=gen)
+            run = torch.inference_mode()(lambda: layer(x))
+            return run, 2 * n**3 / 1e9, f"torch.ao dynamic quantized Linear ({int8_engine()})"
         a = torch.randint(-128, 128, (n, n), dtype=torch.int8, generator=gen)
         b = torch.randint(-128, 128, (n, n), dtype=torch.int8, generator=gen)
-        fn = lambda: torch._int_mm(a, b)  # noqa: E731
-    else:
-        a = torch.randn(n, n, generator=gen).to(getattr(torch, dtype))
-        b = torch.randn(n, n, generator=gen).to(getattr(torch, dtype))
-        fn = lambda: torch.mm(a, b)  # noqa: E731
-    return fn, 2 * n**3 / 1e9
+        return (lambda: torch._int_mm(a, b)), 2 * n**3 / 1e9, "torch._int_mm"
+    a = torch.randn(n, n, generator=gen).to(getattr(torch, dtype))
+    b = torch.randn(n, n, generator=gen).to(getattr(torch, dtype))
+    return (lambda: torch.mm(a, b)), 2 * n**3 / 1e9, "torch.mm"
 
 
 # -- deviation ----------------------------------------------------------------------------------------
@@ -317,9 +338,11 @@ def _machine() -> dict[str, Any]:
                 break
         flags = Path("/proc/cpuinfo").read_text()
         amx = "amx_bf16" in flags
+        vnni = "avx512_vnni" in flags or "amx_int8" in flags
     except OSError:
-        amx = False
-    return {"cpu": cpu, "cores": os.cpu_count(), "amx": amx, "torch": torch.__version__,
+        amx = vnni = False
+    return {"cpu": cpu, "cores": os.cpu_count(), "amx": amx, "native_bfloat16": native_bfloat16(),
+            "int8_vnni": vnni, "torch": torch.__version__,
             "threads": torch.get_num_threads(), "loadavg": [_load()]}  # fmt: skip
 
 
@@ -404,7 +427,7 @@ def run_benchmark(
                     return naive(obs_t, goal_t)
 
             fns["reference"] = run_reference
-        peak_fn, peak_gflop = matmul_peak_fn(dtype, peak_n)
+        peak_fn, peak_gflop, peak_kernel = matmul_peak_fn(dtype, peak_n)
         fns["peak"] = peak_fn
         onnx_result = None
         if with_onnx:
@@ -434,6 +457,7 @@ def run_benchmark(
             "model_gflops": gflop / (timings["model"]["p50_ms"] / 1000.0),
             "peak_gflops": peak,
             "peak_matmul": peak_n,
+            "peak_kernel": peak_kernel,
             "achieved_over_peak": gflop / step_s / peak,
             "speedup_vs_reference": timings["reference"]["p50_ms"] / timings["model"]["p50_ms"] if reference else None,
         }
@@ -565,6 +589,9 @@ def format_result(r: dict[str, Any]) -> str:
     )
     if r["speedup_vs_reference"] is not None:
         lines.append(f"speed-up   {r['speedup_vs_reference']:.2f}x vs the naive float32 reference (model paths)")
+    if r["dtype"] == "bfloat16" and r.get("machine", {}).get("native_bfloat16") is False:
+        lines.append("note       this CPU has no AMX or AVX512-BF16: bfloat16 is emulated here "
+                     "(float32 is usually faster)")
     for key, how in (("deviation_step", "one step per pair"), ("deviation", "one step_batch")):
         d = r.get(key)
         if not d:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,7 +17,7 @@ from .checkpoint import load_checkpoint, match_state_dict, save_checkpoint
 from .config import PigNavConfig
 from .errors import ConfigError, InvalidInputError
 from .modeling.pignav import PigNavModel
-from .precision import WeightsWatch, bfloat16_copy, int8_copy
+from .precision import WeightsWatch, bfloat16_copy, int8_copy, native_bfloat16
 from .preprocess import PreparedImages, preprocess_images
 from .units import distance_to_metric, pose4_to_metric
 
@@ -135,10 +136,11 @@ class Policy:
     `load_state_dict`) while other threads step. Throughput is better with one thread calling
     `step_batch` on a batch than with many threads calling `step`.
 
-    Precision (`dtype`): ``"float32"`` (default) runs `model` as it is. ``"bfloat16"`` (autocast; AMX on
-    recent Intel CPUs) and ``"int8"`` (dynamically quantized encoder Linear layers, CPU only) run a copy of
-    `model` made on first use and remade whenever its weights change in place (training, `load_state_dict`);
-    build a new Policy after replacing submodules. `model` itself stays float32.
+    Precision (`dtype`): ``"float32"`` (default) runs `model` as it is. ``"bfloat16"`` (autocast; fast on CPUs
+    with AMX or AVX512-BF16, emulated and slower than float32 elsewhere, which a `RuntimeWarning` says) and
+    ``"int8"`` (dynamically quantized encoder Linear layers, CPU only; on CPUs without VNNI torch.ao's kernels,
+    less accurate) run a copy of `model` made on first use and remade whenever its weights change in place
+    (training, `load_state_dict`); build a new Policy after replacing submodules. `model` itself stays float32.
     Outputs are float32 in every case. `docs/benchmarks.md` gives the speed and the deviations.
     """
 
@@ -151,6 +153,12 @@ class Policy:
         provenance: dict[str, Any] | None = None,
     ) -> None:
         self.device, self.dtype = _device_and_dtype(device, dtype)
+        if self.dtype == torch.bfloat16 and self.device.type == "cpu" and not native_bfloat16():
+            warnings.warn(
+                "dtype='bfloat16' on a CPU without AMX or AVX512-BF16: oneDNN emulates bfloat16 there, usually "
+                "more slowly than float32 (`pignav bench --dtype bfloat16` measures both); use dtype='float32'",
+                RuntimeWarning, stacklevel=2,
+            )
         self.model = model.to(self.device).eval()
         self.config: PigNavConfig = model.config
         self.provenance = dict(provenance or {})

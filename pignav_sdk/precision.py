@@ -384,10 +384,26 @@ class InBfloat16(nn.Module):
         return self.module(x.to(torch.bfloat16)).to(x.dtype)
 
 
+def native_bfloat16() -> bool:
+    """Whether this CPU computes bfloat16 natively (AMX tiles or AVX512-BF16).
+
+    oneDNN also runs bfloat16 on plain AVX-512 (``torch.ops.mkldnn._is_mkldnn_bf16_supported()`` says yes there),
+    but by conversion to float32, slower than float32 itself: on a 2-core AVX-512 Xeon without either unit the
+    bundled checkpoint's bf16 copy ran at 0.71x of a naive float32 model's speed and a 2048 matmul at 33-36
+    GFLOP/s against float32's 120-179 (docs/benchmarks.md, "CPUs without AMX")."""
+    for probe in ("_is_amx_tile_supported", "_is_avx512_bf16_supported"):
+        try:
+            if getattr(torch.cpu, probe)():
+                return True
+        except (AttributeError, RuntimeError):  # an older torch without the probe
+            continue
+    return False
+
+
 def _bfloat16_is_fast(device: torch.device) -> bool:
     """CPU with native bfloat16 (AVX512-BF16 / AMX), where bf16 attention beats float32."""
     try:
-        return device.type == "cpu" and bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+        return device.type == "cpu" and native_bfloat16() and bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
     except (RuntimeError, AttributeError):
         return False
 
@@ -569,8 +585,8 @@ def _quantize_linears(module: nn.Module, *, qkv_dtype: torch.dtype) -> None:
 
 @functools.cache
 def _onednn_int8_works() -> bool:
-    """Whether `Int8Linear` runs in this torch build and is close to the float32 layer (x86 CPU builds);
-    checked once per process."""
+    """Whether `Int8Linear` runs in this torch build and is close to the float32 layer (x86 CPU builds; not on
+    CPUs without VNNI, where oneDNN's uint8 x int8 kernels saturate their 16-bit sums); checked once per process."""
     try:
         # fork_rng leaves the caller's RNG alone; torch warns once per process that quantized tensors (here
         # only the transient ones inside `quantize_uint8` / `quantize_uint8_per_sample`) are deprecated: the

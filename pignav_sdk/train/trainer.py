@@ -330,6 +330,11 @@ class Trainer:
         start_step = self.global_step
         last_steps = min(self.total_steps, cfg.max_steps) if cfg.max_steps else self.total_steps
         bar = tqdm(total=last_steps, initial=start_step, desc="training", disable=not self.progress, unit="step")
+        if self.progress and start_step < last_steps:
+            auto_off = not self.bf16 and cfg.bf16 == "auto" and self.device.type == "cpu"
+            why = " (auto: this CPU has no AMX)" if auto_off else ""
+            bar.write(f"training on {self.device}, bfloat16 autocast {'on' if self.bf16 else 'off'}{why}, "
+                      f"{torch.get_num_threads()} threads")
         t0, seen = time.perf_counter(), 0
         wall0 = self.wall_time_s
         try:

@@ -16,6 +16,7 @@ from pignav_sdk.bench import (
     format_result,
     load_frame_pairs,
     markdown_table,
+    matmul_peak_fn,
     run_benchmark,
     summarize,
     time_interleaved,
@@ -105,6 +106,7 @@ def test_run_benchmark_end_to_end(lively_policy, tmp_path):
     text = format_result(r)
     assert "p50" in text and "peak" in text and "speed-up" in text and "deviation" in text
     assert "one step per pair" in text and "one step_batch" in text
+    assert ("bfloat16 is emulated" in text) == (not r["machine"]["native_bfloat16"])  # says when bf16 has no units
     table = markdown_table([r])
     assert "goals prepared beforehand" in text and "goals prepared" in table
     step_row, batch_row = table.splitlines()[2:4]
@@ -145,3 +147,34 @@ def test_frame_pairs_from_trajectories(tmp_path, random_image):
     obs, goals = load_frame_pairs(tmp_path, 2)
     assert len(obs) == len(goals) == 2 and obs[0].shape == (24, 32, 3)
     assert abs(int(obs[0].mean()) - 20 * 3) <= 2 and abs(int(goals[0].mean()) - 20 * 9) <= 2  # frames 3 and 9
+
+
+@pytest.mark.parametrize("dtype", ["float32", "bfloat16", "int8"])
+def test_matmul_peak_computes_the_product_it_times(dtype):
+    fn, gflop, kernel = matmul_peak_fn(dtype, 64)
+    assert gflop == pytest.approx(2 * 64**3 / 1e9)
+    out = fn()
+    assert out.shape == (64, 64)
+    if dtype == "int8":  # the kernel the int8 model paths run (oneDNN) where torch has it, not _int_mm's fallback
+        from pignav_sdk.precision import _onednn_int8_works, int8_engine
+
+        gen = torch.Generator().manual_seed(0)  # the operands, drawn as matmul_peak_fn draws them
+        if _onednn_int8_works():  # uint8 activations times int8 weights, as a Linear's: x @ w.T, exact in float32
+            assert kernel == "onednn.qlinear_pointwise"
+            x = torch.randint(0, 256, (64, 64), dtype=torch.uint8, generator=gen).float()
+            w = torch.randint(-127, 128, (64, 64), dtype=torch.int8, generator=gen).float()
+            assert torch.equal(out, x @ w.T)
+        elif int8_engine() is not None:  # torch.ao's quantized Linear, seeded: close to its float32 layer
+            assert kernel.startswith("torch.ao dynamic quantized Linear")
+            torch.manual_seed(0)
+            linear = torch.nn.Linear(64, 64, bias=False)
+            x = torch.randn(64, 64, generator=gen)
+            expected = linear(x).detach()
+            assert 0 < float((out - expected).abs().max()) < 0.05 * float(expected.abs().max())
+        else:
+            assert kernel == "torch._int_mm"
+            a = torch.randint(-128, 128, (64, 64), dtype=torch.int8, generator=gen).long()
+            b = torch.randint(-128, 128, (64, 64), dtype=torch.int8, generator=gen).long()
+            assert torch.equal(out.long(), a @ b)
+    else:
+        assert kernel == "torch.mm" and out.dtype == getattr(torch, dtype)

@@ -19,7 +19,7 @@ def _skip_without_onednn():
     from pignav_sdk.precision import _onednn_int8_works
 
     if not _onednn_int8_works():
-        pytest.skip("oneDNN's quantized linear is not available in this torch build")
+        pytest.skip("oneDNN's quantized linear is missing from this torch build or inexact on this CPU (no VNNI)")
 
 
 def _frames(random_image, n, seed):

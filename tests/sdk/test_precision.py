@@ -16,7 +16,9 @@ from pignav_sdk.precision import (
     FusedHeads,
     InFloat32,
     PackedLinear,
+    _bfloat16_is_fast,
     bfloat16_copy,
+    native_bfloat16,
 )
 
 
@@ -142,3 +144,31 @@ def test_policy_keeps_the_first_block_float32_for_small_models_only(tiny_config,
     monkeypatch.setattr(policy_module, "FLOAT32_FIRST_BLOCK_MAX_GFLOP", 1e-6)  # as if the model were large
     large = Policy(copy.deepcopy(small.model), dtype="bfloat16")
     assert not any(isinstance(b, InFloat32 | ByBatchSize) for b in large._inference_model().blocks)
+
+
+@pytest.mark.parametrize("amx,avx512_bf16,native", [(False, False, False), (True, False, True), (False, True, True)])
+def test_native_bfloat16_follows_the_cpu_probes(monkeypatch, amx, avx512_bf16, native):
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: amx)
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: avx512_bf16)
+    assert native_bfloat16() is native
+    # oneDNN's own probe says yes on plain AVX-512 too; the int8 copy's bf16 attention follows the native units
+    assert _bfloat16_is_fast(torch.device("cpu")) is (native and torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    assert not _bfloat16_is_fast(torch.device("meta"))
+
+
+def test_native_bfloat16_without_the_probes(monkeypatch):
+    monkeypatch.delattr(torch.cpu, "_is_amx_tile_supported")
+    monkeypatch.delattr(torch.cpu, "_is_avx512_bf16_supported")
+    assert native_bfloat16() is False  # an older torch: no claim of native bf16
+
+
+@pytest.mark.parametrize("native", [False, True])
+def test_policy_warns_about_emulated_bfloat16(tiny_config, monkeypatch, recwarn, native):
+    monkeypatch.setattr(policy_module, "native_bfloat16", lambda: native)
+    Policy.from_config(tiny_config(), dtype="float32")
+    assert not [w for w in recwarn if "bfloat16" in str(w.message)]
+    Policy.from_config(tiny_config(), dtype="bfloat16")
+    warned = [w for w in recwarn if "AVX512-BF16" in str(w.message)]
+    assert len(warned) == (0 if native else 1)
+    if warned:
+        assert warned[0].category is RuntimeWarning and "dtype='float32'" in str(warned[0].message)
