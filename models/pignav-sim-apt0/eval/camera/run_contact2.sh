@@ -9,6 +9,7 @@
 # contact data, 35 of training, 20 of evaluation on 2 cores)
 set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/camera
+source $HERE/finetune.sh
 IN=runs/camct_rear
 [ -f $IN/done ] || bash $HERE/run_contact.sh rear
 P=data/camct_rear
@@ -35,13 +36,7 @@ OUT=runs/camct2_rear
 D=(--data data/cam_rear --data data/contact_rear --data $C)
 for f in collide collide onpolicy onpolicy neargoal_d; do D+=(--data data/camop_rear_$f --data ${P}_$f); done
 for i in 1 2 3 4; do D+=(--data data/contact_rear_first --data ${C}_first); done
-RESUME=()
-[ -f $OUT/last/trainer_state.json ] && RESUME=(--resume)
-[ -f $OUT/done ] || { pignav train "${D[@]}" --init $IN/last --out $OUT --epochs 1 --steps-per-epoch 3000 \
-  --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
-  --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --save-every 250 --seed 192 \
-  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 "${RESUME[@]}" && touch $OUT/done; }
-cp $OUT/log.jsonl $HERE/ct2_rear_log.jsonl
+LOG=$HERE/ct2_rear_log.jsonl cam_finetune $OUT $IN/last 192 3000 "${D[@]}"
 for lv in easy medium hard; do
   [ -f $HERE/eval_ct2_rear_${lv}_s0.json ] || pignav-demo eval --model $OUT/last --level $lv --episodes 50 --quiet \
     --json $HERE/eval_ct2_rear_${lv}_s0.json
