@@ -12,8 +12,9 @@ turn), so that a shared or throttled machine slows all of them alike and the rat
   on the preprocessed tensors alone;
 * ``reference``: the same network and weights written the naive way (`NaiveReference`: float32,
   eager, ``nn.MultiheadAttention``), on the preprocessed tensors;
-* ``peak``: one square 2048 matmul in the run's dtype (``int8``: oneDNN's uint8 x int8 ``qlinear_pointwise``,
-  the kernel of `Int8Linear`, where torch has it; else `torch._int_mm`; ``peak_kernel`` names it).
+* ``peak``: one square 2048 matmul in the run's dtype (``int8``: the kernel the int8 copy runs, oneDNN's uint8 x
+  int8 ``qlinear_pointwise`` where it works, else torch.ao's quantized Linear, else `torch._int_mm`;
+  ``peak_kernel`` names it).
 
 Derived figures (JSON keys): ``steps_per_s`` = 1000 / step p50; ``gflop_per_step`` = the model's analytic
 matmul FLOPs (`PigNavModel.flops_per_step`); ``achieved_gflops`` = gflop_per_step * steps_per_s;
@@ -338,7 +339,7 @@ def _machine() -> dict[str, Any]:
                 break
         flags = Path("/proc/cpuinfo").read_text()
         amx = "amx_bf16" in flags
-        vnni = "avx512_vnni" in flags or "amx_int8" in flags
+        vnni = any(f in flags for f in ("avx512_vnni", "avx_vnni", "amx_int8"))
     except OSError:
         amx = vnni = False
     return {"cpu": cpu, "cores": os.cpu_count(), "amx": amx, "native_bfloat16": native_bfloat16(),
