@@ -1,6 +1,6 @@
-# Sourced (not run) by the camera experiments (run_contact2.sh, run_contact_direct.sh): the fine-tuning recipe they
-# share with run.sh, run_onpolicy.sh and run_contact.sh (version 5's loss and per-waypoint weights, batch 64, lr 1e-4,
-# warm-up 100 steps, goals up to 16 frames ahead, a checkpoint every 250 steps, no look-alike negatives).
+# Sourced (not run) by the camera experiments (run.sh, run_onpolicy.sh, run_contact.sh, run_contact2.sh,
+# run_contact_direct.sh): the fine-tuning recipe they share (version 5's loss and per-waypoint weights, batch 64,
+# lr 1e-4, warm-up 100 steps, goals up to 16 frames ahead, a checkpoint every 250 steps, no look-alike negatives).
 #   cam_finetune OUT INIT SEED STEPS DATA_ARGS...   trains OUT from INIT unless OUT/done exists (resumes a killed
 #                                                   run), touches OUT/done at the end and copies the log to LOG
 #                                                   when LOG is set

@@ -8,6 +8,7 @@
 # Usage: bash models/pignav-sim-apt0/eval/camera/run.sh std|wide|rear   (resumable; about 5 min of data, 12 of training,
 # 7 of evaluation each on 2 cores). Bias: version 5 learned on the standard camera, so 1500 steps favour "std".
 set -euo pipefail
+source models/pignav-sim-apt0/eval/camera/finetune.sh
 TAG=${1:?usage: run.sh std|wide|rear}
 HERE=models/pignav-sim-apt0/eval/camera
 CAM=""
@@ -19,13 +20,7 @@ DATA=data/cam_$TAG
 OUT=runs/cam_$TAG
 [ -f $DATA/dataset.json ] || { rm -rf $DATA; pignav-demo datagen --scene 0 --trajectories 400 --seed 171 \
   --clearance-weight 3 --recovery-prob 0.5 --max-length 8 --max-frames 40 --workers 2 --quiet $CAM --out $DATA; }
-RESUME=""
-[ -f $OUT/last/trainer_state.json ] && RESUME="--resume"
-[ -f $OUT/done ] || { pignav train --data $DATA --init pignav-sim-apt0 --out $OUT --epochs 1 --steps-per-epoch 1500 \
-  --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
-  --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --save-every 250 --seed 161 \
-  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 $RESUME && touch $OUT/done; }
-cp $OUT/log.jsonl $HERE/${TAG}_log.jsonl
+LOG=$HERE/${TAG}_log.jsonl cam_finetune $OUT pignav-sim-apt0 161 1500 --data $DATA
 [ -f $HERE/eval_${TAG}_easy_s0.json ] || pignav-demo eval --model $OUT/last --level easy --episodes 50 --quiet \
   --json $HERE/eval_${TAG}_easy_s0.json
 [ -f $HERE/eval_${TAG}_medium_s0.json ] || pignav-demo eval --model $OUT/last --level medium --episodes 50 --quiet \

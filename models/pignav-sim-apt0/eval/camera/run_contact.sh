@@ -11,6 +11,7 @@
 # Usage: bash models/pignav-sim-apt0/eval/camera/run_contact.sh rear|std   (resumable; about 15 min of data, 17 of
 # training, 12 of evaluation on 2 cores)
 set -euo pipefail
+source models/pignav-sim-apt0/eval/camera/finetune.sh
 TAG=${1:?usage: run_contact.sh rear|std}
 HERE=models/pignav-sim-apt0/eval/camera
 case $TAG in rear) CAM="--camera-hfov 120 --camera-forward -0.35" ;; std) CAM="" ;;
@@ -31,13 +32,7 @@ OUT=runs/camct_$TAG
 D=(--data data/cam_$TAG --data $C)
 for f in collide collide collide onpolicy onpolicy onpolicy neargoal_d neargoal_d; do D+=(--data ${P}_$f); done
 for i in 1 2 3 4; do D+=(--data ${C}_first); done
-RESUME=()
-[ -f $OUT/last/trainer_state.json ] && RESUME=(--resume)
-[ -f $OUT/done ] || { pignav train "${D[@]}" --init $IN/last --out $OUT --epochs 1 --steps-per-epoch 1500 \
-  --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
-  --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --save-every 250 --seed 191 \
-  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 "${RESUME[@]}" && touch $OUT/done; }
-cp $OUT/log.jsonl $HERE/ct_${TAG}_log.jsonl
+LOG=$HERE/ct_${TAG}_log.jsonl cam_finetune $OUT $IN/last 191 1500 "${D[@]}"
 for lv in easy medium; do
   [ -f $HERE/eval_ct_${TAG}_${lv}_s0.json ] || pignav-demo eval --model $OUT/last --level $lv --episodes 50 --quiet \
     --json $HERE/eval_ct_${TAG}_${lv}_s0.json

@@ -9,6 +9,7 @@
 # Usage: bash models/pignav-sim-apt0/eval/camera/run_onpolicy.sh std|wide|rear   (after run.sh TAG; resumable)
 # About 20 min of rollouts, 16 of training, 8 of evaluation per arm on 2 cores.
 set -euo pipefail
+source models/pignav-sim-apt0/eval/camera/finetune.sh
 TAG=${1:?usage: run_onpolicy.sh std|wide|rear}
 HERE=models/pignav-sim-apt0/eval/camera
 IN=runs/cam_$TAG
@@ -23,15 +24,9 @@ ON="pignav-demo onpolicy --model $IN/last --scene 0 --max-frames 16 --workers 2 
 [ -f ${P}_neargoal_d/dataset.json ] || $ON --rollouts 200 --handovers 6 --handover-at near-goal \
   --min-length 2 --max-length 6 --max-steps 60 --out ${P}_neargoal_d --seed 274
 OUT=runs/camop_$TAG
-D="--data data/cam_$TAG"
-for f in collide collide collide onpolicy onpolicy onpolicy neargoal_d neargoal_d; do D="$D --data ${P}_$f"; done
-RESUME=""
-[ -f $OUT/last/trainer_state.json ] && RESUME="--resume"
-[ -f $OUT/done ] || { pignav train $D --init $IN/last --out $OUT --epochs 1 --steps-per-epoch 1500 \
-  --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
-  --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --save-every 250 --seed 162 \
-  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 $RESUME && touch $OUT/done; }
-cp $OUT/log.jsonl $HERE/op_${TAG}_log.jsonl
+D=(--data data/cam_$TAG)
+for f in collide collide collide onpolicy onpolicy onpolicy neargoal_d neargoal_d; do D+=(--data ${P}_$f); done
+LOG=$HERE/op_${TAG}_log.jsonl cam_finetune $OUT $IN/last 162 1500 "${D[@]}"
 for lv in easy medium; do
   [ -f $HERE/eval_op_${TAG}_${lv}_s0.json ] || pignav-demo eval --model $OUT/last --level $lv --episodes 50 --quiet \
     --json $HERE/eval_op_${TAG}_${lv}_s0.json
