@@ -1,8 +1,9 @@
 """The web demo in a real browser: Debian's chromium driven by Playwright (no browser download).
 
 Loads the page, waits for the scene, clicks the floor (a pixel chosen by projecting a free floor point
-through the browser's own camera, as reported to the server), and checks from the page's text that a goal
-was set and that the robot moved. Saves a screenshot under ``artifacts/web/``.
+through the browser's own camera, as reported to the server), and checks from the page's text that an episode
+started toward that goal (its status and shortest path) and that the robot moved. Saves a screenshot under
+``artifacts/web/``.
 """
 
 from __future__ import annotations
@@ -88,7 +89,11 @@ def test_page_loads_click_floor_sets_goal_and_robot_moves(demo_server):
                 page.mouse.click(box["x"] + u * box["width"] / cam.image_width,
                                  box["y"] + v * box["height"] / cam.image_height)
                 try:
-                    page.get_by_text("Goal set at").first.wait_for(timeout=15_000)  # the page says a goal was set
+                    # the page says an episode started: its status leaves "idle" for good ("Goal set at ..." is
+                    # shown too, but the next message replaces it, and a software-rendered page busy with WebGL
+                    # may paint only the later one: the oracle reaches a 3 m goal in about 3 s)
+                    page.wait_for_function(
+                        "() => /Status: (navigating|reached)/.test(document.body.innerText)", timeout=15_000)
                     break
                 except Exception:  # noqa: BLE001 - playwright's TimeoutError; the last try re-raises
                     if attempt == 2:
@@ -103,8 +108,10 @@ def test_page_loads_click_floor_sets_goal_and_robot_moves(demo_server):
         finally:
             browser.close()
     assert "Status: navigating" in text or "Status: reached" in text
+    frame = demo_server.sim.snapshot()
+    assert f"shortest {frame.geodesic:.2f} m" in text  # the page shows this episode (the clicked goal's path)
     moved = demo_server.sim.world.pose
     assert math.hypot(moved[0] - start[0], moved[1] - start[1]) > 0.1
-    goal = demo_server.sim.snapshot().goal_pose
+    goal = frame.goal_pose
     assert math.hypot(goal[0] - goal_xy[0], goal[1] - goal_xy[1]) < 0.3  # the goal is where we clicked
     assert (ARTIFACTS / "demo_click_floor.png").stat().st_size > 10_000
