@@ -12,6 +12,10 @@ grep -o -w -E "amx_bf16|amx_int8|avx512_bf16|avx512_vnni|avx512f" /proc/cpuinfo 
 python -c "import time, torch; a = torch.randint(-128, 128, (512, 512), dtype=torch.int8); torch._int_mm(a, a); \
 t = time.perf_counter(); torch._int_mm(a, a); print(f'torch._int_mm 512 x 512: {2 * 512**3 / 1e9 / (time.perf_counter() - t):.2f} GOP/s')" \
   | tee "$OUT/int_mm.txt"  # the int8 peak before session 20
+python -c "import torch, warnings; warnings.simplefilter('ignore'); from pignav_sdk.precision import Int8Linear; \
+torch.manual_seed(0); p = torch.nn.Linear(64, 48); x = torch.randn(1, 5, 64); \
+print(f'Int8Linear vs float32 on a 64-wide layer: max abs error {float((Int8Linear(p)(x) - p(x)).abs().max()):.3f}')" \
+  | tee "$OUT/int8_linear_probe.txt"  # oneDNN's u8s8 kernel without VNNI (the int8 copy's check allows 0.05)
 for dtype in float32 bfloat16 int8; do
   pignav bench --size pignav-sim-apt0 --dtype $dtype --threads 2 --seconds 10 --frames "$FRAMES" --pairs 48 \
     --json "$OUT/bundled-$dtype-t2.json"
