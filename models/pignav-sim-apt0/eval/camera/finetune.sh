@@ -4,6 +4,9 @@
 #   cam_finetune OUT INIT SEED STEPS DATA_ARGS...   trains OUT from INIT unless OUT/done exists (resumes a killed
 #                                                   run), touches OUT/done at the end and copies the log to LOG
 #                                                   when LOG is set
+#   cam_onpolicy MODEL OUT ARGS...                  pignav-demo onpolicy rollouts of MODEL into OUT (scene 0, 16
+#                                                   frames, 2 workers, the clearance-keeping expert) unless OUT is
+#                                                   complete; a killed run's partial folder is redone
 cam_finetune() {
   local out=$1 init=$2 seed=$3 steps=$4
   shift 4
@@ -17,4 +20,12 @@ cam_finetune() {
     touch "$out/done"
   fi
   if [ -n "${LOG:-}" ]; then cp "$out/log.jsonl" "$LOG"; fi
+}
+cam_onpolicy() {
+  local model=$1 out=$2
+  shift 2
+  [ -f "$out/dataset.json" ] && return 0
+  rm -rf "$out"
+  pignav-demo onpolicy --model "$model" --scene 0 --max-frames 16 --workers 2 --quiet --clearance-weight 3 \
+    --preferred-clearance 0.3 --out "$out" "$@"
 }

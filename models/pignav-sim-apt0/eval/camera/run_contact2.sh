@@ -13,17 +13,10 @@ source $HERE/finetune.sh
 IN=runs/camct_rear
 [ -f $IN/done ] || bash $HERE/run_contact.sh rear
 P=data/camct_rear
-CL="--clearance-weight 3 --preferred-clearance 0.3"
-on() {  # on OUT ARGS...: the rollouts into OUT unless it is complete (a killed run's partial folder is redone)
-  local out=$1; shift
-  [ -f $out/dataset.json ] && return 0
-  rm -rf $out
-  pignav-demo onpolicy --model $IN/last --scene 0 --max-frames 16 --workers 2 --quiet $CL --out $out "$@"
-}
-on ${P}_collide --rollouts 500 --handovers 4 --handover-at collision --resume-after 3 --seed 291
-on ${P}_onpolicy --rollouts 300 --handovers 4 --min-steps 2 --max-steps 40 --seed 292
-on ${P}_neargoal_d --rollouts 200 --handovers 6 --handover-at near-goal --min-length 2 --max-length 6 --max-steps 60 \
-  --seed 294
+cam_onpolicy $IN/last ${P}_collide --rollouts 500 --handovers 4 --handover-at collision --resume-after 3 --seed 291
+cam_onpolicy $IN/last ${P}_onpolicy --rollouts 300 --handovers 4 --min-steps 2 --max-steps 40 --seed 292
+cam_onpolicy $IN/last ${P}_neargoal_d --rollouts 200 --handovers 6 --handover-at near-goal --min-length 2 \
+  --max-length 6 --max-steps 60 --seed 294
 C=data/contact_rear2
 if [ ! -f $C/dataset.json ]; then
   rm -rf $C

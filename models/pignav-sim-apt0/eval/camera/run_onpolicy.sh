@@ -15,14 +15,10 @@ HERE=models/pignav-sim-apt0/eval/camera
 IN=runs/cam_$TAG
 [ -f $IN/done ] || bash $HERE/run.sh "$TAG"
 P=data/camop_$TAG
-CL="--clearance-weight 3 --preferred-clearance 0.3"
-ON="pignav-demo onpolicy --model $IN/last --scene 0 --max-frames 16 --workers 2 --quiet $CL"
-[ -f ${P}_collide/dataset.json ] || $ON --rollouts 500 --handovers 4 --handover-at collision --resume-after 3 \
-  --out ${P}_collide --seed 271
-[ -f ${P}_onpolicy/dataset.json ] || $ON --rollouts 300 --handovers 4 --min-steps 2 --max-steps 40 \
-  --out ${P}_onpolicy --seed 272
-[ -f ${P}_neargoal_d/dataset.json ] || $ON --rollouts 200 --handovers 6 --handover-at near-goal \
-  --min-length 2 --max-length 6 --max-steps 60 --out ${P}_neargoal_d --seed 274
+cam_onpolicy $IN/last ${P}_collide --rollouts 500 --handovers 4 --handover-at collision --resume-after 3 --seed 271
+cam_onpolicy $IN/last ${P}_onpolicy --rollouts 300 --handovers 4 --min-steps 2 --max-steps 40 --seed 272
+cam_onpolicy $IN/last ${P}_neargoal_d --rollouts 200 --handovers 6 --handover-at near-goal --min-length 2 \
+  --max-length 6 --max-steps 60 --seed 274
 OUT=runs/camop_$TAG
 D=(--data data/cam_$TAG)
 for f in collide collide collide onpolicy onpolicy onpolicy neargoal_d neargoal_d; do D+=(--data ${P}_$f); done
