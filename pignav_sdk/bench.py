@@ -52,7 +52,7 @@ from .config import SIZE_PRESETS, PigNavConfig
 from .errors import ConfigError
 from .modeling.pignav import GOAL, OBS, PigNavModel
 from .policy import Policy, StepOutput
-from .precision import _onednn_int8_works, _quantize_dynamic, int8_engine, native_bfloat16
+from .precision import _onednn_int8_works, _quantize_dynamic, cpu_features, int8_engine
 
 SIZES = tuple(SIZE_PRESETS)
 BENCH_DTYPES = ("float32", "bfloat16", "int8")
@@ -330,20 +330,20 @@ def _kernels(policy: Policy) -> str:
     return f"{str(policy.dtype).removeprefix('torch.')}: torch nn.Linear"
 
 
-def _machine() -> dict[str, Any]:
+def machine_info() -> dict[str, Any]:
+    """What a benchmark figure depends on: the CPU's name, its cores and units (:func:`~pignav_sdk.precision.
+    cpu_features`), torch's version and threads, and the 1-minute load average when the figure was taken."""
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
                 cpu = line.split(":", 1)[1].strip()
                 break
-        flags = Path("/proc/cpuinfo").read_text()
-        amx = "amx_bf16" in flags
-        vnni = any(f in flags for f in ("avx512_vnni", "avx_vnni", "amx_int8"))
     except OSError:
-        amx = vnni = False
-    return {"cpu": cpu, "cores": os.cpu_count(), "amx": amx, "native_bfloat16": native_bfloat16(),
-            "int8_vnni": vnni, "torch": torch.__version__,
+        pass
+    units = cpu_features()
+    return {"cpu": cpu, "cores": os.cpu_count(), "amx": units["amx"], "native_bfloat16": units["native_bfloat16"],
+            "int8_vnni": units["int8_vnni"], "torch": torch.__version__,
             "threads": torch.get_num_threads(), "loadavg": [_load()]}  # fmt: skip
 
 
@@ -399,7 +399,7 @@ def run_benchmark(
         raise ConfigError(f"batch must be >= 1, got {batch}")
     say = log or (lambda _msg: None)
     with _torch_threads(threads):
-        machine = _machine()
+        machine = machine_info()
         policy, weights = load_policy(model, image_size=image_size, dtype=dtype, patch_size=patch_size, depth=depth)
         net = policy.model
         H, W = frame_size

@@ -384,6 +384,25 @@ class InBfloat16(nn.Module):
         return self.module(x.to(torch.bfloat16)).to(x.dtype)
 
 
+def cpu_features() -> dict[str, bool]:
+    """The CPU units the precisions depend on, as torch's own probes report them (False where this torch lacks one).
+
+    ``amx``: AMX tiles (bf16 / int8 matrix units, Sapphire Rapids and later); ``avx512_bf16``: AVX512-BF16 dot
+    products; ``native_bfloat16``: either of the two (see :func:`native_bfloat16`); ``int8_vnni``: AVX512-VNNI or
+    AMX, which oneDNN's u8s8 int8 kernels need to not saturate (docs/benchmarks.md, "CPUs without AMX")."""
+    amx = _cpu_probe("_is_amx_tile_supported")
+    avx512_bf16 = _cpu_probe("_is_avx512_bf16_supported")
+    return {"amx": amx, "avx512_bf16": avx512_bf16, "native_bfloat16": amx or avx512_bf16,
+            "int8_vnni": amx or _cpu_probe("_is_vnni_supported")}  # fmt: skip
+
+
+def _cpu_probe(name: str) -> bool:
+    try:
+        return bool(getattr(torch.cpu, name)())
+    except (AttributeError, RuntimeError):  # an older torch without the probe
+        return False
+
+
 def native_bfloat16() -> bool:
     """Whether this CPU computes bfloat16 natively (AMX tiles or AVX512-BF16).
 
@@ -391,13 +410,7 @@ def native_bfloat16() -> bool:
     but by conversion to float32, slower than float32 itself: on a 2-core AVX-512 Xeon without either unit the
     bundled checkpoint's bf16 copy ran at 0.71x of a naive float32 model's speed and a 2048 matmul at 33-36
     GFLOP/s against float32's 120-179 (docs/benchmarks.md, "CPUs without AMX")."""
-    for probe in ("_is_amx_tile_supported", "_is_avx512_bf16_supported"):
-        try:
-            if getattr(torch.cpu, probe)():
-                return True
-        except (AttributeError, RuntimeError):  # an older torch without the probe
-            continue
-    return False
+    return cpu_features()["native_bfloat16"]
 
 
 def _bfloat16_is_fast(device: torch.device) -> bool:

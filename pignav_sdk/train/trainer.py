@@ -33,6 +33,7 @@ from ..checkpoint import load_checkpoint, match_state_dict, save_checkpoint
 from ..config import MAX_CONTEXT_FRAMES, PigNavConfig
 from ..errors import ConfigError
 from ..modeling.pignav import PigNavModel
+from ..precision import cpu_features
 from ..vit_import import load_vit_weights
 from .dataset import NavDataset, data_camera
 from .losses import check_waypoint_weights, pignav_loss
@@ -105,8 +106,9 @@ def _use_bf16(mode: str, device: torch.device) -> bool:
         return mode == "on"
     if device.type == "cuda":
         return torch.cuda.is_bf16_supported()
-    amx = getattr(torch.cpu, "_is_amx_tile_supported", lambda: False)()
-    return bool(amx)
+    # AMX only: with it bf16 autocast is what the bundled models were trained in, without any bf16 unit it ran at
+    # 0.42x of float32 (docs/training.md, "Speed on a CPU"); AVX512-BF16 alone is unmeasured, so float32 there
+    return cpu_features()["amx"]
 
 
 def _lr_factor(step: int, warmup: int, total: int) -> float:

@@ -22,7 +22,7 @@ import time
 import numpy as np
 import torch
 
-from pignav_sdk.bench import _machine
+from pignav_sdk.bench import machine_info
 from pignav_sdk.train.trainer import TrainConfig, Trainer
 
 
@@ -69,7 +69,7 @@ def main() -> None:
                 for i in range(5):
                     step(trainers["off"], 1000 + i)
             print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=15))
-    result = {"machine": _machine(), "batch_size": 64, "steps": args.steps,
+    result = {"machine": machine_info(), "batch_size": 64, "steps": args.steps,
               "batch_ms_p50": statistics.median(batch_ms), "cpu_seconds": cpu}
     for mode, ts in times.items():
         step = statistics.median(ts)
