@@ -57,7 +57,7 @@ from pathlib import Path
 import numpy as np
 
 
-def _world(scene: int, policy, image_size: int, camera=None):
+def world_for(scene: int, policy, image_size: int, camera=None):
     """The world these checks render: through `camera` (a `CameraConfig`), else the camera `policy`'s checkpoint
     records (the standard robot camera when it records none), as `pignav-demo eval` renders it."""
     from .benchmark import policy_camera
@@ -72,7 +72,7 @@ def goal_sensitivity(policy, scene: int = 0, n: int = 24, seed: int = 0, image_s
     from .expert import Planner
 
     rng = np.random.default_rng(seed)
-    with _world(scene, policy, image_size, camera) as world:
+    with world_for(scene, policy, image_size, camera) as world:
         planner = Planner(world.grid)
         poses = []
         while len(poses) < n:
@@ -105,7 +105,7 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
     from .robot import wrap_angle
 
     rng = np.random.default_rng(np.random.SeedSequence([seed, scene, 7]))
-    with _world(scene, policy, image_size, camera) as world:
+    with world_for(scene, policy, image_size, camera) as world:
         planner = Planner(world.grid)
         expert = Expert(planner, spacing=0.25)
         obs, goals, want, bearing = [], [], [], []
@@ -134,8 +134,18 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
             "goal_bearing_median_deg": float(np.median(np.degrees(np.abs(bearing))))}
 
 
-def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def angle_diff_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Absolute differences of angles given in degrees, wrapped into [0, 180]."""
     return np.abs((a - b + 180.0) % 360.0 - 180.0)
+
+
+def heading_errors_deg(waypoints, targets) -> np.ndarray:
+    """Per sample, the angle (degrees) between the directions of the 2nd waypoint of `waypoints` and of `targets`
+    (both (B, N, >=2), robot frame): the open-loop steering error the eval scripts under models/ compare."""
+    wp, tgt = np.asarray(waypoints, np.float64), np.asarray(targets, np.float64)
+    a = np.degrees(np.arctan2(wp[:, 1, 1], wp[:, 1, 0]))
+    b = np.degrees(np.arctan2(tgt[:, 1, 1], tgt[:, 1, 0]))
+    return angle_diff_deg(a, b)
 
 
 def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 25, seed: int = 0,
@@ -146,7 +156,7 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
     from .benchmark import EpisodeRunner, _waypoints_from, sample_episodes
     from .expert import Expert, Planner, world_to_robot
 
-    world = _world(scene, policy, image_size, camera)
+    world = world_for(scene, policy, image_size, camera)
     try:
         planner = Planner(world.grid)
         expert = Expert(planner, spacing=0.25, n_waypoints=1)
@@ -187,9 +197,9 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
         "camera_half_fov_deg": float(half_fov),
         "camera_forward_m": float(forward),
         "policy_move_deg_median_abs": float(np.median(np.abs(pol))),
-        "angle_policy_to_wall_deg_median": float(np.median(_angle_deg(pol, wall))),
-        "angle_expert_to_wall_deg_median": float(np.median(_angle_deg(exp, wall))),
-        "angle_policy_to_expert_deg_median": float(np.median(_angle_deg(pol, exp))),
+        "angle_policy_to_wall_deg_median": float(np.median(angle_diff_deg(pol, wall))),
+        "angle_expert_to_wall_deg_median": float(np.median(angle_diff_deg(exp, wall))),
+        "angle_policy_to_expert_deg_median": float(np.median(angle_diff_deg(pol, exp))),
     })
     return out
 
@@ -353,7 +363,7 @@ def goal_node_errors(eval_json: str, near: float = 1.5) -> dict:
     return out
 
 
-def _pose_along(path, at: float) -> np.ndarray:
+def pose_along(path, at: float) -> np.ndarray:
     """``(x, y, yaw)`` at `at` metres along a polyline (N, 2), facing along it."""
     path = np.asarray(path, np.float64)
     seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
@@ -372,7 +382,7 @@ def near_goal(policy, scene: int = 0, level: str = "hard", episodes: int = 50, s
     from .benchmark import sample_episodes
     from .expert import Planner
 
-    world = _world(scene, policy, image_size, camera)
+    world = world_for(scene, policy, image_size, camera)
     rows = []
     try:
         planner = Planner(world.grid)
@@ -382,7 +392,7 @@ def near_goal(policy, scene: int = 0, level: str = "hard", episodes: int = 50, s
             for d in distances:
                 if d >= length:
                     continue
-                pose = _pose_along(ep.shortest_path, length - d)
+                pose = pose_along(ep.shortest_path, length - d)
                 o = policy.prepare(world.render(tuple(pose)))
                 out = policy.step_batch(o, g)
                 back = float(policy.step_batch(g, o).distance[0])
@@ -413,7 +423,7 @@ def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, 
     from .expert import Planner
     from .explore import load_or_build_map
 
-    world = _world(scene, policy, image_size, camera)
+    world = world_for(scene, policy, image_size, camera)
     try:
         planner = Planner(world.grid)
         topomap, _, _ = load_or_build_map(world, policy, map_dir=map_dir, planner=planner)
@@ -452,7 +462,7 @@ def map_scores(policy, scene: int = 0, level: str = "hard", episodes: int = 50, 
             length = float(np.linalg.norm(np.diff(ep.shortest_path, axis=0), axis=1).sum())
             for f in (np.arange(states_per_episode) + 0.5) / states_per_episode:
                 at = f * length
-                pose = _pose_along(ep.shortest_path, at)
+                pose = pose_along(ep.shortest_path, at)
                 img = world.render(tuple(pose))
                 fwd, bwd = both_ways(img)
                 robot_rows.append((err(fwd, pose), err(bwd, pose), err((fwd + bwd) / 2, pose), bound(pose)))
@@ -498,7 +508,7 @@ def route_stats(policy, scene: int = 0, level: str = "hard", episodes: int = 50,
     from .explore import load_or_build_map
     from .navstack import navigator_config
 
-    world = _world(scene, policy, image_size, camera)
+    world = world_for(scene, policy, image_size, camera)
     try:
         planner = Planner(world.grid)
         topomap, _, _ = load_or_build_map(world, policy, map_dir=map_dir, planner=planner)

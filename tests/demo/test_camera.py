@@ -107,15 +107,15 @@ def test_explore_and_record_reject_a_bad_camera_in_one_line(tmp_path, argv, has_
 
 
 def test_diagnose_rejects_a_bad_camera_and_renders_the_recorded_one():
-    from pignav_demo.diagnose import _world
+    from pignav_demo.diagnose import world_for
 
     r = subprocess.run([sys.executable, "-m", "pignav_demo.diagnose", "--camera-forward", "3", "--pairs", "0"],
                        capture_output=True, text=True)  # fmt: skip
     assert r.returncode == 2 and "forward_m must be in [-0.5, 0.5]" in r.stderr.splitlines()[-1], r.stderr
-    with _world(0, _Recorded(WIDE), 32) as wide, _world(0, _Recorded(None), 32) as std:
+    with world_for(0, _Recorded(WIDE), 32) as wide, world_for(0, _Recorded(None), 32) as std:
         assert (wide.camera.hfov_deg, wide.camera.forward_m) == (120.0, 0.0)
         assert std.camera.mount() == CameraConfig().mount() and std.camera.image_size == 32
-    with _world(0, _Recorded(WIDE), 32, CameraConfig(image_size=32)) as given:  # an explicit camera wins
+    with world_for(0, _Recorded(WIDE), 32, CameraConfig(image_size=32)) as given:  # an explicit camera wins
         assert given.camera.hfov_deg == 90.0
 
 

@@ -228,3 +228,17 @@ def test_cli_n_zero_skips_the_goal_check_and_one_is_refused():
                         capture_output=True, text=True)  # fmt: skip
     assert ok.returncode == 0, ok.stderr
     assert json.loads(ok.stdout) == {"scene": 0}
+
+
+def test_heading_errors_compare_the_second_waypoints_direction():
+    from pignav_demo.diagnose import angle_diff_deg, heading_errors_deg, pose_along
+
+    assert angle_diff_deg(np.array([170.0, -10.0]), np.array([-170.0, 350.0])).tolist() == pytest.approx([20, 0])
+    wp = np.zeros((3, 4, 3))
+    tgt = np.zeros((3, 4, 3))
+    wp[:, 1, :2] = [[1, 0], [0, 1], [-1, 0.001]]        # 2nd waypoint: ahead, left, (just left of) behind
+    tgt[:, 1, :2] = [[1, 1], [0, -1], [-1, -0.001]]     # 45 deg off, opposite, across the wrap at 180 deg
+    wp[:, 0, :2] = tgt[:, 0, :2] = [5, 5]               # the 1st waypoint is not what is compared
+    assert heading_errors_deg(wp, tgt) == pytest.approx([45, 180, 0.1146], abs=1e-3)
+    pose = pose_along(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]]), 3.0)  # 1 m up the second leg, facing it
+    assert pose == pytest.approx([2.0, 1.0, np.pi / 2])

@@ -15,7 +15,7 @@ import json
 import numpy as np
 from pignav_demo.benchmark import Episode, EpisodeRunner, load_policy, sample_episodes
 from pignav_demo.datagen import contact_pose
-from pignav_demo.diagnose import _world
+from pignav_demo.diagnose import world_for
 from pignav_demo.expert import Planner
 
 
@@ -28,7 +28,7 @@ def main() -> None:
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     policy = load_policy(args.model)
-    world = _world(0, policy, 96)
+    world = world_for(0, policy, 96)
     try:
         planner = Planner(world.grid)
         runner = EpisodeRunner(world, policy, planner=planner)

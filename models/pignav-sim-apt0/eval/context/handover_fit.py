@@ -14,15 +14,17 @@ import json
 
 import numpy as np
 import torch
+from pignav_demo.diagnose import heading_errors_deg
 
 from pignav_sdk import Policy
 from pignav_sdk.train import NavDataset
 
 
 def heading_err(wp: torch.Tensor, tgt: torch.Tensor) -> float:
-    """Median angle (degrees) between the directions of the 2nd waypoint of `wp` and of `tgt`."""
-    d = torch.atan2(wp[:, 1, 1], wp[:, 1, 0]) - torch.atan2(tgt[:, 1, 1], tgt[:, 1, 0])
-    return float(torch.rad2deg(torch.atan2(torch.sin(d), torch.cos(d)).abs()).median())
+    """Median angle (degrees) between the directions of the 2nd waypoint of `wp` and of `tgt` (the lower of the two
+    middle values, torch's median, which made the committed JSONs)."""
+    e = np.sort(heading_errors_deg(wp, tgt))
+    return float(e[(len(e) - 1) // 2])
 
 
 def main() -> None:

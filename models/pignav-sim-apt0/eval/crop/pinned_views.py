@@ -20,7 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from pignav_demo.benchmark import EpisodeRunner, load_policy, sample_episodes  # noqa: E402
-from pignav_demo.diagnose import _world  # noqa: E402
+from pignav_demo.diagnose import world_for  # noqa: E402
 from pignav_demo.expert import Planner  # noqa: E402
 from pignav_demo.plots import draw_scene  # noqa: E402
 from pignav_demo.robot import CameraConfig  # noqa: E402
@@ -54,7 +54,7 @@ def main() -> None:
     ap.add_argument("--png", default=None)
     args = ap.parse_args()
     policy = load_policy(args.model)
-    world = _world(args.scene, policy, CameraConfig().image_size)  # rendered as `pignav-demo eval` does
+    world = world_for(args.scene, policy, CameraConfig().image_size)  # rendered as `pignav-demo eval` does
     failures, panels = [], []
     try:
         planner = Planner(world.grid)

@@ -16,15 +16,10 @@ import json
 
 import numpy as np
 import torch
+from pignav_demo.diagnose import heading_errors_deg
 
 from pignav_sdk import Policy
 from pignav_sdk.train import NavDataset
-
-
-def heading_err(wp: torch.Tensor, tgt: torch.Tensor) -> np.ndarray:
-    """Angles (degrees) between the directions of the 2nd waypoints of `wp` and of `tgt`."""
-    d = torch.atan2(wp[:, 1, 1], wp[:, 1, 0]) - torch.atan2(tgt[:, 1, 1], tgt[:, 1, 0])
-    return torch.rad2deg(torch.atan2(torch.sin(d), torch.cos(d)).abs()).numpy()
 
 
 def main() -> None:
@@ -55,7 +50,7 @@ def main() -> None:
                 b = ds.batch(chunk, np.random.default_rng(1))
                 with torch.no_grad():
                     wp = policy.model(b.obs, b.goal, None)["waypoints"]
-                errs.append(heading_err(wp, b.targets["waypoints"]))
+                errs.append(heading_errors_deg(wp, b.targets["waypoints"]))
                 ahead.append((b.targets["distance"] * policy.metric_waypoint_spacing).numpy())
             e, a = np.concatenate(errs), np.concatenate(ahead)
             rows[part] = {"heading_err_deg_median": round(float(np.median(e)), 1),

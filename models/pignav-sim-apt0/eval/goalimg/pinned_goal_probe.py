@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 from pignav_demo.benchmark import EpisodeRunner, _waypoints_from, load_policy, sample_episodes
-from pignav_demo.diagnose import _angle_deg, _pose_along, _world
+from pignav_demo.diagnose import angle_diff_deg, pose_along, world_for
 from pignav_demo.expert import Expert, Planner, PlanningError, world_to_robot
 from pignav_demo.robot import CameraConfig
 
@@ -33,7 +33,7 @@ def main() -> None:
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     policy = load_policy(args.model)
-    world = _world(args.scene, policy, CameraConfig().image_size)  # rendered as `pignav-demo eval` does
+    world = world_for(args.scene, policy, CameraConfig().image_size)  # rendered as `pignav-demo eval` does
     rows = []
     try:
         planner = Planner(world.grid)
@@ -55,7 +55,7 @@ def main() -> None:
                 row = {"episode": ep.index, "expert": math.degrees(math.atan2(exp[1], exp[0])),
                        "real": math.degrees(math.atan2(*_waypoints_from(info["output"])[0][1::-1]))}
                 for a in args.ahead:
-                    goal = world.render_goal(tuple(_pose_along(path, a)))
+                    goal = world.render_goal(tuple(pose_along(path, a)))
                     wp = _waypoints_from(policy.step(obs, goal))[0]
                     row[f"ahead_{a:g}m"] = math.degrees(math.atan2(wp[1], wp[0]))
                 world.set_pose(pose, check=False)
@@ -70,8 +70,8 @@ def main() -> None:
     for k in keys:
         pol = np.array([r[k] for r in rows])
         out["goal_image"][k] = {
-            "angle_policy_to_expert_deg_median": round(float(np.median(_angle_deg(pol, exp))), 1),
-            "within_45deg_of_expert_share": round(float(np.mean(_angle_deg(pol, exp) < 45)), 3),
+            "angle_policy_to_expert_deg_median": round(float(np.median(angle_diff_deg(pol, exp))), 1),
+            "within_45deg_of_expert_share": round(float(np.mean(angle_diff_deg(pol, exp) < 45)), 3),
             "policy_move_deg_median_abs": round(float(np.median(np.abs(pol))), 1),
         }
     out["expert_move_deg_median_abs"] = round(float(np.median(np.abs(exp))), 1)
