@@ -15,12 +15,25 @@ import json
 from pathlib import Path
 
 
+def camera_text(cam: dict | None) -> str:
+    """The camera a checkpoint was trained through (``provenance["camera"]``, or an eval JSON's
+    ``config["camera"]``), in words; None: the standard robot camera (90 deg, 0.2 m ahead), which older
+    checkpoints do not record."""
+    if not cam:
+        return "the standard robot camera (not recorded): 90 deg field of view, 0.2 m ahead of the centre, 0.55 m up"
+    fwd = cam.get("forward_m", 0.2)
+    where = f"{fwd:g} m ahead of the centre" if fwd >= 0 else f"{-fwd:g} m behind the centre"
+    return f"{cam.get('hfov_deg', 90.0):g} deg field of view, {where}, {cam.get('height_m', 0.55):g} m up, level"
+
+
 def model_section(meta: dict) -> str:
     c, w = meta["config"], meta["weights"]
+    cam = meta.get("provenance", {}).get("camera")
     return "\n".join([
         "| field | value |", "|---|---|",
         f"| architecture | {c['fusion']}-fusion ViT, width {c['width']}, depth {c['depth']}, {c['num_heads']} heads |",
         f"| input | {c['image_size']} x {c['image_size']} px RGB, patch {c['patch_size']} |",
+        f"| camera it was trained through | {camera_text(cam)} |",
         f"| heads | {', '.join(c['heads'])} (N = {c['num_waypoints']}) |",
         f"| metric_waypoint_spacing | {c['metric_waypoint_spacing']} m |",
         f"| parameters | {w['num_parameters']:,} |",
@@ -72,7 +85,8 @@ def eval_section(path: Path) -> str:
     res = json.loads(path.read_text())
     cfg = res.get("config", {})
     rows = [f"Scene {cfg.get('scene')}, episode seed {cfg.get('seed')}, {cfg.get('episodes_per_level')} episodes "
-            f"per level, at most {cfg.get('max_steps')} steps, camera {cfg.get('image_size')} px (`{path.name}`):", "",
+            f"per level, at most {cfg.get('max_steps')} steps, camera {cfg.get('image_size')} px, "
+            f"{camera_text(cfg.get('camera'))} (`{path.name}`):", "",
             "| level | episodes | SR | SPL | collisions | mean steps |", "|---|---|---|---|---|---|"]
     for lv, m in res["levels"].items():
         rows.append(f"| {lv} | {m['episodes']} | {m['sr']:.2f} | {m['spl']:.2f} | {m['collisions']} | "

@@ -7,18 +7,8 @@
 #                5's loss and per-waypoint weights, seed 181, a checkpoint every 250 steps
 #   eval_first50 RUN HERE TAG   the policy alone on the benchmark's first 50 easy and 50 medium episodes of
 #                scene 0 (HERE/eval_TAG_{easy,medium}_s0.json; each skipped if it exists)
-V5=runs/pignav-sim-apt0-v5
-if [ ! -f $V5/model.safetensors ]; then
-  mkdir -p $V5
-  git show a5bc6fa:models/pignav-sim-apt0/config.json > $V5/config.json
-  git show a5bc6fa:models/pignav-sim-apt0/model.safetensors > $V5/model.safetensors
-fi
-V4=runs/pignav-sim-apt0-v4
-if [ ! -f $V4/model.safetensors ]; then
-  mkdir -p $V4
-  git show 609726d:models/pignav-sim-apt0/config.json > $V4/config.json
-  git show 609726d:models/pignav-sim-apt0/model.safetensors > $V4/model.safetensors
-fi
+V5=$(bash models/pignav-sim-apt0/eval/version.sh 5)
+V4=$(bash models/pignav-sim-apt0/eval/version.sh 4)
 bash models/pignav-sim-apt0/eval/context/data_onpolicy.sh $V4   # version 5's data (rollouts of version 4)
 V5_MIX=()
 for f in neargoal_g neargoal_g neargoal_g neargoal_g neargoal_d neargoal_d onpolicy onpolicy onpolicy \

@@ -7,7 +7,7 @@ set -euo pipefail
 OUT=${OUT:-runs/ng_more}
 pignav train --data data/neargoal_g --data data/neargoal_g --data data/neargoal_g --data data/neargoal_g \
   --data data/neargoal_d --data data/neargoal_d --data data/onpolicy_r2 --data data/onpolicy_r2 --data data/onpolicy_r1 \
-  --data data/turn_apt0 --data data/branch_apt0 --data data/onpolicy_apt0 --init pignav-sim-apt0 \
+  --data data/turn_apt0 --data data/branch_apt0 --data data/onpolicy_apt0 --init "$(bash models/pignav-sim-apt0/eval/version.sh 4)" \
   --out "$OUT" --epochs 2 --steps-per-epoch 3000 --batch-size 64 --lr 2e-4 --warmup-steps 200 --max-goal-frames 16 \
   --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --negative-prob 0.2 \
   --negative-min-distance 3 --negative-max-distance 8 --save-every 500 --seed 52 ${RESUME:-}

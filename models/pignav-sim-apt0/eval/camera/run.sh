@@ -20,7 +20,7 @@ DATA=data/cam_$TAG
 OUT=runs/cam_$TAG
 [ -f $DATA/dataset.json ] || { rm -rf $DATA; pignav-demo datagen --scene 0 --trajectories 400 --seed 171 \
   --clearance-weight 3 --recovery-prob 0.5 --max-length 8 --max-frames 40 --workers 2 --quiet $CAM --out $DATA; }
-LOG=$HERE/${TAG}_log.jsonl cam_finetune $OUT pignav-sim-apt0 161 1500 --data $DATA
+LOG=$HERE/${TAG}_log.jsonl cam_finetune $OUT "$(bash models/pignav-sim-apt0/eval/version.sh 5)" 161 1500 --data $DATA
 [ -f $HERE/eval_${TAG}_easy_s0.json ] || pignav-demo eval --model $OUT/last --level easy --episodes 50 --quiet \
   --json $HERE/eval_${TAG}_easy_s0.json
 [ -f $HERE/eval_${TAG}_medium_s0.json ] || pignav-demo eval --model $OUT/last --level medium --episodes 50 --quiet \

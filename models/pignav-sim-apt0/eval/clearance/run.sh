@@ -14,13 +14,13 @@ CL="--clearance-weight 3 --preferred-clearance 0.3"
   --max-length 6 --max-frames 16 --recovery-prob 1.0 --seed 107 $CL
 [ -f data/branch_cl/dataset.json ] || pignav-demo datagen --scene 0 --trajectories 400 --branches 4 --out data/branch_cl \
   --workers 2 --max-length 16 --seed 104 $CL
-[ -f data/onpolicy_cl/dataset.json ] || pignav-demo onpolicy --model models/pignav-sim-apt0 --scene 0 --rollouts 700 \
+[ -f data/onpolicy_cl/dataset.json ] || pignav-demo onpolicy --model "$(bash models/pignav-sim-apt0/eval/version.sh 4)" --scene 0 --rollouts 700 \
   --handovers 4 --min-steps 2 --max-steps 40 --max-frames 16 --out data/onpolicy_cl --workers 2 --seed 111 $CL
 RESUME=""
 [ -f runs/cl1/last/trainer_state.json ] && RESUME="--resume"
 [ -f runs/cl1/done ] || { pignav train --data data/neargoal_g --data data/neargoal_g --data data/neargoal_g \
   --data data/neargoal_g --data data/neargoal_d --data data/neargoal_d --data data/onpolicy_cl --data data/onpolicy_cl \
-  --data data/onpolicy_cl --data data/turn_cl --data data/branch_cl --init models/pignav-sim-apt0 --out runs/cl1 \
+  --data data/onpolicy_cl --data data/turn_cl --data data/branch_cl --init "$(bash models/pignav-sim-apt0/eval/version.sh 4)" --out runs/cl1 \
   --epochs 2 --steps-per-epoch 3000 --batch-size 64 --lr 2e-4 --warmup-steps 200 --max-goal-frames 16 \
   --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --negative-prob 0.2 \
   --negative-min-distance 3 --negative-max-distance 8 --save-every 500 --seed 61 $RESUME && touch runs/cl1/done; }

@@ -11,7 +11,7 @@ RESUME=""
 [ -f runs/ctx3/done ] || { pignav train --data data/ctx_neargoal_g --data data/ctx_neargoal_g --data data/ctx_neargoal_g \
   --data data/ctx_neargoal_g --data data/ctx_neargoal_d --data data/ctx_neargoal_d --data data/ctx_onpolicy \
   --data data/ctx_onpolicy --data data/ctx_onpolicy --data data/ctx_collide --data data/ctx_collide \
-  --data data/ctx_collide --data data/turn_cl --data data/branch_cl --init models/pignav-sim-apt0 --context-frames 2 \
+  --data data/ctx_collide --data data/turn_cl --data data/branch_cl --init "$(bash models/pignav-sim-apt0/eval/version.sh 4)" --context-frames 2 \
   --out runs/ctx3 --epochs 2 --steps-per-epoch 2250 --batch-size 64 --lr 2e-4 --warmup-steps 200 \
   --max-goal-frames 16 --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' --negative-prob 0.2 \
   --negative-min-distance 3 --negative-max-distance 8 --save-every 500 --seed 71 $RESUME && touch runs/ctx3/done; }

@@ -29,7 +29,7 @@ RESUME=""
   --init runs/ctx3/last --out runs/ctx4 --epochs 1 --steps-per-epoch 1000 --batch-size 64 --lr 3e-4 \
   --warmup-steps 50 --max-goal-frames 16 --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
   --save-every 250 --seed 72 $RESUME && touch runs/ctx4/done; }
-[ -f $HERE/handover_fit_ctx4_val.json ] || python $HERE/handover_fit.py runs/ctx4/last runs/ctx3/last pignav-sim-apt0 \
+[ -f $HERE/handover_fit_ctx4_val.json ] || python $HERE/handover_fit.py runs/ctx4/last runs/ctx3/last "$(bash models/pignav-sim-apt0/eval/version.sh 4)" \
   --split val --json $HERE/handover_fit_ctx4_val.json
 [ -f $HERE/eval_ctx4_s0.json ] || pignav-demo eval --model runs/ctx4/last --level all --episodes 50 \
   --json $HERE/eval_ctx4_s0.json

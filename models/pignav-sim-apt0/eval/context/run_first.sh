@@ -24,5 +24,5 @@ RESUME=""
   --init runs/ctx1/last --out runs/ctx2 --epochs 1 --steps-per-epoch 1000 --batch-size 64 --lr 3e-4 \
   --warmup-steps 50 --max-goal-frames 16 --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
   --save-every 250 --seed 72 $RESUME && touch runs/ctx2/done; }
-python $HERE/handover_fit.py runs/ctx2/last runs/ctx1/last pignav-sim-apt0 --split val --json $HERE/handover_fit_val.json
+python $HERE/handover_fit.py runs/ctx2/last runs/ctx1/last "$(bash models/pignav-sim-apt0/eval/version.sh 4)" --split val --json $HERE/handover_fit_val.json
 echo run_first.sh done

@@ -13,12 +13,7 @@
 set -euo pipefail
 TAG=${1:?usage: run.sh wp|ctl|wpn}
 HERE=models/pignav-sim-apt0/eval/wpweights
-V4=runs/pignav-sim-apt0-v4
-if [ ! -f $V4/model.safetensors ]; then
-  mkdir -p $V4
-  git show 609726d:models/pignav-sim-apt0/config.json > $V4/config.json
-  git show 609726d:models/pignav-sim-apt0/model.safetensors > $V4/model.safetensors
-fi
+V4=$(bash models/pignav-sim-apt0/eval/version.sh 4)
 bash models/pignav-sim-apt0/eval/context/data_onpolicy.sh $V4   # data/turn_cl, branch_cl, ctx_* (if missing)
 OUT=runs/wp_$TAG
 W=""
