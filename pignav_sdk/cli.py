@@ -11,6 +11,19 @@ from .errors import PigNavError
 from .modeling.pignav import PigNavModel
 
 
+def _camera_line(cam: object) -> str:
+    """The camera a checkpoint was trained through, as `pignav train` records it (``provenance["camera"]``: the
+    data's camera; robot frame, metres, degrees), in one line."""
+    if not isinstance(cam, dict):
+        return "not recorded (trained on data that declares no camera)"
+    try:
+        fwd, hfov, height = float(cam["forward_m"]), float(cam["hfov_deg"]), float(cam["height_m"])
+    except (KeyError, TypeError, ValueError):
+        return "recorded, but not as hfov_deg / forward_m / height_m: " + json.dumps(cam, sort_keys=True)
+    where = f"{fwd:g} m ahead of the robot's centre" if fwd >= 0 else f"{-fwd:g} m behind the robot's centre"
+    return f"trained through {hfov:g} deg field of view, {where}, {height:g} m up (provenance.camera)"
+
+
 def cmd_info(args: argparse.Namespace) -> int:
     ckpt = load_checkpoint(args.checkpoint)  # verifies the sha256 and the safetensors header
     model = PigNavModel(ckpt.config)
@@ -39,6 +52,10 @@ def cmd_info(args: argparse.Namespace) -> int:
         f"outputs      {', '.join(c.heads)}; N={c.num_waypoints}; spacing {c.metric_waypoint_spacing} m/unit"
     )
     print(f"GFLOP/step   {model.flops_per_step() / 1e9:.3f}")
+    if "data_cameras" in ckpt.provenance:
+        print("camera       several: its --data folders disagree (provenance.data_cameras)")
+    else:
+        print(f"camera       {_camera_line(ckpt.provenance.get('camera'))}")
     if ckpt.provenance:
         print("provenance   " + json.dumps(ckpt.provenance, sort_keys=True))
     return 0

@@ -71,3 +71,15 @@ def test_list(capsys, monkeypatch, tmp_path, tiny_config):
     Policy.from_config(tiny_config(), seed=0).save_pretrained(tmp_path / "pignav-x")
     assert main(["list"]) == 0
     assert capsys.readouterr().out.strip() == "pignav-x"
+
+
+def test_info_names_the_camera_the_checkpoint_was_trained_through(tmp_path, tiny_config, capsys):
+    policy = Policy.from_config(tiny_config(), seed=0)
+    policy.save_pretrained(tmp_path / "rear", provenance={"camera": {"hfov_deg": 120.0, "forward_m": -0.35,
+                                                                     "height_m": 0.55}})
+    policy.save_pretrained(tmp_path / "plain")
+    assert main(["info", str(tmp_path / "rear")]) == 0
+    assert "camera       trained through 120 deg field of view, 0.35 m behind the robot's centre, 0.55 m up" in (
+        capsys.readouterr().out)
+    assert main(["info", str(tmp_path / "plain")]) == 0
+    assert "camera       not recorded" in capsys.readouterr().out
