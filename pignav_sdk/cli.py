@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 from .checkpoint import list_bundled, load_checkpoint, match_state_dict
@@ -94,6 +95,10 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except BrokenPipeError:  # `pignav info ... | head`: the reader left; not an error of ours
+        devnull = os.open(os.devnull, os.O_WRONLY)  # Python's documented way: the exit-time flush goes nowhere
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except (PigNavError, OSError) as exc:
         message = " ".join(str(exc).split())  # one line
         print(f"pignav {args.command}: error: {message}", file=sys.stderr)

@@ -9,7 +9,7 @@ set -euo pipefail
 OUT=${OUT:-docs/benchmarks/s22}
 CAM="--camera-hfov 120 --camera-forward -0.35"
 mkdir -p "$OUT"
-for set in 9:48 21:96 33:96; do
+for set in ${SETS:-9:48 21:96 33:96}; do   # seed:pairs; SETS=9:48 for the benchmark's set alone (~4 min)
   seed=${set%:*}; pairs=${set#*:}
   F=/tmp/pignav-frames-rear-s0-seed$seed
   [ -f "$F/dataset.json" ] || { rm -rf "$F"; pignav-demo datagen --scene 0 --trajectories "$pairs" --seed "$seed" \
