@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Session 19's next step (not run yet): a second round for the best policy-alone model so far, runs/camct_rear
+# Session 19's next step (not run yet): a second round for runs/camct_rear (bundled as version 6 since session 22)
 # (run_contact.sh rear: the rear-mounted 120 deg camera, fine-tuned with contact starts; 0.62 / 0.46 easy / medium).
 # Its own on-policy round through its camera (hand-overs at its first 4 blocked moves, at random steps and near the
 # goal, as run_onpolicy.sh; the clearance-keeping expert relabels), 5,000 more contact starts (a new seed), then 3000
@@ -29,7 +29,10 @@ OUT=runs/camct2_rear
 D=(--data data/cam_rear --data data/contact_rear --data $C)
 for f in collide collide onpolicy onpolicy neargoal_d; do D+=(--data data/camop_rear_$f --data ${P}_$f); done
 for i in 1 2 3 4; do D+=(--data data/contact_rear_first --data ${C}_first); done
-LOG=$HERE/ct2_rear_log.jsonl cam_finetune $OUT $IN/last 192 3000 "${D[@]}"
+# session 22: with version 5's look-alike negatives for the distance head, which the camera fine-tunes left out
+# (version 6 calls 14-16 % of far goals near: eval/v6/map_scores_hard_s0.json)
+LOG=$HERE/ct2_rear_log.jsonl cam_finetune $OUT $IN/last 192 3000 "${D[@]}" --negative-prob 0.2 \
+  --negative-min-distance 3 --negative-max-distance 8
 for lv in easy medium hard; do
   [ -f $HERE/eval_ct2_rear_${lv}_s0.json ] || pignav-demo eval --model $OUT/last --level $lv --episodes 50 --quiet \
     --json $HERE/eval_ct2_rear_${lv}_s0.json
