@@ -132,6 +132,13 @@ def test_context_errors(lively_policy, random_image):
     lively_policy().observe(img)  # no context: nothing to remember, no error
 
 
+def _gap(a, b):
+    """Largest difference of two (.., 3) waypoint arrays, yaw wrapped (3.13 and -3.07 rad are 0.08 apart)."""
+    d = np.abs(a - b)
+    d[..., 2] = np.abs((a[..., 2] - b[..., 2] + np.pi) % (2 * np.pi) - np.pi)
+    return d.max()
+
+
 @pytest.mark.parametrize("dtype", ["bfloat16", "int8"])
 def test_fast_copies_take_context(lively_policy, random_image, dtype):
     policy = context_policy(lively_policy)
@@ -140,12 +147,12 @@ def test_fast_copies_take_context(lively_policy, random_image, dtype):
     ref = policy.step(f[1], goal, context=[f[0], f[0]]).waypoints
     got = fast.step(f[1], goal, context=[f[0], f[0]]).waypoints
     standing = policy.step(f[1], goal, context=[f[1], f[1]]).waypoints
-    assert np.abs(got - ref).max() < 0.3 * np.abs(standing - ref).max()  # close to float32, and the context counts
+    assert _gap(got, ref) < 0.3 * _gap(standing, ref)  # close to float32, and the context counts
     # its own history's padding (black frames) and the blocked case, through the copy's own layers
     fresh_ref, fresh = policy.step_batch([f[1]], [goal]).waypoints, fast.step_batch([f[1]], [goal]).waypoints
     blocked = fast.step(f[1], goal, context=[f[1], f[1]]).waypoints
-    assert np.abs(fresh - fresh_ref).max() < 0.3 * np.abs(standing - fresh_ref).max()
-    assert np.abs(blocked - standing).max() < 0.3 * np.abs(standing - fresh_ref).max()
+    assert _gap(fresh, fresh_ref) < 0.3 * _gap(standing, fresh_ref)
+    assert _gap(blocked, standing) < 0.3 * _gap(standing, fresh_ref)
     # the motion statistics stay float32 (a near-zero "did not move" must not round away)
     assert type(fast._fast[1].motion_embed).__name__ == "InFloat32"
 
