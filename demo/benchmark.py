@@ -30,6 +30,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from pignav_sdk.checkpoint import describe_camera
+
 from .expert import Expert, Planner, PlanningError, path_length, robot_to_world, world_to_robot
 from .robot import CameraConfig, World, WorldError, resolve_camera, wrap_angle
 
@@ -523,8 +525,7 @@ def run_eval_cli(args) -> int:
 
     print(describe(res["config"]))
     if camera.mount() != CameraConfig().mount():
-        print(f"camera: {camera.hfov_deg:g} deg field of view, {camera.forward_m:g} m ahead of the centre, "
-              f"{camera.height_m:g} m up (not the standard robot camera)")
+        print(f"camera: {describe_camera(camera.mount())} (not the standard robot camera)")
     if res["config"]["blocked_move"] != "stop":
         print("blocked moves SLIDE along obstacles (--slide): a diagnostic, not the benchmark's rule")
     print(format_table(res["levels"]))

@@ -14,16 +14,21 @@ import argparse
 import json
 from pathlib import Path
 
+from pignav_sdk.checkpoint import describe_camera
+
+# CameraConfig().mount() (demo/robot.py; not imported: pybullet prints its build time to stdout, into the Markdown)
+STANDARD_CAMERA = {"hfov_deg": 90.0, "forward_m": 0.2, "height_m": 0.55}
+
 
 def camera_text(cam: dict | None) -> str:
     """The camera a checkpoint was trained through (``provenance["camera"]``, or an eval JSON's
-    ``config["camera"]``), in words; None: the standard robot camera (90 deg, 0.2 m ahead), which older
-    checkpoints do not record."""
+    ``config["camera"]``), in words; None: the standard robot camera, which older checkpoints do not record."""
+    words = describe_camera(cam)
+    if words is not None:
+        return words
     if not cam:
-        return "the standard robot camera (not recorded): 90 deg field of view, 0.2 m ahead of the centre, 0.55 m up"
-    fwd = cam.get("forward_m", 0.2)
-    where = f"{fwd:g} m ahead of the centre" if fwd >= 0 else f"{-fwd:g} m behind the centre"
-    return f"{cam.get('hfov_deg', 90.0):g} deg field of view, {where}, {cam.get('height_m', 0.55):g} m up, level"
+        return "the standard robot camera (not recorded): " + describe_camera(STANDARD_CAMERA)
+    return "recorded, but not as hfov_deg / forward_m / height_m: " + json.dumps(cam, sort_keys=True)
 
 
 def model_section(meta: dict) -> str:

@@ -40,6 +40,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from pignav_sdk import TopoMap, TopoNavigator, list_pretrained
+from pignav_sdk.checkpoint import describe_camera
 
 from .benchmark import MAX_STEPS, STEP_M, BenchmarkError, Episode, EpisodeRunner, load_policy, policy_camera, spl
 from .expert import Planner, robot_to_world, world_to_robot
@@ -693,8 +694,7 @@ class Simulation:
         recorded = (getattr(policy, "provenance", None) or {}).get("camera")
         which = ("the one this model was trained with" if recorded
                  else "the robot's standard camera: this model records none")
-        f.notice += (f" Camera now {camera.hfov_deg:g} deg, {camera.forward_m:g} m ahead of the centre, "
-                     f"{camera.height_m:g} m up ({which}).")
+        f.notice += f" Camera now {describe_camera(camera.mount())} ({which})."
         f.camera, f.camera_version = camera, f.camera_version + 1  # last: a reader sees the switch complete
 
     def _start_episode(self, goal: np.ndarray) -> None:

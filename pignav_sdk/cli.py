@@ -7,22 +7,19 @@ import json
 import os
 import sys
 
-from .checkpoint import list_bundled, load_checkpoint, match_state_dict
+from .checkpoint import describe_camera, list_bundled, load_checkpoint, match_state_dict
 from .errors import PigNavError
 from .modeling.pignav import PigNavModel
 
 
 def _camera_line(cam: object) -> str:
-    """The camera a checkpoint was trained through, as `pignav train` records it (``provenance["camera"]``: the
-    data's camera; robot frame, metres, degrees), in one line."""
+    """`pignav info`'s camera line: the camera the checkpoint was trained through (``provenance["camera"]``)."""
+    words = describe_camera(cam)
+    if words is not None:
+        return f"trained through {words} (provenance.camera)"
     if not isinstance(cam, dict):
         return "not recorded (trained on data that declares no camera)"
-    try:
-        fwd, hfov, height = float(cam["forward_m"]), float(cam["hfov_deg"]), float(cam["height_m"])
-    except (KeyError, TypeError, ValueError):
-        return "recorded, but not as hfov_deg / forward_m / height_m: " + json.dumps(cam, sort_keys=True)
-    where = f"{fwd:g} m ahead of the robot's centre" if fwd >= 0 else f"{-fwd:g} m behind the robot's centre"
-    return f"trained through {hfov:g} deg field of view, {where}, {height:g} m up (provenance.camera)"
+    return "recorded, but not as hfov_deg / forward_m / height_m: " + json.dumps(cam, sort_keys=True)
 
 
 def cmd_info(args: argparse.Namespace) -> int:

@@ -1,6 +1,6 @@
 import json
 
-from pignav_demo.model_card import camera_text, main, model_section, training_section
+from pignav_demo.model_card import STANDARD_CAMERA, camera_text, main, model_section, training_section
 
 
 def _meta(**tc):
@@ -32,10 +32,16 @@ def test_card_from_bundled_checkpoint_and_eval(tmp_path, capsys):
 
 def test_card_names_the_camera_the_checkpoint_was_trained_through():
     rear = {"hfov_deg": 120.0, "forward_m": -0.35, "height_m": 0.55}
-    assert camera_text(rear) == "120 deg field of view, 0.35 m behind the centre, 0.55 m up, level"
+    assert camera_text(rear) == "120 deg field of view, 0.35 m behind the robot's centre, 0.55 m up, level"
     assert "0.2 m ahead" in camera_text({"hfov_deg": 90.0, "forward_m": 0.2, "height_m": 0.55})
-    assert "not recorded" in camera_text(None)
+    assert camera_text(None) == ("the standard robot camera (not recorded): 90 deg field of view, 0.2 m ahead of "
+                                 "the robot's centre, 0.55 m up, level")
+    from pignav_demo.robot import CameraConfig
+
+    assert STANDARD_CAMERA == CameraConfig().mount()
+    assert camera_text({"fov": 90}) == 'recorded, but not as hfov_deg / forward_m / height_m: {"fov": 90}'
     meta = {"config": {"fusion": "early", "width": 8, "depth": 1, "num_heads": 1, "image_size": 64, "patch_size": 8,
                        "heads": ["waypoints"], "num_waypoints": 10, "metric_waypoint_spacing": 0.25},
             "weights": {"num_parameters": 1, "sha256": "x"}, "provenance": {"camera": rear}}
-    assert "| camera it was trained through | 120 deg field of view, 0.35 m behind" in model_section(meta)
+    row = "| camera it was trained through | 120 deg field of view, 0.35 m behind the robot's centre"
+    assert row in model_section(meta)

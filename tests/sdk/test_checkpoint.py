@@ -271,3 +271,13 @@ def test_vit_import_reads_pth_with_weights_only(tmp_path, tiny_config):
 def test_empty_name():
     with pytest.raises(CheckpointNotFoundError, match="empty checkpoint name"):
         Policy.from_pretrained("")
+
+
+def test_describe_camera_in_the_robot_frame():
+    describe_camera = ckpt_mod.describe_camera
+    assert describe_camera({"hfov_deg": 120, "forward_m": -0.35, "height_m": 0.55, "renderer": "x"}) == (
+        "120 deg field of view, 0.35 m behind the robot's centre, 0.55 m up, level")
+    assert describe_camera({"hfov_deg": 90.0, "forward_m": 0.2, "height_m": 0.55}).startswith(
+        "90 deg field of view, 0.2 m ahead of the robot's centre")
+    for not_a_record in (None, [], {"hfov_deg": 90}, {"hfov_deg": "wide", "forward_m": 0, "height_m": 1}):
+        assert describe_camera(not_a_record) is None

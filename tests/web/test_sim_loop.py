@@ -104,7 +104,7 @@ def test_model_switch_and_bad_model_name_keep_running(world, tiny_ckpt):
 def test_model_switch_renders_the_camera_the_model_was_trained_with(tmp_path):
     from pignav_demo.robot import CameraConfig
 
-    wide = CameraConfig(image_size=64, hfov_deg=120.0, forward_m=0.0)
+    wide = CameraConfig(image_size=64, hfov_deg=120.0, forward_m=-0.3)  # behind the centre, as version 6
     ckpt = Policy.from_config(PigNavConfig(size="tiny", image_size=64, patch_size=8, depth=2), seed=0)
     ckpt.save_pretrained(tmp_path / "wide", provenance={"camera": wide.to_dict()})
     w = World(0, image_size=64)
@@ -119,7 +119,8 @@ def test_model_switch_renders_the_camera_the_model_was_trained_with(tmp_path):
         sim.submit("model", name=str(tmp_path / "wide"))
         _run_until(sim, lambda f: f.camera_version == 1 and "loaded" in f.notice)
         f = sim.snapshot()
-        assert w.camera == wide and f.camera == wide and "120 deg" in f.notice
+        assert w.camera == wide and f.camera == wide
+        assert "Camera now 120 deg field of view, 0.3 m behind the robot's centre, 0.55 m up" in f.notice
         assert f.status == "navigating"  # the running episode's goal image, re-rendered through the new camera
         assert not np.array_equal(f.goal_image, before)
         sim.submit("model", name="oracle")  # no recorded camera: back to the standard one
