@@ -4,7 +4,8 @@ where it was (under 1 cm, 1 degree), the next step backs 0.25 m straight up (col
 following the waypoints; otherwise the policy drives as in `pignav-demo eval`. Backing straight up is always
 close to free (the robot came from there), so it is an escape a camera-only policy could learn from its context.
 
-    python models/pignav-sim-apt0/eval/context/backup_probe.py --model pignav-sim-apt0 \
+    V4=$(bash models/pignav-sim-apt0/eval/version.sh 4)   # version 4, from git
+    python models/pignav-sim-apt0/eval/context/backup_probe.py --model $V4 \
         --json models/pignav-sim-apt0/eval/context/backup_probe_v4_s0.json
 """
 

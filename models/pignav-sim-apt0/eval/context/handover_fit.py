@@ -5,7 +5,8 @@ Session 13's code: "no history" is black context frames (what `None` means since
 made with its code, call the same replacement "standing still", the observation repeated), and "as blocked" gives
 the observation itself as every context frame (the robot did not move).
 
-    python models/pignav-sim-apt0/eval/context/handover_fit.py runs/ctx1/last pignav-sim-apt0 \
+    V4=$(bash models/pignav-sim-apt0/eval/version.sh 4)   # version 4, from git
+    python models/pignav-sim-apt0/eval/context/handover_fit.py runs/ctx1/last $V4 \
         --json models/pignav-sim-apt0/eval/context/handover_fit.json
 """
 

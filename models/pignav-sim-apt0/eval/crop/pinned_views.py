@@ -6,7 +6,8 @@ last one, the obstacle touched there (the nearest box to the contact point: a wa
 furniture) and the contact's bearing off the heading; and draws one row per failure: the map around the last pin
 (driven path blue, shortest path green, pins red), the camera frame there and the goal image.
 
-    python models/pignav-sim-apt0/eval/crop/pinned_views.py --model pignav-sim-apt0 --episodes 25 \
+    V5=$(bash models/pignav-sim-apt0/eval/version.sh 5)   # version 5, from git
+    python models/pignav-sim-apt0/eval/crop/pinned_views.py --model $V5 --episodes 25 \
         --json models/pignav-sim-apt0/eval/crop/pinned_views_v5_s0.json --png docs/img/pinned_views_v5.png
 """
 

@@ -6,7 +6,8 @@ expert's, with two goals: a frame drawn from the next `--max-goal-frames` of the
 (mostly a view a few steps into the escape), and the drive's last frame, the rollout's own goal (what the
 benchmark gives the policy: the goal of the task, wherever it is).
 
-    python models/pignav-sim-apt0/eval/goalimg/handover_goal_fit.py pignav-sim-apt0 runs/crop_crop/last \
+    V5=$(bash models/pignav-sim-apt0/eval/version.sh 5)   # version 5, from git
+    python models/pignav-sim-apt0/eval/goalimg/handover_goal_fit.py $V5 runs/crop_crop/last \
         runs/crop_nocrop/last --data data/camop_std_collide \
         --json models/pignav-sim-apt0/eval/goalimg/handover_goal_fit_v5.json
 """

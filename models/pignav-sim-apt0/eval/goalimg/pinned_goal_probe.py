@@ -7,7 +7,8 @@ benchmark gives it, as `diagnose --pinned`), and with a goal image rendered on t
 same state, at most `max_goal_frames` ahead). If the escape is much better with the near goal, the model has
 learned the escape only from goal images that show it, and hand-over samples need the episode's real goal.
 
-    python models/pignav-sim-apt0/eval/goalimg/pinned_goal_probe.py --model pignav-sim-apt0 --episodes 25 \
+    V5=$(bash models/pignav-sim-apt0/eval/version.sh 5)   # version 5, from git
+    python models/pignav-sim-apt0/eval/goalimg/pinned_goal_probe.py --model $V5 --episodes 25 \
         --ahead 0.5 1 2 --json models/pignav-sim-apt0/eval/goalimg/pinned_goal_probe_v5_s0.json
 """
 
