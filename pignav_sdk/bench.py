@@ -327,7 +327,7 @@ def _kernels(policy: Policy) -> str:
         return "int8: torch.ao dynamic quantization"
     if PackedLinear in types:
         return f"bfloat16: oneDNN packed linear (PackedLinear){embed}"
-    return f"{str(policy.dtype).removeprefix('torch.')}: torch nn.Linear"
+    return f"{str(policy.dtype).removeprefix('torch.')}: torch nn.Linear{embed}"  # e.g. bf16 without oneDNN packing
 
 
 def machine_info() -> dict[str, Any]:
