@@ -6,10 +6,10 @@
 # three kinds, at 60 % of their size), the rear camera's expert data again (run.sh's command), 2,000 new contact
 # starts (a new seed), then 1500 steps from version 6 on all of it, with version 5's look-alike negatives for the
 # distance head (version 6 calls 14-16 % of far goals near: eval/v6/map_scores_hard_s0.json); then the policy alone
-# on the benchmark's first 50 episodes of each level, compared episode by episode with version 6
-# (eval/v6/eval_apt0_s0.json).
-# Usage: bash models/pignav-sim-apt0/eval/camera/run_round2_v6.sh   (resumable; on 2 cores without AMX: rollouts
-# 30 min, expert and contact data 25 min, training 37 min, evaluation 5 min)
+# on the benchmark's first 50 episodes of each level, into eval/r2v6/ under bundle_checks.sh's name, compared
+# episode by episode with version 6 (eval/v6/eval_apt0_s0.json) under compare_versions.sh's name.
+# Usage: bash models/pignav-sim-apt0/eval/camera/run_round2_v6.sh   (resumable; session 24, 2-core AMD EPYC with
+# AVX2 only: rollouts 13 min, expert and contact data 9, training 23, evaluation 7)
 set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/camera
 source $HERE/finetune.sh
@@ -38,8 +38,10 @@ for f in collide collide collide onpolicy onpolicy neargoal_d neargoal_d; do D+=
 for i in 1 2 3 4; do D+=(--data ${C}_first); done
 LOG=$HERE/r2v6_log.jsonl cam_finetune $OUT $M 193 1500 "${D[@]}" --negative-prob 0.2 --negative-min-distance 3 \
   --negative-max-distance 8
-[ -f $HERE/eval_r2v6_s0.json ] || pignav-demo eval --model $OUT/last --scene 0 --level all --episodes 50 --quiet \
-  --json $HERE/eval_r2v6_s0.json
-python -m pignav_demo.diagnose --compare $M/eval/v6/eval_apt0_s0.json $HERE/eval_r2v6_s0.json \
-  --json $HERE/compare_v6_r2v6.json
+J=$M/eval/r2v6
+mkdir -p $J
+[ -f $J/eval_apt0_s0.json ] || pignav-demo eval --model $OUT/last --scene 0 --level all --episodes 50 --quiet \
+  --json $J/eval_apt0_s0.json
+python -m pignav_demo.diagnose --compare $M/eval/v6/eval_apt0_s0.json $J/eval_apt0_s0.json \
+  --json $J/compare_v6_eval_apt0_s0.json
 echo "round 2 from version 6 done"
