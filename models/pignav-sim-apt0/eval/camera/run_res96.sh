@@ -13,26 +13,14 @@ set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/camera
 source $HERE/finetune.sh
 M=models/pignav-sim-apt0
-grep -q edd3cb3192038ced81d4e598b5e2ade9a4d50cd8083d7c18e7d10b62f29e29f1 $M/config.json ||
-  { echo "run_res96.sh starts from version 6 (sha256 edd3cb31...); $M is another version" >&2; exit 2; }
-R=data/r2v6
-E=data/cam_rear
-C=data/contact_rear3
-for d in $E $C ${C}_first ${R}_collide ${R}_onpolicy ${R}_neargoal_d; do
-  [ -f $d/dataset.json ] || { echo "missing $d: run bash $HERE/run_round2_v6.sh first" >&2; exit 2; }
-done
+need_v6 run_res96.sh
+need_r2v6_data
 OUT=runs/r2v6_96
-D=(--data $E --data $C)
-for f in collide collide collide onpolicy onpolicy neargoal_d neargoal_d; do D+=(--data ${R}_$f); done
-for i in 1 2 3 4; do D+=(--data ${C}_first); done
-LOG=$HERE/r2v6_96_log.jsonl cam_finetune $OUT $M 193 ${STEPS:-1500} "${D[@]}" --negative-prob 0.2 \
+r2v6_mix
+LOG=$HERE/r2v6_96_log.jsonl cam_finetune $OUT $M 193 ${STEPS:-1500} "${R2V6_DATA[@]}" --negative-prob 0.2 \
   --negative-min-distance 3 --negative-max-distance 8 --image-size 96
 J=$M/eval/res96
-mkdir -p $J
-[ -f $J/eval_apt0_s0.json ] || pignav-demo eval --model $OUT/last --scene 0 --level all --episodes 50 --quiet \
-  --json $J/eval_apt0_s0.json
+alone_vs_v6 $OUT/last $J
 python -m pignav_demo.diagnose --compare $M/eval/r2v6/eval_apt0_s0.json $J/eval_apt0_s0.json \
   --json $J/compare_r2v6_eval_apt0_s0.json
-python -m pignav_demo.diagnose --compare $M/eval/v6/eval_apt0_s0.json $J/eval_apt0_s0.json \
-  --json $J/compare_v6_eval_apt0_s0.json
 echo "run_res96.sh done"

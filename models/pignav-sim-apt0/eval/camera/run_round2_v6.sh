@@ -14,8 +14,7 @@ set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/camera
 source $HERE/finetune.sh
 M=models/pignav-sim-apt0
-grep -q edd3cb3192038ced81d4e598b5e2ade9a4d50cd8083d7c18e7d10b62f29e29f1 $M/config.json ||
-  { echo "run_round2_v6.sh starts from version 6 (sha256 edd3cb31...); $M is another version" >&2; exit 2; }
+need_v6 run_round2_v6.sh
 CAM="--camera-hfov 120 --camera-forward -0.35"
 R=data/r2v6
 cam_onpolicy $M ${R}_collide --rollouts 300 --handovers 4 --handover-at collision --resume-after 3 --seed 301
@@ -33,15 +32,8 @@ if [ ! -f $C/dataset.json ]; then
 fi
 [ -f ${C}_first/dataset.json ] || python models/pignav-sim-apt0/eval/first_frames_view.py $C ${C}_first
 OUT=runs/r2v6
-D=(--data $E --data $C)
-for f in collide collide collide onpolicy onpolicy neargoal_d neargoal_d; do D+=(--data ${R}_$f); done
-for i in 1 2 3 4; do D+=(--data ${C}_first); done
-LOG=$HERE/r2v6_log.jsonl cam_finetune $OUT $M 193 1500 "${D[@]}" --negative-prob 0.2 --negative-min-distance 3 \
+r2v6_mix
+LOG=$HERE/r2v6_log.jsonl cam_finetune $OUT $M 193 1500 "${R2V6_DATA[@]}" --negative-prob 0.2 --negative-min-distance 3 \
   --negative-max-distance 8
-J=$M/eval/r2v6
-mkdir -p $J
-[ -f $J/eval_apt0_s0.json ] || pignav-demo eval --model $OUT/last --scene 0 --level all --episodes 50 --quiet \
-  --json $J/eval_apt0_s0.json
-python -m pignav_demo.diagnose --compare $M/eval/v6/eval_apt0_s0.json $J/eval_apt0_s0.json \
-  --json $J/compare_v6_eval_apt0_s0.json
+alone_vs_v6 $OUT/last $M/eval/r2v6
 echo "round 2 from version 6 done"

@@ -13,12 +13,8 @@ set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/camera
 source $HERE/finetune.sh
 M=models/pignav-sim-apt0
-grep -q edd3cb3192038ced81d4e598b5e2ade9a4d50cd8083d7c18e7d10b62f29e29f1 $M/config.json ||
-  { echo "run_round3_v6.sh starts from version 6 (sha256 edd3cb31...); $M is another version" >&2; exit 2; }
-for d in data/cam_rear data/contact_rear3 data/contact_rear3_first data/r2v6_collide data/r2v6_onpolicy \
-    data/r2v6_neargoal_d; do
-  [ -f $d/dataset.json ] || { echo "missing $d: run bash $HERE/run_round2_v6.sh first" >&2; exit 2; }
-done
+need_v6 run_round3_v6.sh
+need_r2v6_data
 R=data/r3v6
 D=(--data data/cam_rear --data data/contact_rear3 --data data/contact_rear3_first --data data/r2v6_collide
    --data data/r2v6_onpolicy --data data/r2v6_neargoal_d)
@@ -30,10 +26,5 @@ done
 OUT=runs/r3v6
 LOG=$HERE/r3v6_log.jsonl cam_finetune $OUT $M 195 3000 "${D[@]}" --negative-prob 0.2 --negative-min-distance 3 \
   --negative-max-distance 8
-J=$M/eval/r3v6
-mkdir -p $J
-[ -f $J/eval_apt0_s0.json ] || pignav-demo eval --model $OUT/last --scene 0 --level all --episodes 50 --quiet \
-  --json $J/eval_apt0_s0.json
-python -m pignav_demo.diagnose --compare $M/eval/v6/eval_apt0_s0.json $J/eval_apt0_s0.json \
-  --json $J/compare_v6_eval_apt0_s0.json
+alone_vs_v6 $OUT/last $M/eval/r3v6
 echo "round 3 from version 6 done"

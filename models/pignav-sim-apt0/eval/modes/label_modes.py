@@ -26,12 +26,12 @@ from pignav_demo.robot import wrap_angle
 
 
 def blocked_at_once(world, pose, direction_rad: float) -> bool:
-    """Would a 0.25 m move from `pose` along `direction_rad` (robot frame) stop within its first centimetre?"""
+    """Would a move from `pose` along `direction_rad` (robot frame) stop within its first centimetre (the first
+    point `World.move_to` checks)?"""
     x, y, yaw = pose
     a = yaw + direction_rad
-    pts = np.arange(1, 26) / 100.0
-    free = world.grid.clearance_at(x + pts * math.cos(a), y + pts * math.sin(a)) > world.robot_radius
-    return not bool(free[0])
+    first = world.grid.clearance_at(np.array([x + 0.01 * math.cos(a)]), np.array([y + 0.01 * math.sin(a)]))
+    return bool(first[0] <= world.robot_radius)
 
 
 def main(argv=None) -> int:

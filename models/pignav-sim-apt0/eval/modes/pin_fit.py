@@ -22,6 +22,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
+from label_modes import blocked_at_once  # the script beside this one (run as a file)
 from pignav_demo.benchmark import load_policy, sample_episodes
 from pignav_demo.datagen import GENERATOR_VERSION, DatagenConfig, Trajectory, drive_expert, write_trajectory
 from pignav_demo.diagnose import world_for
@@ -101,9 +102,7 @@ def check(args) -> None:
             obs, goal = world.render(tuple(pin["pose"])), world.render_goal(ep.goal)
             wp = _waypoints_from(policy.step(obs, goal))[0]
             d = math.atan2(wp[1], wp[0])
-            x, y, yaw = pin["pose"]
-            first = (x + 0.01 * math.cos(yaw + d), y + 0.01 * math.sin(yaw + d))
-            blocked = world.grid.clearance_at(np.array([first[0]]), np.array([first[1]]))[0] <= world.robot_radius
+            blocked = blocked_at_once(world, pin["pose"], d)
             err = abs((math.degrees(d) - pin["mean_label_deg"] + 180) % 360 - 180)
             rows.append({"episode": pin["episode"], "shown": pin["episode"] in args.show,
                          "policy_deg": round(math.degrees(d), 1), "expert_mean_deg": pin["mean_label_deg"],

@@ -9,8 +9,7 @@ set -euo pipefail
 source models/pignav-sim-apt0/eval/camera/finetune.sh
 P=models/pignav-sim-apt0/eval/modes
 M=models/pignav-sim-apt0
-grep -q edd3cb3192038ced81d4e598b5e2ade9a4d50cd8083d7c18e7d10b62f29e29f1 $M/config.json ||
-  { echo "run_pin_fit.sh starts from version 6 (sha256 edd3cb31...); $M is another version" >&2; exit 2; }
+need_v6 run_pin_fit.sh
 python $P/pin_fit.py make $P/label_modes_v6_s0.json data/pinfit --show 2 9 11 13 --drives 60
 python models/pignav-sim-apt0/eval/first_frames_view.py data/pinfit data/pinfit_first
 D=(--data data/cam_rear --data data/contact_rear3_first --data data/r2v6_collide --data data/pinfit)
