@@ -10,7 +10,9 @@
 #   need_v6 SCRIPT                                  exits unless models/pignav-sim-apt0 is version 6 (the scripts
 #                                                   that start from it)
 #   r2v6_mix                                        sets R2V6_DATA, round 2's training data (run_round2_v6.sh)
-#   need_r2v6_data                                  exits unless run_round2_v6.sh's data folders are complete
+#   r2v6_data                                       makes round 2's data folders (run_round2_v6.sh) that are not
+#                                                   complete: version 6's rollouts (13 min on the 2-core AMD), the
+#                                                   rear camera's expert data and contact starts (9 min)
 #   alone_vs_v6 MODEL DIR                           the policy alone on the benchmark's first 50 episodes a level
 #                                                   (DIR/eval_apt0_s0.json unless it exists), compared episode by
 #                                                   episode with version 6 (DIR/compare_v6_eval_apt0_s0.json)
@@ -40,12 +42,22 @@ need_v6() {
   grep -q edd3cb3192038ced81d4e598b5e2ade9a4d50cd8083d7c18e7d10b62f29e29f1 models/pignav-sim-apt0/config.json ||
     { echo "$1 starts from version 6 (sha256 edd3cb31...); models/pignav-sim-apt0 is another version" >&2; exit 2; }
 }
-need_r2v6_data() {
-  local d
-  for d in cam_rear contact_rear3 contact_rear3_first r2v6_collide r2v6_onpolicy r2v6_neargoal_d; do
-    [ -f data/$d/dataset.json ] ||
-      { echo "missing data/$d: run bash models/pignav-sim-apt0/eval/camera/run_round2_v6.sh first" >&2; exit 2; }
-  done
+r2v6_data() {
+  local cam="--camera-hfov 120 --camera-forward -0.35" m=models/pignav-sim-apt0 r=data/r2v6 e=data/cam_rear
+  local c=data/contact_rear3
+  need_v6 r2v6_data
+  cam_onpolicy $m ${r}_collide --rollouts 300 --handovers 4 --handover-at collision --resume-after 3 --seed 301
+  cam_onpolicy $m ${r}_onpolicy --rollouts 180 --handovers 4 --min-steps 2 --max-steps 40 --seed 302
+  cam_onpolicy $m ${r}_neargoal_d --rollouts 120 --handovers 6 --handover-at near-goal --min-length 2 \
+    --max-length 6 --max-steps 60 --seed 304
+  [ -f $e/dataset.json ] || { rm -rf $e; pignav-demo datagen --scene 0 --trajectories 400 --seed 171 \
+    --clearance-weight 3 --recovery-prob 0.5 --max-length 8 --max-frames 40 --workers 2 --quiet $cam --out $e; }
+  if [ ! -f $c/dataset.json ]; then
+    rm -rf $c
+    pignav-demo datagen --scene 0 --trajectories 2000 --out $c --workers 2 --seed 193 --quiet $cam \
+      --clearance-weight 3 --contact-prob 1 --contact-gap 0.05 --recovery-prob 0 --max-length 8 --max-frames 10
+  fi
+  [ -f ${c}_first/dataset.json ] || python models/pignav-sim-apt0/eval/first_frames_view.py $c ${c}_first
 }
 r2v6_mix() {
   local f i

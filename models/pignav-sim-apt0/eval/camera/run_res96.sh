@@ -7,14 +7,14 @@
 # version 6's position embeddings interpolated. The control is round 2 itself (eval/r2v6/, 64 px), so the two differ
 # only in the input resolution. Then the policy alone on the benchmark's first 50 episodes of each level, compared
 # episode by episode with round 2 and with version 6.
-# Needs run_round2_v6.sh's data folders (data/cam_rear, data/contact_rear3{,_first}, data/r2v6_*): run that first.
+# Makes run_round2_v6.sh's data folders (data/cam_rear, data/contact_rear3{,_first}, data/r2v6_*) when missing.
 # Usage: bash models/pignav-sim-apt0/eval/camera/run_res96.sh   (resumable)
 set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/camera
 source $HERE/finetune.sh
 M=models/pignav-sim-apt0
 need_v6 run_res96.sh
-need_r2v6_data
+r2v6_data
 OUT=runs/r2v6_96
 r2v6_mix
 LOG=$HERE/r2v6_96_log.jsonl cam_finetune $OUT $M 193 ${STEPS:-1500} "${R2V6_DATA[@]}" --negative-prob 0.2 \

@@ -15,22 +15,7 @@ HERE=models/pignav-sim-apt0/eval/camera
 source $HERE/finetune.sh
 M=models/pignav-sim-apt0
 need_v6 run_round2_v6.sh
-CAM="--camera-hfov 120 --camera-forward -0.35"
-R=data/r2v6
-cam_onpolicy $M ${R}_collide --rollouts 300 --handovers 4 --handover-at collision --resume-after 3 --seed 301
-cam_onpolicy $M ${R}_onpolicy --rollouts 180 --handovers 4 --min-steps 2 --max-steps 40 --seed 302
-cam_onpolicy $M ${R}_neargoal_d --rollouts 120 --handovers 6 --handover-at near-goal --min-length 2 \
-  --max-length 6 --max-steps 60 --seed 304
-E=data/cam_rear
-[ -f $E/dataset.json ] || { rm -rf $E; pignav-demo datagen --scene 0 --trajectories 400 --seed 171 \
-  --clearance-weight 3 --recovery-prob 0.5 --max-length 8 --max-frames 40 --workers 2 --quiet $CAM --out $E; }
-C=data/contact_rear3
-if [ ! -f $C/dataset.json ]; then
-  rm -rf $C
-  pignav-demo datagen --scene 0 --trajectories 2000 --out $C --workers 2 --seed 193 --quiet $CAM \
-    --clearance-weight 3 --contact-prob 1 --contact-gap 0.05 --recovery-prob 0 --max-length 8 --max-frames 10
-fi
-[ -f ${C}_first/dataset.json ] || python models/pignav-sim-apt0/eval/first_frames_view.py $C ${C}_first
+r2v6_data
 OUT=runs/r2v6
 r2v6_mix
 LOG=$HERE/r2v6_log.jsonl cam_finetune $OUT $M 193 1500 "${R2V6_DATA[@]}" --negative-prob 0.2 --negative-min-distance 3 \
