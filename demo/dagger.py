@@ -32,7 +32,6 @@ after its k-th hand-over point. Deterministic for (seed, scene, rollout) and the
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -53,6 +52,7 @@ from .datagen import (
     _validate_camera,
     _validate_clearance,
     drive_expert,
+    write_dataset_json,
     write_trajectory,
 )
 from .expert import Planner, path_length
@@ -330,17 +330,4 @@ def generate_onpolicy(cfg: DaggerConfig, *, progress: bool = True) -> dict:
                     rows += r
                     bar.update(1)
     rows.sort(key=lambda r: r["name"])
-    meta = {
-        "generator": GENERATOR_VERSION,
-        "metric_waypoint_spacing": cfg.spacing,
-        "image_size": cfg.image_size,
-        "camera": cfg.camera.to_dict(),
-        "model": cfg.model,
-        "scenes": list(cfg.scenes),
-        "options": {k: v for k, v in asdict(cfg).items() if k not in ("out", "workers", "scenes")},
-        "frame": "world: x east, y north, yaw CCW from +x (radians); positions in metres",
-        "num_frames": int(sum(r["frames"] for r in rows)),
-        "trajectories": rows,
-    }
-    (out / "dataset.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
-    return meta
+    return write_dataset_json(out, cfg, rows, model=cfg.model)

@@ -444,21 +444,30 @@ def generate_dataset(cfg: DatagenConfig, *, progress: bool = True) -> dict:
                 bar.update(1)
     bar.close()
     results.sort(key=lambda r: r["name"])
+    return write_dataset_json(out, cfg, results, trajectories_per_scene=cfg.trajectories, seed=cfg.seed)
+
+
+def write_dataset_json(out: Path, cfg, rows: list[dict], **extra) -> dict:
+    """Writes ``out/dataset.json``, the header every data writer shares, and returns it.
+
+    ``cfg`` is the writer's config (a :class:`DatagenConfig` or an on-policy config: ``spacing``, ``image_size``,
+    ``camera``, ``scenes``), ``rows`` its per-drive rows (``frames`` counted into ``num_frames``); ``extra`` adds the
+    writer's own fields (the seed, the model it rolled out).
+    """
     meta = {
         "generator": GENERATOR_VERSION,
         "metric_waypoint_spacing": cfg.spacing,
         "image_size": cfg.image_size,
         "camera": cfg.camera.to_dict(),
         "scenes": list(cfg.scenes),
-        "trajectories_per_scene": cfg.trajectories,
-        "seed": cfg.seed,
         "frame": "world: x east, y north, yaw CCW from +x (radians); positions in metres",
         "layout": "GNM: <traj>/<i>.jpg + <traj>/traj_data.pkl (+ <traj>/frames.npy uint8 (T,S,S,3) RGB)",
         "options": {k: v for k, v in asdict(cfg).items() if k not in ("out", "workers", "scenes")},
-        "num_frames": int(sum(r["frames"] for r in results)),
-        "trajectories": results,
+        "num_frames": int(sum(r["frames"] for r in rows)),
+        "trajectories": rows,
+        **extra,
     }
-    (out / "dataset.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    (Path(out) / "dataset.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
     return meta
 
 

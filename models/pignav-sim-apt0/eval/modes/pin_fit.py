@@ -18,13 +18,12 @@ states: a model fine-tuned on them is a diagnostic and is never bundled or score
 import argparse
 import json
 import math
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 from label_modes import blocked_at_once  # the script beside this one (run as a file)
 from pignav_demo.benchmark import load_policy, sample_episodes
-from pignav_demo.datagen import GENERATOR_VERSION, DatagenConfig, Trajectory, drive_expert, write_trajectory
+from pignav_demo.datagen import DatagenConfig, Trajectory, drive_expert, write_dataset_json, write_trajectory
 from pignav_demo.diagnose import world_for
 from pignav_demo.expert import Planner
 from pignav_demo.robot import World
@@ -77,14 +76,8 @@ def make(args) -> None:
                 made += 1
     finally:
         world.close()
-    meta = {"generator": GENERATOR_VERSION, "metric_waypoint_spacing": cfg.spacing, "image_size": cfg.image_size,
-            "camera": cfg.camera.to_dict(), "scenes": [0], "trajectories_per_scene": len(rows), "seed": args.seed,
-            "frame": "world: x east, y north, yaw CCW from +x (radians); positions in metres",
-            "layout": "GNM: <traj>/<i>.jpg + <traj>/traj_data.pkl (+ <traj>/frames.npy uint8 (T,S,S,3) RGB)",
-            "options": {k: v for k, v in asdict(cfg).items() if k not in ("out", "workers", "scenes")},
-            "pins_from": str(args.pins), "shown_episodes": sorted(args.show),
-            "num_frames": int(sum(r["frames"] for r in rows)), "trajectories": rows}
-    (out / "dataset.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    meta = write_dataset_json(out, cfg, rows, trajectories_per_scene=len(rows), seed=args.seed,
+                              pins_from=str(args.pins), shown_episodes=sorted(args.show))
     print(f"wrote {len(rows)} drives, {meta['num_frames']} frames to {out}")
 
 
