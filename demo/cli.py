@@ -172,8 +172,8 @@ def _add_serve(sub) -> None:
     _add_camera(p, recorded=True)
     p.add_argument("--guard", action=argparse.BooleanOptionalAction, default=True,
                    help="start with the lidar guard on (stop / slow-down zones, a steer or a turn away at a stop, "
-                        "recoveries; default on: the bundled model alone stays pinned against walls it cannot see; "
-                        "the page's Guard switch turns it off)")
+                        "recoveries; default on: the bundled model alone pins itself against walls in most "
+                        "episodes it fails; the page's Guard switch turns it off)")
     p.add_argument("--stats", action="store_true", help="print the policy and pose-update rates every 5 s")
     p.add_argument("--map-dir", default=None, metavar="DIR",
                    help="topomap cache folder for Explore (default $PIGNAV_MAP_DIR or ~/.cache/pignav/topomaps)")
