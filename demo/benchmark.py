@@ -285,7 +285,10 @@ def cli_camera(policy, image_size: int, args) -> CameraConfig:
 
 
 # -------------------------------------------------------------------------------------------- runner
-def _waypoints_from(out) -> np.ndarray:
+def waypoints_from(out) -> np.ndarray:
+    """The (N, 3) float64 waypoints (x, y, yaw; metres, radians) of a policy's step output: a `PolicyOutput`, any
+    object with `.waypoints`, or a dict with "waypoints"; a leading batch of one is dropped. Raises BenchmarkError
+    for anything else, so custom policies get a readable message."""
     wps = getattr(out, "waypoints", None)
     if wps is None and isinstance(out, dict):
         wps = out.get("waypoints")
@@ -402,7 +405,7 @@ class EpisodeRunner:
         obs = self.world.render() if obs is None else obs
         out = self.policy.step(obs, self.goal_image)
         self.last_output = out
-        wps = _waypoints_from(out)
+        wps = waypoints_from(out)
         move = None if self.motion is None else self.motion.move(self.world, wps, self.step_m, self.steps)
         if move is not None and move.relative is not None:
             res = self.world.move_relative(*(float(v) for v in move.relative))

@@ -153,7 +153,7 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
     """Closed-loop look at the steps where the policy's move is blocked at once (see the module docstring)."""
     import math
 
-    from .benchmark import EpisodeRunner, _waypoints_from, sample_episodes
+    from .benchmark import EpisodeRunner, sample_episodes, waypoints_from
     from .expert import Expert, Planner, world_to_robot
 
     world = world_for(scene, policy, image_size, camera)
@@ -169,7 +169,7 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
                 info = runner.step()
                 if not (info["collided"] and info["moved"] < 0.01):
                     continue
-                wp = _waypoints_from(info["output"])[0]
+                wp = waypoints_from(info["output"])[0]
                 exp = world_to_robot(pose, expert.waypoints_world(pose, ep.goal[:2], n=1))[0]
                 gx, gy = world.grid.clearance_gradient(pose[0], pose[1])  # world frame -> robot frame below
                 cy, sy = math.cos(pose[2]), math.sin(pose[2])

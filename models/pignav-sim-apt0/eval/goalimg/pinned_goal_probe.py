@@ -17,7 +17,7 @@ import json
 import math
 
 import numpy as np
-from pignav_demo.benchmark import EpisodeRunner, _waypoints_from, load_policy, sample_episodes
+from pignav_demo.benchmark import EpisodeRunner, load_policy, sample_episodes, waypoints_from
 from pignav_demo.diagnose import angle_diff_deg, pose_along, world_for
 from pignav_demo.expert import Expert, Planner, PlanningError, world_to_robot
 from pignav_demo.robot import CameraConfig
@@ -54,10 +54,10 @@ def main() -> None:
                 except PlanningError:
                     continue
                 row = {"episode": ep.index, "expert": math.degrees(math.atan2(exp[1], exp[0])),
-                       "real": math.degrees(math.atan2(*_waypoints_from(info["output"])[0][1::-1]))}
+                       "real": math.degrees(math.atan2(*waypoints_from(info["output"])[0][1::-1]))}
                 for a in args.ahead:
                     goal = world.render_goal(tuple(pose_along(path, a)))
-                    wp = _waypoints_from(policy.step(obs, goal))[0]
+                    wp = waypoints_from(policy.step(obs, goal))[0]
                     row[f"ahead_{a:g}m"] = math.degrees(math.atan2(wp[1], wp[0]))
                 world.set_pose(pose, check=False)
                 rows.append(row)

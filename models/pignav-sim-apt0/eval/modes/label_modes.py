@@ -19,7 +19,7 @@ import json
 import math
 
 import numpy as np
-from pignav_demo.benchmark import EpisodeRunner, _waypoints_from, load_policy, sample_episodes
+from pignav_demo.benchmark import EpisodeRunner, load_policy, sample_episodes, waypoints_from
 from pignav_demo.diagnose import world_for
 from pignav_demo.expert import Expert, Planner, world_to_robot
 from pignav_demo.robot import wrap_angle
@@ -64,7 +64,7 @@ def main(argv=None) -> int:
                 if not (info["collided"] and info["moved"] < 0.01) or key in seen:
                     continue
                 seen.add(key)
-                wp = _waypoints_from(info["output"])[0]
+                wp = waypoints_from(info["output"])[0]
                 dirs = []
                 while len(dirs) < args.samples:
                     r, t = args.radius * math.sqrt(rng.uniform()), rng.uniform(0, 2 * math.pi)

@@ -82,7 +82,7 @@ def make(args) -> None:
 
 
 def check(args) -> None:
-    from pignav_demo.benchmark import _waypoints_from
+    from pignav_demo.benchmark import waypoints_from
 
     src = json.loads(Path(args.pins).read_text())
     policy = load_policy(args.model)
@@ -93,7 +93,7 @@ def check(args) -> None:
         for pin in src["per_pin"]:
             ep = eps[pin["episode"]]
             obs, goal = world.render(tuple(pin["pose"])), world.render_goal(ep.goal)
-            wp = _waypoints_from(policy.step(obs, goal))[0]
+            wp = waypoints_from(policy.step(obs, goal))[0]
             d = math.atan2(wp[1], wp[0])
             blocked = blocked_at_once(world, pin["pose"], d)
             err = abs((math.degrees(d) - pin["mean_label_deg"] + 180) % 360 - 180)
