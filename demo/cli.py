@@ -35,6 +35,10 @@ def _add_datagen(sub) -> None:
     p.add_argument("--recovery-prob", type=float, default=0.3, metavar="P",
                    help="share of trajectories that start perturbed (off the route, rotated 35-90 deg), and "
                         "independently of drift-and-recover segments (default 0.3)")
+    p.add_argument("--recovery-angle", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                   help="a perturbed start is rotated LO-HI degrees away from the route (default: 34-92, mostly "
+                        "out of view); 5 55 keeps the way ahead inside the 120 degree camera's view, so the "
+                        "expert turns toward what the robot sees")
     p.add_argument("--contact-prob", type=float, default=0.0, metavar="P",
                    help="share of trajectories that start touching an obstacle beside the route (a door jamb, a "
                         "wall end, furniture), turned so a move ahead would be blocked, as a policy that grazed it "
@@ -91,6 +95,7 @@ def _cmd_datagen(args) -> int:
                         image_size=args.image_size, seed=args.seed, spacing=args.spacing,
                         max_length_m=args.max_length, write_npy=not args.no_npy, branches=args.branches,
                         max_frames=args.max_frames, recovery_prob=args.recovery_prob,
+                        recovery_angle_deg=None if args.recovery_angle is None else tuple(args.recovery_angle),
                         contact_prob=args.contact_prob, contact_gap=args.contact_gap,
                         branch_prefix=args.branch_prefix, clearance_weight=args.clearance_weight,
                         preferred_clearance=args.preferred_clearance, **_camera_fields(args))

@@ -85,6 +85,11 @@ class DatagenConfig:
         heading_noise_deg: std of the heading noise, degrees.
         max_turn_deg: largest heading change between frames, degrees.
         recovery_prob: probability of a perturbed start, and (independently) of a drift-and-recover segment.
+        recovery_angle_deg: ``(lo, hi)`` degrees: a perturbed start is rotated by an angle drawn uniformly from
+            [lo, hi), to a random side, away from the route's first leg. None (the default): 0.6-1.6 rad (34-92
+            degrees), mostly turned so far that the route is out of view. A range inside the camera's half field
+            of view (``(5, 55)`` for the 120 degree camera) keeps the way ahead in view: the expert's first moves
+            then turn toward what the robot can see.
         contact_prob: probability of a contact start (module docstring), instead of the plain or perturbed one.
         contact_gap: a contact start is this far from touching at most, metres (uniform from 0).
         write_npy: also write ``frames.npy`` per trajectory.
@@ -108,6 +113,7 @@ class DatagenConfig:
     heading_noise_deg: float = 3.0
     max_turn_deg: float = 40.0
     recovery_prob: float = 0.3
+    recovery_angle_deg: tuple[float, float] | None = None
     contact_prob: float = 0.0
     contact_gap: float = 0.05
     write_npy: bool = True
@@ -144,6 +150,13 @@ class DatagenConfig:
             raise DatagenError(f"max_frames must be an integer >= 2, got {self.max_frames!r}")
         if not 0 <= self.recovery_prob <= 1:
             raise DatagenError(f"recovery_prob must be in [0, 1], got {self.recovery_prob!r}")
+        if self.recovery_angle_deg is not None:
+            ra = self.recovery_angle_deg
+            ok = (isinstance(ra, (tuple, list)) and len(ra) == 2
+                  and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in ra))
+            if not ok or not 0 <= ra[0] < ra[1] <= 180:
+                raise DatagenError(f"recovery_angle_deg must be (lo, hi) degrees with 0 <= lo < hi <= 180, got {ra!r} "
+                                   "(--recovery-angle LO HI)")
         if not 0 <= self.contact_prob <= 1:
             raise DatagenError(f"contact_prob must be in [0, 1], got {self.contact_prob!r}")
         if not 0 <= self.contact_gap <= 0.5:
@@ -230,7 +243,8 @@ def generate_trajectory(world: World, planner: Planner, cfg: DatagenConfig, scen
         perturbed = False
         start, yaw = contact[:2], float(contact[2])
     elif perturbed:  # off the path and rotated; keep it only where the robot fits
-        yaw = heading + rng.choice([-1, 1]) * rng.uniform(0.6, 1.6)
+        lo, hi = (0.6, 1.6) if cfg.recovery_angle_deg is None else map(math.radians, cfg.recovery_angle_deg)
+        yaw = heading + rng.choice([-1, 1]) * rng.uniform(lo, hi)
         for _ in range(10):
             cand = start + rng.uniform(-0.6, 0.6, size=2)
             if world.is_free(*cand):

@@ -1,6 +1,7 @@
 """Dataset generation: GNM layout, round trip through a reader, determinism, errors."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -180,3 +181,22 @@ def test_contact_starts_figure(tmp_path):
     contact_starts_figure(tmp_path / "c.png", n=12, views=2)
     img = cv2.imread(str(tmp_path / "c.png"))
     assert img is not None and img.shape[1] > img.shape[0] > 300
+
+
+def test_recovery_angle_narrows_the_rotation_of_perturbed_starts(tmp_path):
+    cfg = dict(scenes=[0], trajectories=5, image_size=32, max_length_m=6.0, seed=9, recovery_prob=1.0, max_frames=3)
+    wide = generate_dataset(DatagenConfig(out=str(tmp_path / "w"), **cfg), progress=False)
+    narrow = generate_dataset(DatagenConfig(out=str(tmp_path / "n"), recovery_angle_deg=(5.0, 20.0), **cfg),
+                              progress=False)
+    assert list(narrow["options"]["recovery_angle_deg"]) == [5.0, 20.0]
+    assert wide["options"]["recovery_angle_deg"] is None
+    for r in wide["trajectories"]:
+        pw, yw, _ = read_gnm_trajectory(tmp_path / "w" / r["name"])
+        pn, yn, _ = read_gnm_trajectory(tmp_path / "n" / r["name"])
+        np.testing.assert_allclose(pw[0], pn[0])  # the same draws: the same start, only the rotation differs
+        # yaw = heading +- a, a = lo + u (hi - lo) with the same u: the two differ by (0.6 - 5 deg) + u (1.0 - 15 deg)
+        d = abs(math.remainder(float(yw[0] - yn[0]), 2 * math.pi))
+        assert 0.6 - math.radians(5) - 1e-6 <= d <= 1.6 - math.radians(20) + 1e-6
+    for bad in [(30.0, 10.0), (-5.0, 20.0), (5.0, 200.0), (5.0,)]:
+        with pytest.raises(DatagenError, match="recovery_angle_deg"):
+            DatagenConfig(out=str(tmp_path / "x"), recovery_angle_deg=bad).validate()
