@@ -23,12 +23,9 @@ STANDARD_CAMERA = {"hfov_deg": 90.0, "forward_m": 0.2, "height_m": 0.55}
 def camera_text(cam: dict | None) -> str:
     """The camera a checkpoint was trained through (``provenance["camera"]``, or an eval JSON's
     ``config["camera"]``), in words; None: the standard robot camera, which older checkpoints do not record."""
-    words = describe_camera(cam)
-    if words is not None:
-        return words
     if not cam:
         return "the standard robot camera (not recorded): " + describe_camera(STANDARD_CAMERA)
-    return "recorded, but not as hfov_deg / forward_m / height_m: " + json.dumps(cam, sort_keys=True)
+    return describe_camera(cam, other_records=True) or "recorded, but not as a mapping: " + json.dumps(cam)
 
 
 def model_section(meta: dict) -> str:

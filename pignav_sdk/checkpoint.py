@@ -105,16 +105,20 @@ def resolve(name_or_path: str | os.PathLike) -> Path:
     )
 
 
-def describe_camera(camera: object) -> str | None:
+def describe_camera(camera: object, *, other_records: bool = False) -> str | None:
     """A camera record in words: ``provenance["camera"]`` as `pignav train` writes it (the data's camera), an eval
     JSON's ``config["camera"]`` or any mapping with ``hfov_deg``, ``forward_m`` and ``height_m`` (robot frame,
     degrees and metres; extra keys ignored), e.g. "120 deg field of view, 0.35 m behind the robot's centre,
-    0.55 m up, level". None when `camera` is not such a mapping (not recorded, or recorded some other way)."""
+    0.55 m up, level". None when `camera` is not such a mapping (not recorded, or recorded some other way);
+    with ``other_records``, a mapping recorded some other way is described as such ("recorded, but not as ...")
+    instead, and only a missing record gives None."""
     if not isinstance(camera, dict):
         return None
     try:
         fwd, hfov, height = (float(camera[k]) for k in ("forward_m", "hfov_deg", "height_m"))
     except (KeyError, TypeError, ValueError):
+        if other_records:
+            return "recorded, but not as hfov_deg / forward_m / height_m: " + json.dumps(camera, sort_keys=True)
         return None
     where = f"{fwd:g} m ahead of the robot's centre" if fwd >= 0 else f"{-fwd:g} m behind the robot's centre"
     return f"{hfov:g} deg field of view, {where}, {height:g} m up, level"

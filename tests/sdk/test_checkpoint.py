@@ -281,3 +281,7 @@ def test_describe_camera_in_the_robot_frame():
         "90 deg field of view, 0.2 m ahead of the robot's centre")
     for not_a_record in (None, [], {"hfov_deg": 90}, {"hfov_deg": "wide", "forward_m": 0, "height_m": 1}):
         assert describe_camera(not_a_record) is None
+    assert describe_camera({"fov": 90}, other_records=True) == (
+        'recorded, but not as hfov_deg / forward_m / height_m: {"fov": 90}')
+    assert describe_camera(None, other_records=True) is None
+    assert describe_camera({"hfov_deg": 90.0, "forward_m": 0.2, "height_m": 0.55}, other_records=True).startswith("90")

@@ -5,10 +5,10 @@
 # route, through the 90 deg camera: the way ahead was mostly out of view, so across apartments the right turn could not
 # be read from the images, only memorised (which scene 0's model did). Here every short recovery starts rotated
 # 5-55 deg (datagen --recovery-angle), inside the half field of view of version 6's rear-mounted 120 deg camera, so the
-# expert's first moves turn toward what the robot sees; plus longer expert drives. 3 x 1000 steps from version 1,
+# expert's first moves turn toward what the robot sees; plus longer expert drives. 4 x 1000 steps from version 1,
 # version 6's loss and per-waypoint weights. Then steering agreement (diagnose) at each epoch in unseen scenes 1000 and
 # 1001 and training scene 5, and the benchmark in scenes 1000-1002.
-# Run from the repository root. About 30 min of data, 50 min of training and 15 min of evaluation on the 2-core AMD.
+# Run from the repository root. About 25 min of data, 65 min of training and 15 min of evaluation on the 2-core AMD.
 # Each stage is skipped if its output exists (training resumes from its last checkpoint).
 set -euo pipefail
 HERE=models/pignav-sim/eval/inview
@@ -24,13 +24,13 @@ made data/zs_expert || pignav-demo datagen $SCENES --trajectories 4 --out data/z
 RESUME=""
 [ -f $RUN/last/trainer_state.json ] && RESUME="--resume"
 [ -f $RUN/done ] || { pignav train --data data/zs_inview --data data/zs_inview --data data/zs_expert \
-  --init models/pignav-sim --out $RUN --epochs 3 --steps-per-epoch 1000 --batch-size 64 --lr 3e-4 --warmup-steps 200 \
+  --init models/pignav-sim --out $RUN --epochs 4 --steps-per-epoch 1000 --batch-size 64 --lr 3e-4 --warmup-steps 200 \
   --max-goal-frames 16 --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
   --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --save-every 250 --seed 281 $RESUME \
   && touch $RUN/done; }
 cp $RUN/log.jsonl $HERE/log.jsonl
 # open loop: steering agreement with the expert, 128 benchmark-posed pairs 1.5-4 m apart (sessions 11 and 15 used 64)
-for ck in epoch_001 epoch_002 epoch_003; do
+for ck in epoch_001 epoch_002 epoch_003 epoch_004; do
   for s in 1000 1001 5; do
     [ -f $HERE/diagnose_${ck}_s$s.json ] || python -m pignav_demo.diagnose --model $RUN/$ck --scene $s --n 24 \
       --pairs 128 --goal-range 1.5 4 --json $HERE/diagnose_${ck}_s$s.json
