@@ -213,6 +213,16 @@ def contact_visible(bearing: np.ndarray, forward_m: float, half_fov_deg: float) 
     return (x > 0) & (np.degrees(np.arctan2(y, x)) < half_fov_deg)
 
 
+def print_json(obj, path: str | None = None) -> None:
+    """Prints ``obj`` as indented JSON and, given ``path``, writes the same text there (its folder made if missing):
+    the output of this module's checks and of the probes under ``models/*/eval/``."""
+    text = json.dumps(obj, indent=1)
+    print(text)
+    if path:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(text + "\n")
+
+
 def paired_comparison(base_json: str, other_json: str) -> dict:
     """Episode by episode, two `pignav-demo eval --json` files of the same episodes: per level (and ``all``) the
     successes of each, how many episodes only ``other`` solves (``gained``) and only ``base`` solves (``lost``),
@@ -603,13 +613,10 @@ def main(argv: list[str] | None = None) -> int:
     ):
         if path:
             try:
-                text = json.dumps(fn(*path) if isinstance(path, list) else fn(path), indent=1)
+                res = fn(*path) if isinstance(path, list) else fn(path)
             except (OSError, ValueError, KeyError) as e:
                 ap.error(f"{flag} needs {needs}: {e}")
-            print(text)
-            if args.json:
-                Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-                Path(args.json).write_text(text + "\n")
+            print_json(res, args.json)
             return 0
     from pignav_sdk import Policy
 
@@ -638,11 +645,7 @@ def main(argv: list[str] | None = None) -> int:
             if not 0 <= lo < hi:
                 ap.error(f"--goal-range needs 0 <= LO < HI, got {lo} {hi}")
             res["steering"] = steering_agreement(policy, args.scene, args.pairs, args.seed, lo=lo, hi=hi, **cam)
-    text = json.dumps(res, indent=1)
-    print(text)
-    if args.json:
-        with open(args.json, "w") as f:
-            f.write(text + "\n")
+    print_json(res, args.json)
     return 0
 
 

@@ -10,10 +10,10 @@ close to free (the robot came from there), so it is an escape a camera-only poli
 """
 
 import argparse
-import json
 
 import numpy as np
 from pignav_demo.benchmark import EpisodeRunner, Move, load_policy, sample_episodes, summarize
+from pignav_demo.diagnose import print_json
 from pignav_demo.expert import Planner
 from pignav_demo.robot import World
 from tqdm import tqdm
@@ -58,11 +58,7 @@ def main() -> None:
         world.close()
     out = {"model": args.model, "rule": "back 0.25 m straight up after a move that left the robot in place "
            "(diagnostic)", "backups": hook.backups, "levels": summarize(results)}  # fmt: skip
-    text = json.dumps(out, indent=1)
-    print(text)
-    if args.json:
-        with open(args.json, "w") as f:
-            f.write(text + "\n")
+    print_json(out, args.json)
 
 
 if __name__ == "__main__":

@@ -11,11 +11,10 @@ the observation itself as every context frame (the robot did not move).
 """
 
 import argparse
-import json
 
 import numpy as np
 import torch
-from pignav_demo.diagnose import heading_errors_deg
+from pignav_demo.diagnose import heading_errors_deg, print_json
 
 from pignav_sdk import Policy
 from pignav_sdk.train import NavDataset
@@ -70,11 +69,7 @@ def main() -> None:
             rows["patch_embed_abs_weight_mean"] = float(policy.model.patch_embed.proj.weight.detach().abs().mean())
             rows["motion_embed_out_abs_weight_mean"] = float(policy.model.motion_embed[2].weight.detach().abs().mean())
         out[name] = rows
-    text = json.dumps(out, indent=1)
-    print(text)
-    if args.json:
-        with open(args.json, "w") as f:
-            f.write(text + "\n")
+    print_json(out, args.json)
 
 
 if __name__ == "__main__":

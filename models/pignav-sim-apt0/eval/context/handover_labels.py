@@ -11,6 +11,7 @@ import pickle
 from pathlib import Path
 
 import numpy as np
+from pignav_demo.diagnose import print_json
 
 
 def main() -> None:
@@ -42,10 +43,7 @@ def main() -> None:
         "robot_moved_in_the_blocked_step_m_p10_p25_p50_p75_p90": np.percentile(moved, pct).round(3).tolist(),
         "robot_did_not_move_share": round(float((moved < 0.01).mean()), 3),
     }  # fmt: skip
-    text = json.dumps(out, indent=1)
-    print(text)
-    if args.json:
-        Path(args.json).write_text(text + "\n")
+    print_json(out, args.json)
 
 
 if __name__ == "__main__":

@@ -13,11 +13,10 @@ benchmark gives the policy: the goal of the task, wherever it is).
 """
 
 import argparse
-import json
 
 import numpy as np
 import torch
-from pignav_demo.diagnose import heading_errors_deg
+from pignav_demo.diagnose import heading_errors_deg, print_json
 
 from pignav_sdk import Policy
 from pignav_sdk.train import NavDataset
@@ -58,11 +57,7 @@ def main() -> None:
                           "within_45deg_share": round(float(np.mean(e < 45)), 3),
                           "goal_path_distance_m_median": round(float(np.median(a)), 2)}
         out[name] = rows
-    text = json.dumps(out, indent=1)
-    print(text)
-    if args.json:
-        with open(args.json, "w") as f:
-            f.write(text + "\n")
+    print_json(out, args.json)
 
 
 if __name__ == "__main__":
