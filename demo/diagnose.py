@@ -23,6 +23,11 @@ the wall and the expert's first move from the same pose.
 ``--frozen EVAL_JSON`` (no model needed) counts, per level of a ``pignav-demo eval --json`` file, the failed
 episodes whose robot ended *frozen*: the same pose for the last 40 steps.
 
+``--in-view EVAL_JSON`` (no model needed) splits each level's episodes of an eval file by whether the goal is in the
+camera's view at the start (within its field of view from the camera's mount, no wall or furniture on the straight
+line) and counts the solved ones of each group: a policy that homes on what it sees but cannot search solves at
+most the first.
+
 ``--goal-nodes EVAL_JSON`` (no model needed) takes a ``--mode topomap`` eval file and its cached map and reports how
 far the node the navigator localised each goal image to lies from the true goal, and the success rate of the
 episodes whose goal node is within / beyond 1.5 m of it.
@@ -288,6 +293,39 @@ def frozen_failures(eval_json: str, last: int = 40, stuck_m: float = 0.5) -> dic
             row["failed_driven_m_median"] = round(float(np.median(driven[level])), 3)
             hits, steps = np.sum(blocked[level], axis=0)
             row["failed_blocked_share"] = round(float(hits / max(steps, 1)), 3)
+    return out
+
+
+def goal_in_view(eval_json: str) -> dict:
+    """Per level of an eval file: how many episodes start with the goal *in view* (its position within the
+    camera's horizontal field of view, seen from the camera's mount, with no wall or furniture footprint of the
+    scene's occupancy grid on the straight line to it) and how many of those and of the others were solved. A
+    policy that can only home on what it sees solves at most the first group; the second needs a search. The
+    camera is the eval file's ``config["camera"]`` (older files: the standard robot camera)."""
+    from .scene import generate_scene
+
+    data = json.loads(open(eval_json).read())
+    cam = data.get("config", {}).get("camera") or {"hfov_deg": 90.0, "forward_m": 0.2}
+    half, fwd = math.radians(float(cam["hfov_deg"])) / 2, float(cam["forward_m"])
+    grid = generate_scene(int(data["config"]["scene"])).occupancy()
+    out: dict[str, dict] = {}
+    for ep in data["episodes"]:
+        row = out.setdefault(ep["level"], {"episodes": 0, "in_view": 0, "in_view_solved": 0, "out_of_view": 0,
+                                           "out_of_view_solved": 0})
+        x, y, yaw = ep["start"]
+        cx, cy = x + fwd * math.cos(yaw), y + fwd * math.sin(yaw)
+        gx, gy = ep["goal"][:2]
+        bearing = math.remainder(math.atan2(gy - cy, gx - cx) - yaw, 2 * math.pi)
+        t = np.linspace(0.0, 1.0, max(2, int(math.hypot(gx - cx, gy - cy) / (grid.resolution / 2)) + 1))
+        r, c = grid.world_to_cell(cx + t * (gx - cx), cy + t * (gy - cy))
+        h, w = grid.shape
+        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        clear = bool(inside.all() and not grid.occupied[r, c].any())
+        key = "in_view" if abs(bearing) <= half and clear else "out_of_view"
+        row["episodes"] += 1
+        row[key] += 1
+        row[key + "_solved"] += int(bool(ep["success"]))
+    out["camera"] = {"hfov_deg": float(cam["hfov_deg"]), "forward_m": fwd}
     return out
 
 
@@ -579,6 +617,10 @@ def main(argv: list[str] | None = None) -> int:
                     help="only count the failed episodes of a `pignav-demo eval --json` file that ended frozen "
                          "(same pose for the last 40 steps) or stuck (within 0.5 m), with their distance driven "
                          "and share of blocked moves, and exit")
+    ap.add_argument("--in-view", default=None, metavar="EVAL_JSON",
+                    help="only count, per level of a `pignav-demo eval --json` file, the episodes whose goal is in "
+                         "the camera's view at the start (within its field of view, nothing on the straight line) "
+                         "and how many of those and of the others were solved, and exit")
     ap.add_argument("--headings", default=None, metavar="EVAL_JSON",
                     help="only measure, at the last pose of each failed episode of a `pignav-demo eval --json` "
                          "file, the heading's angle to the straight line to the goal and to the route, and exit")
@@ -609,6 +651,7 @@ def main(argv: list[str] | None = None) -> int:
                                                             "is cached"),
         ("--frozen", args.frozen, frozen_failures, "a `pignav-demo eval --json` file"),
         ("--headings", args.headings, failure_headings, "a `pignav-demo eval --json` file"),
+        ("--in-view", args.in_view, goal_in_view, "a `pignav-demo eval --json` file"),
         ("--compare", args.compare, paired_comparison, "two `pignav-demo eval --json` files of the same episodes"),
     ):
         if path:

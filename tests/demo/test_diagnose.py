@@ -242,3 +242,34 @@ def test_heading_errors_compare_the_second_waypoints_direction():
     assert heading_errors_deg(wp, tgt) == pytest.approx([45, 180, 0.1146], abs=1e-3)
     pose = pose_along(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]]), 3.0)  # 1 m up the second leg, facing it
     assert pose == pytest.approx([2.0, 1.0, np.pi / 2])
+
+
+def test_goal_in_view_splits_the_episodes_by_what_the_start_sees(tmp_path):
+    import json
+    import math
+
+    from pignav_demo.diagnose import goal_in_view
+    from pignav_demo.scene import generate_scene
+
+    grid = generate_scene(0).occupancy()
+    r, c = np.unravel_index(int(np.argmax(grid.clearance)), grid.shape)  # the roomiest free cell: 1 m around is free
+    x, y = (float(v) for v in grid.cell_to_world(r, c))
+    assert grid.clearance[r, c] > 1.2
+    wall = np.argwhere(grid.occupied)[0]  # a goal beyond an obstacle: straight ahead, but the line is blocked
+    wx, wy = (float(v) for v in grid.cell_to_world(*wall))
+
+    def ep(goal, success, yaw=0.0):
+        return {"level": "easy", "start": [x, y, yaw], "goal": [*goal, 0.0], "success": success, "geodesic": 1.0}
+
+    episodes = [ep((x + 0.8, y), True),  # ahead
+                ep((x + 0.5, y + 0.5), False),  # 45 deg left: inside 120 deg, outside 60 deg
+                ep((x - 0.8, y), True),  # behind
+                ep((wx, wy), False, yaw=math.atan2(wy - y, wx - x))]  # faced, but something on the way
+    data = {"config": {"scene": 0, "camera": {"hfov_deg": 120.0, "forward_m": -0.35, "height_m": 0.55}},
+            "episodes": episodes}
+    (tmp_path / "wide.json").write_text(json.dumps(data))
+    assert goal_in_view(str(tmp_path / "wide.json"))["easy"] == {
+        "episodes": 4, "in_view": 2, "in_view_solved": 1, "out_of_view": 2, "out_of_view_solved": 1}
+    data["config"]["camera"]["hfov_deg"] = 60.0
+    (tmp_path / "narrow.json").write_text(json.dumps(data))
+    assert goal_in_view(str(tmp_path / "narrow.json"))["easy"]["in_view"] == 1
