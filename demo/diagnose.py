@@ -12,7 +12,9 @@ the shortest path, posed as the benchmark poses its episodes (the start faces th
 +-90 deg, the goal image faces along its last leg), the
 angle between the model's first 0.5 m of waypoints and the A* expert's. Reported: the median angle error and
 the share of pairs within 30 degrees, beside the same numbers for "always straight ahead", the baseline a
-policy that ignores its goal gets. This is the open-loop number that predicts closed-loop success best.
+policy that ignores its goal gets. This is the open-loop number that predicts closed-loop success best. The same
+two medians are given for the pairs whose goal the start sees (``in_view_*``: within the camera's field of view,
+nothing on the straight line), the ones a policy that matches its two images can steer without a search.
 
 ``--pinned N`` (closed loop) runs the first N benchmark episodes of ``--level`` and looks at every *pinned* step:
 a move blocked within its first centimetre, so neither pose nor frame changes. For each it reports where the
@@ -113,8 +115,10 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
     with world_for(scene, policy, image_size, camera) as world:
         planner = Planner(world.grid)
         expert = Expert(planner, spacing=0.25)
-        obs, goals, want, bearing = [], [], [], []
+        obs, goals, want, bearing, seen = [], [], [], [], []
+        half, fwd = math.radians(world.camera.hfov_deg) / 2, world.camera.forward_m
         for ep in sample_range_episodes(planner, scene, lo, hi, n, rng, level="steering"):
+            seen.append(goal_visible(world.grid, ep.start, ep.goal, half, fwd))
             wp = expert.waypoints(ep.start, ep.goal[:2], n=2)
             want.append(math.atan2(wp[1, 1], wp[1, 0]))
             gx, gy = world_to_robot(ep.start, np.asarray(ep.goal)[None, :2])[0]
@@ -123,7 +127,7 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
             goals.append(world.render_goal(ep.goal))
     out = policy.step_batch(obs, goals)
     got = np.arctan2(out.waypoints[:, 1, 1], out.waypoints[:, 1, 0])
-    want = np.asarray(want)
+    want, seen = np.asarray(want), np.asarray(seen, bool)
     err = np.degrees(np.abs(wrap_angle(got - want)))
     straight = np.degrees(np.abs(want))
     # does the model know where the goal is? its relative pose's bearing vs the true (straight-line) bearing
@@ -136,7 +140,11 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
             "straight_ahead_median_error_deg": float(np.median(straight)),
             "straight_ahead_within_30deg": float(np.mean(straight < 30)),
             "relative_pose_bearing_median_error_deg": None if np.isnan(err_b).all() else float(np.median(err_b)),
-            "goal_bearing_median_deg": float(np.median(np.degrees(np.abs(bearing))))}
+            "goal_bearing_median_deg": float(np.median(np.degrees(np.abs(bearing)))),
+            # the pairs whose goal the start sees (`goal_visible`): the ones an image-matching policy can steer
+            "in_view_pairs": int(np.sum(seen)),
+            "in_view_median_error_deg": float(np.median(err[seen])) if any(seen) else None,
+            "in_view_straight_ahead_median_error_deg": float(np.median(straight[seen])) if any(seen) else None}
 
 
 def angle_diff_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -296,6 +304,22 @@ def frozen_failures(eval_json: str, last: int = 40, stuck_m: float = 0.5) -> dic
     return out
 
 
+def goal_visible(grid, start, goal, half_fov: float, forward_m: float) -> bool:
+    """Whether the goal position is in view from the pose ``start`` (x, y, yaw): within ``half_fov`` radians of the
+    heading, seen from a camera ``forward_m`` ahead of the robot's centre, and no occupied cell of ``grid`` (an
+    `OccupancyGrid`: walls, furniture) on the straight line to it."""
+    x, y, yaw = (float(v) for v in start[:3])
+    cx, cy = x + forward_m * math.cos(yaw), y + forward_m * math.sin(yaw)
+    gx, gy = float(goal[0]), float(goal[1])
+    if abs(math.remainder(math.atan2(gy - cy, gx - cx) - yaw, 2 * math.pi)) > half_fov:
+        return False
+    t = np.linspace(0.0, 1.0, max(2, int(math.hypot(gx - cx, gy - cy) / (grid.resolution / 2)) + 1))
+    r, c = grid.world_to_cell(cx + t * (gx - cx), cy + t * (gy - cy))
+    h, w = grid.shape
+    inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+    return bool(inside.all() and not grid.occupied[r, c].any())
+
+
 def goal_in_view(eval_json: str) -> dict:
     """Per level of an eval file: how many episodes start with the goal *in view* (its position within the
     camera's horizontal field of view, seen from the camera's mount, with no wall or furniture footprint of the
@@ -312,16 +336,7 @@ def goal_in_view(eval_json: str) -> dict:
     for ep in data["episodes"]:
         row = out.setdefault(ep["level"], {"episodes": 0, "in_view": 0, "in_view_solved": 0, "out_of_view": 0,
                                            "out_of_view_solved": 0})
-        x, y, yaw = ep["start"]
-        cx, cy = x + fwd * math.cos(yaw), y + fwd * math.sin(yaw)
-        gx, gy = ep["goal"][:2]
-        bearing = math.remainder(math.atan2(gy - cy, gx - cx) - yaw, 2 * math.pi)
-        t = np.linspace(0.0, 1.0, max(2, int(math.hypot(gx - cx, gy - cy) / (grid.resolution / 2)) + 1))
-        r, c = grid.world_to_cell(cx + t * (gx - cx), cy + t * (gy - cy))
-        h, w = grid.shape
-        inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-        clear = bool(inside.all() and not grid.occupied[r, c].any())
-        key = "in_view" if abs(bearing) <= half and clear else "out_of_view"
+        key = "in_view" if goal_visible(grid, ep["start"], ep["goal"], half, fwd) else "out_of_view"
         row["episodes"] += 1
         row[key] += 1
         row[key + "_solved"] += int(bool(ep["success"]))

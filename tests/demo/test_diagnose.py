@@ -26,6 +26,15 @@ def test_steering_agreement_compares_with_the_expert():
     assert 0 <= res["median_error_deg"] <= 180 and 0 <= res["straight_ahead_median_error_deg"] <= 180
     # starts face the first leg within +-90 deg: the expert must turn for most pairs
     assert res["straight_ahead_median_error_deg"] > 10
+    # the in-view split: a part of the same pairs; with a 170 deg camera at least as many are in view
+    assert 0 <= res["in_view_pairs"] <= 6
+    from pignav_demo.robot import CameraConfig
+
+    wide = steering_agreement(policy, scene=0, n=6, image_size=32, camera=CameraConfig(image_size=32, hfov_deg=170))
+    assert wide["in_view_pairs"] >= res["in_view_pairs"] and wide["straight_ahead_median_error_deg"] == (
+        res["straight_ahead_median_error_deg"])  # the same pairs, seen wider
+    if wide["in_view_pairs"]:
+        assert 0 <= wide["in_view_median_error_deg"] <= 180
 
 
 def test_a_waypoints_only_checkpoint_is_diagnosed_too():
