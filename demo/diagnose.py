@@ -116,9 +116,8 @@ def steering_agreement(policy, scene: int = 0, n: int = 64, seed: int = 0, image
         planner = Planner(world.grid)
         expert = Expert(planner, spacing=0.25)
         obs, goals, want, bearing, seen = [], [], [], [], []
-        half, fwd = math.radians(world.camera.hfov_deg) / 2, world.camera.forward_m
         for ep in sample_range_episodes(planner, scene, lo, hi, n, rng, level="steering"):
-            seen.append(goal_visible(world.grid, ep.start, ep.goal, half, fwd))
+            seen.append(goal_visible(world.grid, ep.start, ep.goal, world.camera.forward_m, world.camera.hfov_deg / 2))
             wp = expert.waypoints(ep.start, ep.goal[:2], n=2)
             want.append(math.atan2(wp[1, 1], wp[1, 0]))
             gx, gy = world_to_robot(ep.start, np.asarray(ep.goal)[None, :2])[0]
@@ -217,13 +216,19 @@ def pinned_states(policy, scene: int = 0, level: str = "easy", episodes: int = 2
     return out
 
 
+def in_camera_view(x, y, forward_m: float, half_fov_deg: float) -> np.ndarray:
+    """Whether a camera `forward_m` ahead of the robot's centre has the robot-frame points (x, y) (metres) in its
+    horizontal view: ahead of the camera, within half its field of view (walls in between not considered)."""
+    dx, dy = np.asarray(x, float) - forward_m, np.abs(np.asarray(y, float))
+    return (dx > 0) & (np.degrees(np.arctan2(dy, dx)) < half_fov_deg)
+
+
 def contact_visible(bearing: np.ndarray, forward_m: float, half_fov_deg: float) -> np.ndarray:
     """Whether a camera `forward_m` ahead of the robot's centre sees the point of the robot's outline at `bearing`
     (radians off the heading): the point lies ahead of the camera, within half its field of view."""
     from .scene import ROBOT_RADIUS
 
-    x, y = ROBOT_RADIUS * np.cos(bearing) - forward_m, np.abs(ROBOT_RADIUS * np.sin(bearing))
-    return (x > 0) & (np.degrees(np.arctan2(y, x)) < half_fov_deg)
+    return in_camera_view(ROBOT_RADIUS * np.cos(bearing), ROBOT_RADIUS * np.sin(bearing), forward_m, half_fov_deg)
 
 
 def print_json(obj, path: str | None = None) -> None:
@@ -304,15 +309,18 @@ def frozen_failures(eval_json: str, last: int = 40, stuck_m: float = 0.5) -> dic
     return out
 
 
-def goal_visible(grid, start, goal, half_fov: float, forward_m: float) -> bool:
-    """Whether the goal position is in view from the pose ``start`` (x, y, yaw): within ``half_fov`` radians of the
-    heading, seen from a camera ``forward_m`` ahead of the robot's centre, and no occupied cell of ``grid`` (an
-    `OccupancyGrid`: walls, furniture) on the straight line to it."""
+def goal_visible(grid, start, goal, forward_m: float, half_fov_deg: float) -> bool:
+    """Whether the goal position is in view from the pose ``start`` (x, y, yaw): in the view of a camera ``forward_m``
+    ahead of the robot's centre (`in_camera_view`), and no occupied cell of ``grid`` (an `OccupancyGrid`: walls,
+    furniture) on the straight line from the camera to it."""
+    from .expert import world_to_robot
+
     x, y, yaw = (float(v) for v in start[:3])
-    cx, cy = x + forward_m * math.cos(yaw), y + forward_m * math.sin(yaw)
     gx, gy = float(goal[0]), float(goal[1])
-    if abs(math.remainder(math.atan2(gy - cy, gx - cx) - yaw, 2 * math.pi)) > half_fov:
+    rx, ry = world_to_robot((x, y, yaw), np.array([[gx, gy]]))[0]
+    if not in_camera_view(rx, ry, forward_m, half_fov_deg):
         return False
+    cx, cy = x + forward_m * math.cos(yaw), y + forward_m * math.sin(yaw)
     t = np.linspace(0.0, 1.0, max(2, int(math.hypot(gx - cx, gy - cy) / (grid.resolution / 2)) + 1))
     r, c = grid.world_to_cell(cx + t * (gx - cx), cy + t * (gy - cy))
     h, w = grid.shape
@@ -329,18 +337,21 @@ def goal_in_view(eval_json: str) -> dict:
     from .scene import generate_scene
 
     data = json.loads(open(eval_json).read())
-    cam = data.get("config", {}).get("camera") or {"hfov_deg": 90.0, "forward_m": 0.2}
-    half, fwd = math.radians(float(cam["hfov_deg"])) / 2, float(cam["forward_m"])
+    from .robot import CameraConfig
+
+    cam = data.get("config", {}).get("camera") or {"hfov_deg": CameraConfig.hfov_deg,
+                                                   "forward_m": CameraConfig.forward_m}
+    hfov, fwd = float(cam["hfov_deg"]), float(cam["forward_m"])
     grid = generate_scene(int(data["config"]["scene"])).occupancy()
     out: dict[str, dict] = {}
     for ep in data["episodes"]:
         row = out.setdefault(ep["level"], {"episodes": 0, "in_view": 0, "in_view_solved": 0, "out_of_view": 0,
                                            "out_of_view_solved": 0})
-        key = "in_view" if goal_visible(grid, ep["start"], ep["goal"], half, fwd) else "out_of_view"
+        key = "in_view" if goal_visible(grid, ep["start"], ep["goal"], fwd, hfov / 2) else "out_of_view"
         row["episodes"] += 1
         row[key] += 1
         row[key + "_solved"] += int(bool(ep["success"]))
-    out["camera"] = {"hfov_deg": float(cam["hfov_deg"]), "forward_m": fwd}
+    out["camera"] = {"hfov_deg": hfov, "forward_m": fwd}
     return out
 
 

@@ -14,10 +14,10 @@ from .modeling.pignav import PigNavModel
 
 def _camera_line(cam: object) -> str:
     """`pignav info`'s camera line: the camera the checkpoint was trained through (``provenance["camera"]``)."""
-    words = describe_camera(cam, other_records=True)
-    if words is None:
-        return "not recorded (trained on data that declares no camera)"
-    return words if words.startswith("recorded,") else f"trained through {words} (provenance.camera)"
+    words = describe_camera(cam)
+    if words is not None:
+        return f"trained through {words} (provenance.camera)"
+    return describe_camera(cam, other_records=True) or "not recorded (trained on data that declares no camera)"
 
 
 def cmd_info(args: argparse.Namespace) -> int:

@@ -33,8 +33,7 @@ def test_steering_agreement_compares_with_the_expert():
     wide = steering_agreement(policy, scene=0, n=6, image_size=32, camera=CameraConfig(image_size=32, hfov_deg=170))
     assert wide["in_view_pairs"] >= res["in_view_pairs"] and wide["straight_ahead_median_error_deg"] == (
         res["straight_ahead_median_error_deg"])  # the same pairs, seen wider
-    if wide["in_view_pairs"]:
-        assert 0 <= wide["in_view_median_error_deg"] <= 180
+    assert wide["in_view_pairs"] >= 1 and 0 <= wide["in_view_median_error_deg"] <= 180
 
 
 def test_a_waypoints_only_checkpoint_is_diagnosed_too():

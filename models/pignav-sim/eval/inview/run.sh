@@ -8,7 +8,7 @@
 # expert's first moves turn toward what the robot sees; plus longer expert drives. 4 x 1000 steps from version 1,
 # version 6's loss and per-waypoint weights. Then steering agreement (diagnose) at each epoch in unseen scenes 1000 and
 # 1001 and training scene 5, and the benchmark in scenes 1000-1002.
-# Run from the repository root. About 25 min of data, 65 min of training and 15 min of evaluation on the 2-core AMD.
+# Run from the repository root. About 30 min of data, 70 min of training and 20 min of evaluation on the 2-core AMD.
 # Each stage is skipped if its output exists (training resumes from its last checkpoint).
 set -euo pipefail
 HERE=models/pignav-sim/eval/inview
