@@ -2,6 +2,7 @@
 
 from .dataset import NavDataset, Trajectory, load_trajectories, read_traj_data, sample_targets
 from .losses import loss_terms, pignav_loss, pose_distance
+from .mae import PretrainConfig, Pretrainer, pretrain
 from .trainer import TrainConfig, Trainer, train
 
 __all__ = [
@@ -16,4 +17,7 @@ __all__ = [
     "TrainConfig",
     "Trainer",
     "train",
+    "PretrainConfig",
+    "Pretrainer",
+    "pretrain",
 ]

@@ -1,11 +1,14 @@
-"""`pignav train`: train or fine-tune a PIG-Nav model on GNM-layout datasets."""
+"""`pignav train` (train or fine-tune a PIG-Nav model on GNM-layout datasets) and `pignav pretrain` (masked-image
+pre-training of its encoder)."""
 
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from ..config import HEAD_NAMES, SIZE_PRESETS, PigNavConfig
+from ..errors import ConfigError
 from .trainer import TrainConfig, train
 
 
@@ -31,12 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue the run in OUT (requires OUT/last/trainer_state.json)")
     g = p.add_argument_group("model (ignored with a checkpoint --init or --resume, except --image-size)")
-    g.add_argument("--size", default="tiny", choices=[*SIZE_PRESETS, "custom"], help="size preset")
-    g.add_argument("--image-size", type=int, default=None, help="input side in pixels (default 224, or the init's)")
-    g.add_argument("--patch-size", type=int, default=16, help="patch side in pixels")
-    g.add_argument("--width", type=int, default=None, help="override the preset's width")
-    g.add_argument("--depth", type=int, default=None, help="override the preset's depth (number of blocks)")
-    g.add_argument("--num-heads", type=int, default=None, help="override the preset's attention heads")
+    _model_args(g)
     g.add_argument("--fusion", default="early", choices=["early", "late"], help="early (paper) or late fusion")
     g.add_argument("--heads", default=",".join(HEAD_NAMES),
                    help="comma-separated output heads; 'waypoints' alone is the waypoint-only ablation")
@@ -88,18 +86,29 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--seed", type=int, default=0, help="random seed (weights, batches, augmentation)")
     o.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
     p.set_defaults(func=cmd_train)
+    add_pretrain_parser(sub)
 
 
-def cmd_train(args: argparse.Namespace) -> int:
-    from pathlib import Path
+def _model_args(g: argparse._ArgumentGroup) -> None:
+    """The model-shape options `pignav train` and `pignav pretrain` share."""
+    g.add_argument("--size", default="tiny", choices=[*SIZE_PRESETS, "custom"], help="size preset")
+    g.add_argument("--image-size", type=int, default=None, help="input side in pixels (default 224, or the init's)")
+    g.add_argument("--patch-size", type=int, default=16, help="patch side in pixels")
+    g.add_argument("--width", type=int, default=None, help="override the preset's width")
+    g.add_argument("--depth", type=int, default=None, help="override the preset's depth (number of blocks)")
+    g.add_argument("--num-heads", type=int, default=None, help="override the preset's attention heads")
 
-    from ..errors import ConfigError
 
+def _check_resume(args: argparse.Namespace) -> None:
     last = Path(args.out) / "last" / "trainer_state.json"
     if args.resume and not last.is_file():
         raise ConfigError(f"--resume: {last} does not exist; start without --resume")
     if not args.resume and last.is_file():
         raise ConfigError(f"{args.out} already holds a run; pass --resume to continue it or pick another --out")
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    _check_resume(args)
     model_config = None
     if args.init is None or Path(args.init).suffix in (".pth", ".pt", ".safetensors", ".bin") or args.image_size:
         model_config = PigNavConfig(
@@ -131,4 +140,81 @@ def cmd_train(args: argparse.Namespace) -> int:
     )  # fmt: skip
     out = train(cfg, model_config)
     print(f"saved {out}  (load it with Policy.from_pretrained({str(out)!r}))")
+    return 0
+
+
+def add_pretrain_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "pretrain",
+        help="pre-train a model's encoder on dataset frames by masked-image modelling (MAE or cross-view)",
+        description=(
+            "Pre-train the encoder by masked-image modelling on the frames of GNM-layout datasets (no labels "
+            "are read): MAE on single frames (the paper's encoder initialisation), or, with --pair-gap G, "
+            "cross-view: two frames of one trajectory at most G frames apart in one early-fusion pass, one of them "
+            "masked, so the encoder learns to find one view's content in the other. Writes OUT/last (a checkpoint "
+            "with untrained heads: fine-tune it with `pignav train --init OUT/last`), OUT/log.jsonl and "
+            "OUT/reconstructions.png. Example: pignav pretrain --data data/apt --size tiny --image-size 64 "
+            "--patch-size 8 --depth 4 --steps 2000 --out runs/mae"
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--data", action="append", required=True, metavar="DIR[:SPACING]",
+                   help="a GNM-layout dataset folder (repeatable); only its frames (and, with --pair-gap, which "
+                        "trajectory each belongs to) are used")
+    p.add_argument("--out", required=True, help="output folder for OUT/last, log.jsonl and reconstructions.png")
+    p.add_argument("--init", default=None,
+                   help="continue from a bundled checkpoint name or checkpoint directory (default: random weights)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in OUT (requires OUT/last/trainer_state.json)")
+    g = p.add_argument_group("model (ignored with --init or --resume)")
+    _model_args(g)
+    m = p.add_argument_group("masking")
+    m.add_argument("--pair-gap", type=int, default=0, metavar="G",
+                   help="0: MAE on single frames; G > 0: cross-view pairs of frames at most G apart in one "
+                        "trajectory, one of them masked")
+    m.add_argument("--mask-ratio", type=float, default=None,
+                   help="share of the masked image's patches hidden (default 0.75 for MAE, 0.9 cross-view)")
+    m.add_argument("--decoder-width", type=int, default=128, help="width of the (discarded) decoder")
+    m.add_argument("--decoder-depth", type=int, default=2, help="blocks of the decoder")
+    m.add_argument("--decoder-heads", type=int, default=4, help="attention heads of the decoder")
+    o = p.add_argument_group("optimisation")
+    o.add_argument("--steps", type=int, default=2000, help="optimizer steps in total")
+    o.add_argument("--batch-size", type=int, default=128, help="samples per step")
+    o.add_argument("--lr", type=float, default=1e-3, help="peak learning rate (AdamW)")
+    o.add_argument("--weight-decay", type=float, default=0.05, help="AdamW weight decay")
+    o.add_argument("--warmup-steps", type=int, default=100, help="linear warm-up steps before the cosine decay")
+    o.add_argument("--clip-grad", type=float, default=1.0, help="gradient-norm clipping")
+    o.add_argument("--bf16", default="auto", choices=["auto", "on", "off"],
+                   help="bfloat16 autocast (auto: on with CPU AMX or a bf16 GPU)")
+    o.add_argument("--no-augment", action="store_true", help="disable crop and colour augmentation")
+    o.add_argument("--max-crop", type=float, default=0.1, metavar="F",
+                   help="augmentation crops keep 1 - U(0, F) of the image side (0: colour jitter only)")
+    o.add_argument("--val-fraction", type=float, default=0.05, help="share of trajectories held out")
+    o.add_argument("--val-every", type=int, default=500, help="validate (and redraw reconstructions.png) every N steps")
+    o.add_argument("--save-every", type=int, default=200, help="save OUT/last every N steps")
+    o.add_argument("--seed", type=int, default=0, help="random seed (weights, batches, masks, augmentation)")
+    o.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
+    p.set_defaults(func=cmd_pretrain)
+
+
+def cmd_pretrain(args: argparse.Namespace) -> int:
+    from .mae import PretrainConfig, pretrain
+
+    _check_resume(args)
+    model_config = None
+    if args.init is None:
+        model_config = PigNavConfig(
+            size=args.size, image_size=args.image_size or 224, patch_size=args.patch_size, width=args.width,
+            depth=args.depth, num_heads=args.num_heads,
+        )  # fmt: skip
+    cfg = PretrainConfig(
+        data=args.data, out=args.out, steps=args.steps, batch_size=args.batch_size, mask_ratio=args.mask_ratio,
+        pair_gap=args.pair_gap, decoder_width=args.decoder_width, decoder_depth=args.decoder_depth,
+        decoder_heads=args.decoder_heads, lr=args.lr, weight_decay=args.weight_decay, warmup_steps=args.warmup_steps,
+        clip_grad=args.clip_grad, bf16=args.bf16, seed=args.seed, val_fraction=args.val_fraction,
+        augment=not args.no_augment, max_crop=args.max_crop, save_every=args.save_every, val_every=args.val_every,
+        init=args.init, threads=args.threads,
+    )  # fmt: skip
+    out = pretrain(cfg, model_config)
+    print(f"saved {out}  (heads untrained: fine-tune it with `pignav train --init {out} ...`)")
     return 0

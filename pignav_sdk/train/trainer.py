@@ -166,6 +166,48 @@ def build_model(
     return PigNavModel(model_config), {"init": "random"}
 
 
+def held_out(roots: list[str], **kwargs) -> NavDataset | None:
+    """The validation split of `roots` (`NavDataset` options in `kwargs`); None where no share is held out or the
+    datasets have too few trajectories to hold any out."""
+    if kwargs.get("val_fraction", 0) <= 0:
+        return None
+    try:
+        return NavDataset(roots, split="val", **kwargs)
+    except Exception as exc:
+        if "no trajectories" not in str(exc):
+            raise
+        return None
+
+
+def adamw(model: torch.nn.Module, lr: float, weight_decay: float) -> torch.optim.AdamW:
+    """AdamW with weight decay on weight matrices and tokens (not on embeddings, biases or norms)."""
+    params = list(model.named_parameters())
+    decayed = {n for n, p in params if p.ndim >= 2 and "embed" not in n}
+    groups = [{"params": [p for n, p in params if n in decayed], "weight_decay": weight_decay},
+              {"params": [p for n, p in params if n not in decayed], "weight_decay": 0.0}]  # fmt: skip
+    return torch.optim.AdamW(groups, lr=lr, betas=(0.9, 0.95))
+
+
+def attention_backend(device: torch.device):
+    """The SDPA kernel to train with: on CPU the math kernel trains ~25% faster than the default fused one (its
+    backward is slow)."""
+    if device.type == "cpu":
+        return sdpa_kernel(SDPBackend.MATH)
+    return contextlib.nullcontext()
+
+
+def replace_dir(tmp: Path, directory: Path) -> Path:
+    """Move the fully written folder `tmp` to `directory`, replacing what was there, so a kill at any moment
+    leaves either the old or the new checkpoint whole."""
+    old = directory.with_name(directory.name + ".old")
+    shutil.rmtree(old, ignore_errors=True)
+    if directory.exists():
+        os.replace(directory, old)
+    os.replace(tmp, directory)
+    shutil.rmtree(old, ignore_errors=True)
+    return directory
+
+
 class Trainer:
     """Trains a `PigNavModel` on GNM-layout datasets. `run()` returns the final checkpoint directory."""
 
@@ -200,23 +242,12 @@ class Trainer:
             negative_prob=config.negative_prob, negative_min_distance=config.negative_min_distance,
             negative_max_distance=config.negative_max_distance, context_frames=mc.context_frames,
         )  # fmt: skip
-        self.val_set = None
-        if config.val_fraction > 0:
-            try:
-                self.val_set = NavDataset(
-                    config.data, image_size=mc.image_size, preprocess=mc.preprocess,
-                    num_waypoints=mc.num_waypoints, max_goal_frames=config.max_goal_frames, split="val",
-                    val_fraction=config.val_fraction, progress=progress, context_frames=mc.context_frames,
-                )  # fmt: skip
-            except Exception as exc:  # too few trajectories to hold any out
-                if "no trajectories" not in str(exc):
-                    raise
-        decay = [p for n, p in self.model.named_parameters() if p.ndim >= 2 and "embed" not in n]
-        no_decay = [p for n, p in self.model.named_parameters() if not (p.ndim >= 2 and "embed" not in n)]
-        self.optimizer = torch.optim.AdamW(
-            [{"params": decay, "weight_decay": config.weight_decay}, {"params": no_decay, "weight_decay": 0.0}],
-            lr=config.lr, betas=(0.9, 0.95),
+        self.val_set = held_out(
+            config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
+            max_goal_frames=config.max_goal_frames, val_fraction=config.val_fraction, progress=progress,
+            context_frames=mc.context_frames,
         )  # fmt: skip
+        self.optimizer = adamw(self.model, config.lr, config.weight_decay)
         self.bf16 = _use_bf16(config.bf16, self.device)
         self.steps_per_epoch = config.steps_per_epoch or max(1, len(self.train_set) // config.batch_size)
         self.total_steps = self.steps_per_epoch * config.epochs
@@ -261,31 +292,20 @@ class Trainer:
         state = {"global_step": self.global_step, "wall_time_s": self.wall_time_s, "provenance": self.provenance,
                  "history": self.history}
         (tmp / "trainer_state.json").write_text(json.dumps(state, indent=1))
-        old = directory.with_name(directory.name + ".old")
-        shutil.rmtree(old, ignore_errors=True)
-        if directory.exists():
-            os.replace(directory, old)
-        os.replace(tmp, directory)
-        shutil.rmtree(old, ignore_errors=True)
-        return directory
+        return replace_dir(tmp, directory)
 
     # -- loop -----------------------------------------------------------------------------------
 
     def _autocast(self):
         return torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bf16)
 
-    def _attention_backend(self):
-        # On CPU the math SDPA kernel trains ~25% faster than the default fused one (its backward is slow).
-        if self.device.type == "cpu":
-            return sdpa_kernel(SDPBackend.MATH)
-        return contextlib.nullcontext()
 
     def train_step(self, batch) -> dict[str, float]:
         self.model.train()
         batch = batch.to(self.device)
         for group in self.optimizer.param_groups:
             group["lr"] = self.cfg.lr * _lr_factor(self.global_step, self.cfg.warmup_steps, self.total_steps)
-        with self._attention_backend():
+        with attention_backend(self.device):
             with self._autocast():
                 pred = self.model(batch.obs, batch.goal, batch.context)
             pred = {k: v.float() for k, v in pred.items()}
