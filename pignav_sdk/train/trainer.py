@@ -319,7 +319,9 @@ class Trainer:
 
     @torch.no_grad()
     def validate(self) -> dict[str, float]:
-        """Mean loss terms on a fixed set of held-out (obs, goal) pairs, plus metric errors."""
+        """Mean loss terms on a fixed set of held-out (obs, goal) pairs, plus metric errors, plus
+        ``val_loss_mean_target``: the loss of one constant prediction, the mean of those pairs' targets (what a model
+        that ignores its images can do best; a model near it has learned almost nothing from them)."""
         if self.val_set is None:
             return {}
         self.model.eval()
@@ -327,9 +329,11 @@ class Trainer:
         n = min(self.cfg.val_samples, len(self.val_set))
         order = rng.permutation(len(self.val_set))[:n]
         sums: dict[str, float] = {}
+        all_targets: list[dict[str, torch.Tensor]] = []
         for start in range(0, n, self.cfg.batch_size):
             idx = order[start : start + self.cfg.batch_size]
             batch = self.val_set.batch(idx, rng).to(self.device)
+            all_targets.append(batch.targets)
             with self._autocast():
                 pred = self.model(batch.obs, batch.goal, batch.context)
             pred = {k: v.float() for k, v in pred.items()}
@@ -341,7 +345,17 @@ class Trainer:
                 extra["dist_err_m"] = float((pred["distance"] - batch.targets["distance"]).abs().mean()) * spacing
             for k, v in {"loss": float(loss), **terms, **extra}.items():
                 sums[k] = sums.get(k, 0.0) + v * len(idx)
-        return {f"val_{k}": v / n for k, v in sums.items()}
+        out = {f"val_{k}": v / n for k, v in sums.items()}
+        targets = {k: torch.cat([t[k] for t in all_targets]) for k in all_targets[0]}
+        positive = targets["negative"] < 0.5 if "negative" in targets else torch.ones(n, dtype=torch.bool)
+        if not positive.any():  # every held-out sample a look-alike negative: the mean over all of them
+            positive = ~positive
+        constant = {k: v[positive].float().mean(0, keepdim=True).expand_as(v)
+                    for k, v in targets.items() if k in pred}  # fmt: skip
+        out["val_loss_mean_target"] = float(
+            pignav_loss(constant, targets, self.cfg.loss_weights, self.cfg.waypoint_weights)[0]
+        )
+        return out
 
     def run(self) -> Path:
         cfg = self.cfg

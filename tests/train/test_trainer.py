@@ -51,6 +51,35 @@ def test_epoch_checkpoints_log_and_validation(gnm_dataset, tmp_path):
     val_rows = [r for r in rows if "val_loss" in r]
     assert len(val_rows) == 2 and all(r["val_wp1_err_m"] >= 0 for r in val_rows)
     assert {"val_waypoints", "val_distance", "val_global_path", "val_relative_pose"} <= set(val_rows[0])
+    assert all(r["val_loss_mean_target"] > 0 for r in val_rows)
+
+
+def test_mean_target_reference_is_the_best_constant(gnm_dataset, tmp_path):
+    """val_loss_mean_target is the loss of predicting the held-out targets' mean: a model whose heads output exactly
+    that constant scores it, and any other constant scores worse."""
+    import torch
+
+    tr = Trainer(cfg(gnm_dataset, tmp_path / "run", val_fraction=0.5), TINY, progress=False)
+    val = tr.validate()
+    reference = val["val_loss_mean_target"]
+    rng = np.random.default_rng([0, 999])
+    order = rng.permutation(len(tr.val_set))[: min(1024, len(tr.val_set))]
+    batches = [tr.val_set.batch(order[s : s + 8], rng) for s in range(0, len(order), 8)]
+    targets = {k: torch.cat([b.targets[k] for b in batches]) for k in batches[0].targets}
+    mean = {k: v.mean(0) for k, v in targets.items() if k != "negative"}
+
+    class Constant(torch.nn.Module):
+        def __init__(self, shift):
+            super().__init__()
+            self.shift, self.config = shift, TINY
+
+        def forward(self, obs, goal, context=None):
+            return {k: (v + self.shift).expand(len(obs), *v.shape) for k, v in mean.items()}
+
+    tr.model = Constant(0.0)
+    assert tr.validate()["val_loss"] == pytest.approx(reference, rel=1e-5)
+    tr.model = Constant(0.1)
+    assert tr.validate()["val_loss"] > reference * 1.001
 
 
 def test_finetune_from_checkpoint_and_waypoint_only(gnm_dataset, tmp_path):
