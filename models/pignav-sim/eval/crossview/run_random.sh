@@ -14,7 +14,7 @@ RESUME=""
   --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --save-every 250 --seed 281 $RESUME \
   && touch $RUN/done; }
 cp $RUN/log.jsonl $HERE/log_random.jsonl
-for ck in epoch_001 epoch_002; do
+for ck in epoch_002 epoch_001; do
   for s in 1000 1001 5; do
     [ -f $HERE/diagnose_random_${ck}_s$s.json ] || python -m pignav_demo.diagnose --model $RUN/$ck --scene $s --n 24 \
       --pairs 128 --goal-range 1.5 4 --json $HERE/diagnose_random_${ck}_s$s.json
