@@ -2,12 +2,13 @@
 
 The paper starts its encoder from MAE weights (He et al., 2022): a ViT taught to fill in hidden patches of an
 image before it ever sees a navigation label. No such weights exist for this project's small sizes and
-low-resolution renders, so this module trains them, on the frames of any GNM-layout dataset (no labels are
-read). Two modes:
+low-resolution renders, so this module trains them, on the frames of any GNM-layout dataset (no navigation labels are
+learnt; the trajectories' poses only split them where the robot jumped, as in training, and pair frames of one
+trajectory). Two modes:
 
 * ``pair_gap = 0``, **MAE** (the paper's): one frame; ``mask_ratio`` of its patches are hidden, the encoder sees
   the CLS token and the visible patches only, and a small decoder rebuilds the hidden ones.
-* ``pair_gap = G > 0``, **cross-view**: two frames of one trajectory at most G frames apart, one in the
+* ``pair_gap = G > 0``, **cross-view**: two different frames of one trajectory at most G frames apart, one in the
   observation's place and one in the goal's, in one early-fusion encoder pass (as `PigNavModel` sees an
   (observation, goal) pair). One of them (drawn per sample) has ``mask_ratio`` of its patches replaced by a
   learnable mask token; the other is whole. The decoder reads the encoder's outputs at the masked image's
@@ -22,7 +23,7 @@ and variance (``norm_pix_loss``).
 Output (`OUT`)::
 
     OUT/last/              config.json + model.safetensors: a save_pretrained checkpoint of the whole PigNavModel
-                           (encoder pretrained; the heads at their random initialisation), so that
+                           (encoder pretrained; the heads not trained: random, or the --init's), so that
                            `pignav train --init OUT/last` starts from it; beside it mae_decoder.safetensors,
                            optimizer.pt and trainer_state.json (for --resume)
     OUT/log.jsonl          one JSON line per logged step and per validation
@@ -53,7 +54,7 @@ from ..errors import ConfigError
 from ..modeling.pignav import PigNavModel
 from ..modeling.vit import Block
 from ..preprocess import preprocess_images
-from .dataset import NavDataset, augment_images
+from .dataset import NavDataset, augment_images, data_camera
 from .trainer import _lr_factor, _use_bf16, adamw, attention_backend, build_model, held_out, replace_dir
 
 DECODER_FILE = "mae_decoder.safetensors"
@@ -134,6 +135,14 @@ def random_masks(batch: int, num_patches: int, mask_ratio: float, generator: tor
     hidden = min(num_patches - 1, max(1, int(round(num_patches * mask_ratio))))
     order = torch.rand(batch, num_patches, generator=generator).argsort(dim=1)
     return order.argsort(dim=1) < hidden  # the first `hidden` of a random order
+
+
+def pick_partners(t: np.ndarray, lengths: np.ndarray, gap: int, rng: np.random.Generator) -> np.ndarray:
+    """For frames `t` of trajectories of `lengths` (>= 2) frames: a partner frame per sample, uniform over the frames at
+    most `gap` away in the same trajectory, never the frame itself."""
+    lo, hi = np.maximum(0, t - gap), np.minimum(lengths - 1, t + gap)
+    partner = lo + (rng.uniform(size=len(t)) * (hi - lo)).astype(np.int64)  # one of the hi - lo frames other than t
+    return partner + (partner >= t)
 
 
 class MaskedImageModel(nn.Module):
@@ -240,7 +249,16 @@ class Pretrainer:
                 raise ConfigError("pretrain --init takes a checkpoint name or directory (a ViT file needs no "
                                   "pre-training: give it to `pignav train --init`)")  # fmt: skip
             encoder, self.provenance = build_model(model_config, config.init)
+            camera, _ = data_camera(config.data)  # the camera of the frames, as `Trainer` records it
+            init_camera = self.provenance.pop("init_camera", None)
+            if camera or init_camera:
+                self.provenance["camera"] = camera or init_camera
         c = encoder.config
+        if c.num_patches < 2:
+            raise ConfigError(
+                f"pre-training hides some patches and keeps others: image_size {c.image_size} with patch_size "
+                f"{c.patch_size} gives {c.num_patches} patch; use a smaller --patch-size"
+            )
         if c.fusion != "early" or c.context_frames:
             raise ConfigError(
                 f"pre-training needs an early-fusion model without context frames (got fusion={c.fusion!r}, "
@@ -249,7 +267,20 @@ class Pretrainer:
             )
         self.model = MaskedImageModel(encoder, config.decoder_width, config.decoder_depth, config.decoder_heads)
         if self.resuming:
-            self.model.load_state_dict(load_file(str(resume_dir / DECODER_FILE)), strict=False)
+            saved = json.loads((resume_dir / "config.json").read_text())["provenance"].get("pretrain_config", {})
+            changed = [k for k in ("pair_gap", "mask_ratio", "decoder_width", "decoder_depth", "decoder_heads",
+                                   "batch_size", "seed", "steps") if k in saved and saved[k] != getattr(config, k)]
+            if changed and changed != ["steps"]:
+                raise ConfigError(
+                    f"--resume: {resume_dir} was pre-trained with "
+                    + ", ".join(f"{k}={saved[k]!r}" for k in changed if k != "steps")
+                    + "; a resumed run keeps them (only --steps may change): give the same options, or a new --out"
+                )
+            result = self.model.load_state_dict(load_file(str(resume_dir / DECODER_FILE)), strict=False)
+            missing = [k for k in result.missing_keys if not k.startswith("encoder.")]
+            if missing or result.unexpected_keys:
+                raise ConfigError(f"--resume: {resume_dir / DECODER_FILE} does not fit this decoder (missing "
+                                  f"{missing[:4]}, unexpected {result.unexpected_keys[:4]})")  # fmt: skip
         self.model.to(self.device)
         kwargs = dict(image_size=c.image_size, preprocess=c.preprocess, num_waypoints=c.num_waypoints,
                       val_fraction=config.val_fraction, progress=progress)  # fmt: skip
@@ -272,15 +303,14 @@ class Pretrainer:
     def make_batch(self, dataset: NavDataset, rng: np.random.Generator, n: int, augment: bool) -> PretrainBatch:
         """`n` samples drawn from `rng` (frames; cross-view: a frame and a partner at most pair_gap away)."""
         cfg, c = self.cfg, self.model.encoder.config
-        rows = dataset.index[rng.integers(0, len(dataset.index), size=n)]
+        pool = dataset.index if not cfg.pair_gap else self._pair_pool(dataset)
+        rows = pool[rng.integers(0, len(pool), size=n)]
         first = dataset.offsets[rows[:, 0]] + rows[:, 1]
         target_type = rng.integers(0, 2, size=n)
         masks = random_masks(n, c.num_patches, cfg.mask_ratio, torch.Generator().manual_seed(int(rng.integers(2**62))))
         images = [dataset.frames[first]]
         if cfg.pair_gap:
-            lengths = np.array([len(dataset.trajectories[i]) for i in rows[:, 0]])
-            step = rng.integers(1, cfg.pair_gap + 1, size=n) * rng.choice([-1, 1], size=n)
-            partner = np.clip(rows[:, 1] + step, 0, lengths - 1)
+            partner = pick_partners(rows[:, 1], self._lengths(dataset)[rows[:, 0]], cfg.pair_gap, rng)
             images.append(dataset.frames[dataset.offsets[rows[:, 0]] + partner])
         tensors = []
         for arr in images:  # each image its own crop and jitter
@@ -288,6 +318,17 @@ class Pretrainer:
             tensors.append(preprocess_images(arr, c.image_size, c.preprocess)[0])
         other = tensors[1] if cfg.pair_gap else None
         return PretrainBatch(tensors[0], other, masks, torch.from_numpy(target_type))
+
+    @staticmethod
+    def _lengths(dataset: NavDataset) -> np.ndarray:
+        return np.array([len(t) for t in dataset.trajectories])
+
+    def _pair_pool(self, dataset: NavDataset) -> np.ndarray:
+        """The sample rows whose trajectory has a second frame to pair them with."""
+        keep = self._lengths(dataset)[dataset.index[:, 0]] >= 2
+        if not keep.any():
+            raise ConfigError("--pair-gap needs trajectories of at least 2 frames; these datasets have none")
+        return dataset.index[keep]
 
     # -- steps ----------------------------------------------------------------------------------
 
@@ -324,17 +365,16 @@ class Pretrainer:
         if self.val_set is None:
             return {}
         self.model.eval()
-        sums = {"val_loss": 0.0, "val_loss_other_view": 0.0}
+        sums, counts = {"val_loss": 0.0, "val_loss_other_view": 0.0}, {"val_loss": 0, "val_loss_other_view": 0}
         batches = self._val_batches()
         for batch in batches:
             sums["val_loss"] += float(self._loss(batch, batch.other)[0]) * len(batch.mask)
+            counts["val_loss"] += len(batch.mask)
             if batch.other is not None and len(batch.mask) > 1:
                 shifted = batch.other.roll(1, dims=0)  # another sample's view: no help with this one
                 sums["val_loss_other_view"] += float(self._loss(batch, shifted)[0]) * len(batch.mask)
-        n = sum(len(b.mask) for b in batches)
-        out = {k: v / n for k, v in sums.items()}
-        if not self.cfg.pair_gap:
-            out.pop("val_loss_other_view")
+                counts["val_loss_other_view"] += len(batch.mask)
+        out = {k: sums[k] / counts[k] for k in sums if counts[k]}
         self.save_reconstructions(batches[0])
         return out
 
@@ -370,8 +410,10 @@ class Pretrainer:
     def save(self, directory: Path) -> Path:
         tmp = directory.with_name(directory.name + ".tmp")
         shutil.rmtree(tmp, ignore_errors=True)
-        prov = {**self.provenance, "pretraining": "cross-view" if self.cfg.pair_gap else "mae",
-                "heads": "untrained (random initialisation): fine-tune with `pignav train --init` before use",
+        init = self.provenance.get("init")
+        heads = ("untrained (random initialisation): fine-tune with `pignav train --init` before use"
+                 if init == "random" else f"as in {init}, not trained here")  # fmt: skip
+        prov = {**self.provenance, "pretraining": "cross-view" if self.cfg.pair_gap else "mae", "heads": heads,
                 "pretrain_config": asdict(self.cfg), "global_step": self.global_step,
                 "wall_time_s": round(self.wall_time_s, 1)}  # fmt: skip
         save_checkpoint(tmp, self.model.encoder.config, self.model.encoder.state_dict(), provenance=prov)

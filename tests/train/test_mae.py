@@ -19,6 +19,7 @@ from pignav_sdk.train.mae import (
     Pretrainer,
     masked_patch_loss,
     patchify,
+    pick_partners,
     pretrain,
     random_masks,
     unpatchify,
@@ -82,6 +83,19 @@ def test_hidden_pixels_never_reach_the_prediction(cross_view):
         assert not torch.allclose(model(target, mask, types, other.flip(0)), pred, atol=1e-3)  # so does the other view
 
 
+def test_partners_are_other_frames_within_the_gap_of_the_same_trajectory():
+    rng = np.random.default_rng(0)
+    t = np.array([0, 1, 4, 0, 9] * 2000)
+    lengths = np.array([2, 30, 5, 30, 10] * 2000)
+    partner = pick_partners(t, lengths, 3, rng)
+    assert (partner != t).all() and (np.abs(partner - t) <= 3).all()
+    assert (partner >= 0).all() and (partner < lengths).all()
+    assert set(partner[1::5]) == {0, 2, 3, 4}  # every frame in reach, uniformly often
+    counts = np.bincount(partner[1::5])[[0, 2, 3, 4]]
+    assert counts.min() > 0.8 * counts.max()
+    assert set(partner[::5]) == {1} and set(partner[4::5]) == {6, 7, 8}  # the ends: only the frames there are
+
+
 @pytest.mark.parametrize("pair_gap", [0, 3])
 def test_resume_gives_identical_state(gnm_dataset, tmp_path, pair_gap):
     straight = pretrain(cfg(gnm_dataset, tmp_path / "a", pair_gap=pair_gap), TINY, progress=False)
@@ -108,6 +122,12 @@ def test_pretraining_lowers_the_loss_and_writes_validation_and_pictures(gnm_data
     assert after < before
     val = tr.validate()
     assert set(val) == {"val_loss", "val_loss_other_view"} and all(v > 0 for v in val.values())
+    tr.cfg.val_samples = 7  # a last batch of one: no other sample to swap views with, and not counted for that key
+    single = tr.validate()
+    first_six = tr._val_batches()[0]
+    with torch.no_grad():
+        only = float(tr._loss(first_six, first_six.other.roll(1, dims=0))[0])
+    assert single["val_loss_other_view"] == pytest.approx(only, rel=1e-6)
     picture = cv2.imread(str(tmp_path / "run" / "reconstructions.png"))
     # per row: other view, original, masked, rebuilt at 32 px, scaled x8; one row per validation sample (up to 6)
     assert picture.shape == (6 * 256, 4 * 256, 3)
@@ -132,6 +152,8 @@ def test_config_and_cli_errors(gnm_dataset, tmp_path, capsys):
         cfg(gnm_dataset, tmp_path, pair_gap=-1)
     with pytest.raises(ConfigError, match="multiple of decoder_heads"):
         cfg(gnm_dataset, tmp_path, decoder_width=18, decoder_heads=4)
+    with pytest.raises(ConfigError, match="smaller --patch-size"):
+        Pretrainer(cfg(gnm_dataset, tmp_path / "one"), TINY.replace(patch_size=32), progress=False)
     with pytest.raises(ConfigError, match="early-fusion"):
         Pretrainer(cfg(gnm_dataset, tmp_path / "late"), TINY.replace(fusion="late"), progress=False)
     args = ["pretrain", "--data", str(gnm_dataset), "--out", str(tmp_path / "c"), "--size", "custom", "--width", "32",
@@ -142,6 +164,8 @@ def test_config_and_cli_errors(gnm_dataset, tmp_path, capsys):
     assert cli_main(args) == 2  # the folder holds a run: refuses to overwrite it
     assert "--resume" in capsys.readouterr().err
     assert cli_main([*args, "--resume", "--steps", "2"]) == 0
+    assert cli_main([*args, "--resume", "--steps", "3", "--pair-gap", "2"]) == 2  # a resumed run keeps its options
+    assert "pair_gap=0" in capsys.readouterr().err
     weights = tmp_path / "vit.pth"
     torch.save({}, weights)
     assert cli_main(["pretrain", "--data", str(gnm_dataset), "--out", str(tmp_path / "d"), "--init", str(weights)]) == 2
