@@ -180,7 +180,8 @@ def held_out(roots: list[str], **kwargs) -> NavDataset | None:
 
 
 def adamw(model: torch.nn.Module, lr: float, weight_decay: float) -> torch.optim.AdamW:
-    """AdamW with weight decay on weight matrices and tokens (not on embeddings, biases or norms)."""
+    """AdamW with weight decay on every parameter of 2 or more dimensions whose name does not contain "embed" (so not on
+    biases, norms, or the embeddings and layers named so); as the bundled checkpoints were trained."""
     params = list(model.named_parameters())
     decayed = {n for n, p in params if p.ndim >= 2 and "embed" not in n}
     groups = [{"params": [p for n, p in params if n in decayed], "weight_decay": weight_decay},
