@@ -54,8 +54,18 @@ from ..errors import ConfigError
 from ..modeling.pignav import PigNavModel
 from ..modeling.vit import Block
 from ..preprocess import preprocess_images
-from .dataset import NavDataset, augment_images, data_camera
-from .trainer import _lr_factor, _use_bf16, adamw, attention_backend, build_model, held_out, replace_dir
+from .dataset import NavDataset, augment_images
+from .trainer import (
+    _lr_factor,
+    _use_bf16,
+    adamw,
+    attention_backend,
+    build_model,
+    held_out,
+    record_camera,
+    replace_dir,
+    restore_run_state,
+)
 
 DECODER_FILE = "mae_decoder.safetensors"
 
@@ -242,17 +252,13 @@ class Pretrainer:
         torch.manual_seed(config.seed)
         if self.resuming:
             encoder, _ = build_model(None, str(resume_dir))
-            state = json.loads((resume_dir / "trainer_state.json").read_text())
-            self.provenance = state["provenance"]
+            self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
         else:
             if config.init and Path(config.init).suffix in (".pth", ".pt", ".safetensors", ".bin"):
                 raise ConfigError("pretrain --init takes a checkpoint name or directory (a ViT file needs no "
                                   "pre-training: give it to `pignav train --init`)")  # fmt: skip
             encoder, self.provenance = build_model(model_config, config.init)
-            camera, _ = data_camera(config.data)  # the camera of the frames, as `Trainer` records it
-            init_camera = self.provenance.pop("init_camera", None)
-            if camera or init_camera:
-                self.provenance["camera"] = camera or init_camera
+            record_camera(self.provenance, config.data)
         c = encoder.config
         if c.num_patches < 2:
             raise ConfigError(
@@ -292,11 +298,7 @@ class Pretrainer:
         self.wall_time_s = 0.0
         self.history: list[dict[str, Any]] = []
         if self.resuming:
-            opt = torch.load(resume_dir / "optimizer.pt", map_location=self.device, weights_only=True)
-            self.optimizer.load_state_dict(opt)
-            self.global_step = int(state["global_step"])
-            self.wall_time_s = float(state.get("wall_time_s", 0.0))
-            self.history = state.get("history", [])
+            restore_run_state(self, resume_dir)
 
     # -- batches --------------------------------------------------------------------------------
 

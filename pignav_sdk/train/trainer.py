@@ -166,6 +166,33 @@ def build_model(
     return PigNavModel(model_config), {"init": "random"}
 
 
+def record_camera(provenance: dict[str, Any], data: list[str]) -> None:
+    """Set ``provenance["camera"]``: the camera the `data` was recorded with (`data_camera`), else the init
+    checkpoint's (``provenance["init_camera"]``, which `build_model` leaves and this removes); the demo renders a
+    checkpoint's own camera (`pignav_demo.benchmark.policy_camera`)."""
+    camera, cameras = data_camera(data)
+    if len(cameras) > 1:
+        provenance["data_cameras"] = cameras
+        print(f"warning: the --data folders were recorded with {len(cameras)} different cameras; the checkpoint "
+              "records them as data_cameras and no single camera", file=sys.stderr)
+    init_camera = provenance.pop("init_camera", None)
+    if camera is None and not cameras:
+        camera = init_camera  # data without a camera of its own: fine-tuning keeps the init's
+    if camera is not None:
+        provenance["camera"] = camera
+
+
+def restore_run_state(run: Any, directory: Path) -> None:
+    """Load a saved run's optimizer state (``optimizer.pt``, tensors only) into ``run.optimizer`` and its step, wall
+    time and validation history (``trainer_state.json``) into ``run``; for `Trainer` and the pre-trainer alike."""
+    state = json.loads((directory / "trainer_state.json").read_text())
+    opt = torch.load(directory / "optimizer.pt", map_location=run.device, weights_only=True)
+    run.optimizer.load_state_dict(opt)
+    run.global_step = int(state["global_step"])
+    run.wall_time_s = float(state.get("wall_time_s", 0.0))
+    run.history = state.get("history", [])
+
+
 def held_out(roots: list[str], **kwargs) -> NavDataset | None:
     """The validation split of `roots` (`NavDataset` options in `kwargs`); None where no share is held out or the
     datasets have too few trajectories to hold any out."""
@@ -233,7 +260,7 @@ class Trainer:
             self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
         else:
             self.model, self.provenance = build_model(model_config, config.init, config.context_frames)
-            self._record_camera(config)
+            record_camera(self.provenance, config.data)
         self.model.to(self.device)
         mc = self.model.config
         check_waypoint_weights(config.waypoint_weights, mc.num_waypoints)  # before minutes of decoding
@@ -256,31 +283,9 @@ class Trainer:
         self.wall_time_s = 0.0  # training wall time, summed over resumed sessions
         self.history: list[dict[str, Any]] = []
         if self.resuming:
-            self._load_state(resume_dir)
+            restore_run_state(self, resume_dir)
 
     # -- state ----------------------------------------------------------------------------------
-
-    def _record_camera(self, config) -> None:
-        """``provenance["camera"]``: the camera the data was recorded with (`data_camera`), else the init
-        checkpoint's; the demo renders a checkpoint's own camera (`pignav_demo.benchmark.policy_camera`)."""
-        camera, cameras = data_camera(config.data)
-        if len(cameras) > 1:
-            self.provenance["data_cameras"] = cameras
-            print(f"warning: the --data folders were recorded with {len(cameras)} different cameras; the checkpoint "
-                  "records them as data_cameras and no single camera", file=sys.stderr)
-        init_camera = self.provenance.pop("init_camera", None)
-        if camera is None and not cameras:
-            camera = init_camera  # data without a camera of its own: fine-tuning keeps the init's
-        if camera is not None:
-            self.provenance["camera"] = camera
-
-    def _load_state(self, directory: Path) -> None:
-        state = json.loads((directory / "trainer_state.json").read_text())
-        opt = torch.load(directory / "optimizer.pt", map_location=self.device, weights_only=True)
-        self.optimizer.load_state_dict(opt)
-        self.global_step = int(state["global_step"])
-        self.wall_time_s = float(state.get("wall_time_s", 0.0))
-        self.history = state.get("history", [])
 
     def save(self, directory: Path) -> Path:
         """Write model + optimizer + trainer state to `directory` (via a temp dir, then a rename)."""
