@@ -56,18 +56,18 @@ from ..modeling.vit import Block
 from ..preprocess import preprocess_images
 from .dataset import NavDataset, augment_images
 from .trainer import (
+    DECODER_FILE,
     _lr_factor,
     _use_bf16,
     adamw,
     attention_backend,
     build_model,
+    check_run_kind,
     held_out,
     record_camera,
     replace_dir,
     restore_run_state,
 )
-
-DECODER_FILE = "mae_decoder.safetensors"
 
 
 @dataclass
@@ -251,6 +251,7 @@ class Pretrainer:
         self.resuming = (resume_dir / "trainer_state.json").is_file()
         torch.manual_seed(config.seed)
         if self.resuming:
+            check_run_kind(resume_dir, "pretrain")
             encoder, _ = build_model(None, str(resume_dir))
             self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
         else:
@@ -422,8 +423,8 @@ class Pretrainer:
         save_file({k: v.detach().cpu().contiguous() for k, v in self.model.decoder_state_dict().items()},
                   str(tmp / DECODER_FILE))  # fmt: skip
         torch.save(self.optimizer.state_dict(), tmp / "optimizer.pt")
-        state = {"global_step": self.global_step, "wall_time_s": self.wall_time_s, "provenance": self.provenance,
-                 "history": self.history}
+        state = {"run": "pretrain", "global_step": self.global_step, "wall_time_s": self.wall_time_s,
+                 "provenance": self.provenance, "history": self.history}
         (tmp / "trainer_state.json").write_text(json.dumps(state, indent=1))
         replace_dir(tmp, directory)
         return directory

@@ -182,6 +182,30 @@ def record_camera(provenance: dict[str, Any], data: list[str]) -> None:
         provenance["camera"] = camera
 
 
+DECODER_FILE = "mae_decoder.safetensors"  # a pre-training run's decoder, beside its checkpoint
+_COMMANDS = {"train": "pignav train", "pretrain": "pignav pretrain"}
+
+
+def check_run_kind(directory: Path, kind: str) -> None:
+    """Refuse to resume, as a `kind` run ("train" or "pretrain"), the saved run in `directory` (``OUT/last``) that the
+    other command made; runs saved before the kind was recorded are told apart by the pre-trainer's decoder file."""
+    state = json.loads((directory / "trainer_state.json").read_text())
+    found = state.get("run") or ("pretrain" if (directory / DECODER_FILE).is_file() else "train")
+    if found == kind:
+        return
+    out = directory.parent
+    if found == "pretrain":
+        raise ConfigError(
+            f"--resume: {out} holds a `pignav pretrain` run, not a `pignav train` one; continue it with `pignav "
+            f"pretrain --resume --out {out}`, or fine-tune from it in a new folder: `pignav train --init {directory} "
+            "--out NEW_DIR`"
+        )
+    raise ConfigError(
+        f"--resume: {out} holds a `pignav train` run, not a `pignav pretrain` one; continue it with `pignav train "
+        f"--resume --out {out}`, or pre-train in a new --out (`--init {directory}` starts from its weights)"
+    )
+
+
 def restore_run_state(run: Any, directory: Path) -> None:
     """Load a saved run's optimizer state (``optimizer.pt``, tensors only) into ``run.optimizer`` and its step, wall
     time and validation history (``trainer_state.json``) into ``run``; for `Trainer` and the pre-trainer alike."""
@@ -250,6 +274,7 @@ class Trainer:
         self.resuming = (resume_dir / "trainer_state.json").is_file()
         torch.manual_seed(config.seed)
         if self.resuming:
+            check_run_kind(resume_dir, "train")
             self.model, self.provenance = build_model(None, str(resume_dir))
             K = self.model.config.context_frames
             if config.context_frames is not None and config.context_frames != K:
@@ -295,8 +320,8 @@ class Trainer:
                 "wall_time_s": round(self.wall_time_s, 1)}
         save_checkpoint(tmp, self.model.config, self.model.state_dict(), provenance=prov)
         torch.save(self.optimizer.state_dict(), tmp / "optimizer.pt")
-        state = {"global_step": self.global_step, "wall_time_s": self.wall_time_s, "provenance": self.provenance,
-                 "history": self.history}
+        state = {"run": "train", "global_step": self.global_step, "wall_time_s": self.wall_time_s,
+                 "provenance": self.provenance, "history": self.history}
         (tmp / "trainer_state.json").write_text(json.dumps(state, indent=1))
         return replace_dir(tmp, directory)
 

@@ -145,6 +145,28 @@ def test_fine_tuning_starts_from_the_pretrained_encoder(gnm_dataset, tmp_path):
     assert json.loads((out / "config.json").read_text())["provenance"]["init"] == str(pre)
 
 
+def test_a_run_resumes_only_with_the_command_that_made_it(gnm_dataset, tmp_path):
+    pre = pretrain(cfg(gnm_dataset, tmp_path / "pre"), TINY, progress=False)
+    tc = dict(data=[str(gnm_dataset)], epochs=1, batch_size=4, max_steps=1, val_fraction=0.0, bf16="off")
+    ft = train(TrainConfig(out=str(tmp_path / "ft"), init=str(pre), **tc), None, progress=False)
+    before = {(d.parent.name, p.name): p.read_bytes() for d in (pre, ft) for p in sorted(d.iterdir())}
+    with pytest.raises(ConfigError, match="holds a `pignav pretrain` run.*pignav train --init"):
+        train(TrainConfig(out=str(tmp_path / "pre"), **tc), None, progress=False)
+    with pytest.raises(ConfigError, match="holds a `pignav train` run.*pignav train --resume"):
+        pretrain(cfg(gnm_dataset, tmp_path / "ft"), TINY, progress=False)
+    for d in (pre, ft):  # runs saved before the kind was recorded: told apart by the decoder file
+        state = json.loads((d / "trainer_state.json").read_text())
+        assert state.pop("run") == ("pretrain" if d == pre else "train")
+        (d / "trainer_state.json").write_text(json.dumps(state))
+    with pytest.raises(ConfigError, match="holds a `pignav pretrain` run"):
+        train(TrainConfig(out=str(tmp_path / "pre"), **tc), None, progress=False)
+    with pytest.raises(ConfigError, match="holds a `pignav train` run"):
+        pretrain(cfg(gnm_dataset, tmp_path / "ft"), TINY, progress=False)
+    # refused, and nothing overwritten
+    after = {(d.parent.name, p.name): p.read_bytes() for d in (pre, ft) for p in sorted(d.iterdir())}
+    assert {k for k in after if k[1] != "trainer_state.json" and after[k] != before[k]} == set()
+
+
 def test_config_and_cli_errors(gnm_dataset, tmp_path, capsys):
     with pytest.raises(ConfigError, match="mask_ratio"):
         cfg(gnm_dataset, tmp_path, mask_ratio=1.0)
