@@ -116,7 +116,13 @@ def cmd_train(args: argparse.Namespace) -> int:
             depth=args.depth, num_heads=args.num_heads, fusion=args.fusion,
             heads=tuple(h.strip() for h in args.heads.split(",") if h.strip()), metric_waypoint_spacing=args.spacing,
         )  # fmt: skip
-    weights = json.loads(args.loss_weights) if args.loss_weights else {}
+    try:
+        weights = json.loads(args.loss_weights) if args.loss_weights else {}
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"--loss-weights: not JSON ({exc.msg}): {args.loss_weights!r}; e.g. "
+                          '\'{"distance": 0.2, "global_path": 0.2}\'') from None  # fmt: skip
+    if not isinstance(weights, dict):
+        raise ConfigError(f"--loss-weights: expected a JSON object of head -> weight, got {args.loss_weights!r}")
     wp_weights = None
     if args.waypoint_weights:
         try:

@@ -44,7 +44,8 @@ colour jitter and mirroring are drawn once per sample and applied to the observa
 so a robot that has not moved shows the model identical frames in training as in a rollout (black frames stay
 black).
 
-Trajectories are split where one step is more than 5x the trajectory's mean step (the paper's cleaning).
+Trajectories are split where one step is more than 5x the trajectory's mean step (the paper's cleaning; the mean
+of the steps that move, so frames of standing still do not make ordinary steps look like jumps).
 Frames (from ``<traj>/frames.npy`` when present, else the JPEGs) are decoded once into a uint8 cache
 (``<DIR>/.pignav_cache/``) at the model's input size, so training reads arrays instead of decoding JPEGs.
 """
@@ -70,6 +71,7 @@ from ..preprocess import preprocess_images
 from ..units import metric_to_pose4, relative_poses
 
 JUMP_FACTOR = 5.0
+MOVING_STEP_M = 1e-3  # steps shorter than this are standing still, left out of the jump rule's mean
 CACHE_VERSION = 2
 
 
@@ -128,11 +130,14 @@ class Trajectory:
 
 
 def split_at_jumps(positions: np.ndarray, factor: float = JUMP_FACTOR) -> list[tuple[int, int]]:
-    """[start, end) index ranges of a trajectory with every step > factor x mean step removed."""
+    """[start, end) index ranges of a trajectory with every step > factor x mean step removed. The mean is over the
+    steps that move (> 1 mm): frames where the robot stands still (at the start of a drive, blocked against a wall)
+    would otherwise lower it until ordinary driving steps counted as jumps and whole drives were dropped."""
     steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
-    if len(steps) == 0 or steps.mean() == 0:
+    moving = steps[steps > MOVING_STEP_M]
+    if len(moving) == 0:
         return [(0, len(positions))]
-    cuts = np.flatnonzero(steps > factor * steps.mean()) + 1
+    cuts = np.flatnonzero(steps > factor * moving.mean()) + 1
     bounds = [0, *cuts.tolist(), len(positions)]
     return [(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b - a >= 2]
 
@@ -323,11 +328,13 @@ class Batch:
     goal: torch.Tensor
     targets: dict[str, torch.Tensor]
     context: torch.Tensor | None = None
+    spacing: torch.Tensor | None = None  # (B,) metres per normalised unit of each sample's dataset
 
     def to(self, device: torch.device) -> Batch:
         context = None if self.context is None else self.context.to(device)
+        spacing = None if self.spacing is None else self.spacing.to(device)
         return Batch(self.obs.to(device), self.goal.to(device), {k: v.to(device) for k, v in self.targets.items()},
-                     context)  # fmt: skip
+                     context, spacing)  # fmt: skip
 
 
 class NavDataset:
@@ -445,11 +452,12 @@ class NavDataset:
         target pose mirrored (y -> -y, yaw -> -yaw; see `mirror_targets`), a valid sample of a mirrored world.
         `max_crop` is `augment_images`' (0: colour jitter only).
         """
-        obs, goal, targets, context, missing = [], [], [], [], []
+        obs, goal, targets, context, missing, spacings = [], [], [], [], [], []
         K = self.context_frames
         for i in indices:
             traj_id, t, g = self.pick_goal(int(i), rng)
             off = self.offsets[traj_id]
+            spacings.append(self.trajectories[traj_id].spacing)
             obs.append(self.frames[off + t])
             if K:
                 # after n more blocked tries (a row's "blocked_tries"), the newest n frames are the observation
@@ -487,7 +495,8 @@ class NavDataset:
         seq_t = seq_t.reshape(B, 1 + K, 3, S, S)
         goal_t, _ = preprocess_images(goal_arr, S, self.preprocess)
         stacked = {k: torch.from_numpy(np.stack([t[k] for t in targets])) for k in targets[0]}
-        return Batch(seq_t[:, 0], goal_t, stacked, seq_t[:, 1:] if K else None)
+        spacing = torch.tensor(spacings, dtype=torch.float32)
+        return Batch(seq_t[:, 0], goal_t, stacked, seq_t[:, 1:] if K else None, spacing)
 
     def _pick_negative(self, traj_id: int, frame: int, rng: np.random.Generator) -> tuple[int, float] | None:
         """(frame index, straight-line metres) of a look-alike goal for observation `frame`, or None (a positive

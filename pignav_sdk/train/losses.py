@@ -19,6 +19,7 @@ Weights such as ``1 + c / k^2`` give the near waypoints (the steering) back thei
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 
 import torch
@@ -91,6 +92,25 @@ def loss_terms(
     return terms
 
 
+def check_loss_weights(weights: Mapping[str, float] | None, heads: Sequence[str] | None = None) -> dict[str, float]:
+    """`weights` (head name -> weight) checked: known heads, finite numbers >= 0, and, given the model's `heads`, at
+    least one of its terms switched on. Returns them as a dict of floats."""
+    weights = dict(weights or {})
+    unknown = set(weights) - set(HEAD_NAMES)
+    if unknown:
+        raise ConfigError(f"loss weights for unknown heads {sorted(unknown)}; known heads: {HEAD_NAMES}")
+    for name, value in weights.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+            raise ConfigError(f"loss weight of {name!r} must be a number >= 0 (0 switches the term off), got {value!r}")
+        weights[name] = float(value)
+    if heads is not None and all({**DEFAULT_WEIGHTS, **weights}[h] == 0 for h in heads):
+        raise ConfigError(
+            f"every loss term of this model's heads {tuple(heads)} is switched off (weight 0): nothing would train; "
+            "give at least one a weight > 0"
+        )
+    return weights
+
+
 def pignav_loss(
     pred: Mapping[str, torch.Tensor],
     target: Mapping[str, torch.Tensor],
@@ -99,10 +119,7 @@ def pignav_loss(
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """(total loss, {head: float term}) for the heads in `pred`; a weight of 0 switches a term off.
     `waypoint_weights`: one weight per waypoint inside the waypoints term (None: all 1, the paper)."""
-    weights = {**DEFAULT_WEIGHTS, **(weights or {})}
-    unknown = set(weights) - set(HEAD_NAMES)
-    if unknown:
-        raise ConfigError(f"loss weights for unknown heads {sorted(unknown)}; known heads: {HEAD_NAMES}")
+    weights = {**DEFAULT_WEIGHTS, **check_loss_weights(weights)}
     terms = loss_terms(pred, target, waypoint_weights)
     total = sum(weights[name] * value for name, value in terms.items() if weights[name] != 0)
     return total, {name: float(value.detach()) for name, value in terms.items()}

@@ -36,7 +36,7 @@ from ..modeling.pignav import PigNavModel
 from ..precision import cpu_features
 from ..vit_import import load_vit_weights
 from .dataset import NavDataset, data_camera
-from .losses import check_waypoint_weights, pignav_loss
+from .losses import check_loss_weights, check_waypoint_weights, pignav_loss
 
 
 @dataclass
@@ -92,6 +92,7 @@ class TrainConfig:
             raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
         if self.waypoint_weights is not None:
             self.waypoint_weights = list(check_waypoint_weights(self.waypoint_weights))
+        self.loss_weights = check_loss_weights(self.loss_weights)
         if self.context_frames is not None and not (
             isinstance(self.context_frames, int) and not isinstance(self.context_frames, bool)
             and 0 <= self.context_frames <= MAX_CONTEXT_FRAMES
@@ -289,6 +290,7 @@ class Trainer:
         self.model.to(self.device)
         mc = self.model.config
         check_waypoint_weights(config.waypoint_weights, mc.num_waypoints)  # before minutes of decoding
+        check_loss_weights(config.loss_weights, mc.heads)
         self.train_set = NavDataset(
             config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
             max_goal_frames=config.max_goal_frames, split="train", val_fraction=config.val_fraction, progress=progress,
@@ -369,11 +371,12 @@ class Trainer:
                 pred = self.model(batch.obs, batch.goal, batch.context)
             pred = {k: v.float() for k, v in pred.items()}
             loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights, self.cfg.waypoint_weights)
-            spacing = self.model.config.metric_waypoint_spacing
+            # metres: each sample's targets are in units of its own dataset's spacing
+            spacing = batch.spacing if batch.spacing is not None else self.model.config.metric_waypoint_spacing
             wp1_err = (pred["waypoints"][:, 0, :2] - batch.targets["waypoints"][:, 0, :2]).norm(dim=-1)
-            extra = {"wp1_err_m": float(wp1_err.mean()) * spacing}
+            extra = {"wp1_err_m": float((wp1_err * spacing).mean())}
             if "distance" in pred:
-                extra["dist_err_m"] = float((pred["distance"] - batch.targets["distance"]).abs().mean()) * spacing
+                extra["dist_err_m"] = float(((pred["distance"] - batch.targets["distance"]).abs() * spacing).mean())
             for k, v in {"loss": float(loss), **terms, **extra}.items():
                 sums[k] = sums.get(k, 0.0) + v * len(idx)
         out = {f"val_{k}": v / n for k, v in sums.items()}

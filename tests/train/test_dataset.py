@@ -69,6 +69,12 @@ def test_split_at_jumps():
     pos = np.array([[0, 0], [1, 0], [2, 0], [3, 0], [40, 0], [41, 0], [42, 0]], float)
     assert split_at_jumps(pos) == [(0, 4), (4, 7)]
     assert split_at_jumps(pos[:4]) == [(0, 4)]
+    # a robot that stood still for 50 frames, then drove: nothing is a jump (the mean is over moving steps) ...
+    idle = np.concatenate([np.zeros((50, 2)), np.stack([np.arange(1, 11) * 0.25, np.zeros(10)], 1)])
+    assert split_at_jumps(idle) == [(0, 60)]
+    # ... and a real jump after standing still is still cut
+    jumped = np.concatenate([idle, idle[-1] + [[5.0, 0], [5.25, 0], [5.5, 0]]])
+    assert split_at_jumps(jumped) == [(0, 60), (60, 63)]
 
 
 def test_read_traj_data_refuses_code(tmp_path):

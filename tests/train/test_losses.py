@@ -2,7 +2,7 @@ import pytest
 import torch
 
 from pignav_sdk import ConfigError
-from pignav_sdk.train.losses import loss_terms, pignav_loss, pose_distance
+from pignav_sdk.train.losses import check_loss_weights, loss_terms, pignav_loss, pose_distance
 
 
 def test_pose_distance():
@@ -84,3 +84,20 @@ def test_waypoint_weights_errors(bad, match):
     pred = {"waypoints": torch.zeros(1, 3, 4)}
     with pytest.raises(ConfigError, match=match):
         loss_terms(pred, {"waypoints": torch.zeros(1, 3, 4)}, bad)
+
+
+@pytest.mark.parametrize("bad, match", [({"distance": -1.0}, ">= 0"), ({"distance": float("nan")}, ">= 0"),
+                                        ({"distance": "0.2"}, "a number"), ({"speed": 1.0}, "unknown heads")])
+def test_loss_weights_errors(bad, match):
+    with pytest.raises(ConfigError, match=match):
+        check_loss_weights(bad)
+    with pytest.raises(ConfigError, match=match):
+        pignav_loss({"waypoints": torch.zeros(1, 2, 4)}, {"waypoints": torch.zeros(1, 2, 4)}, bad)
+
+
+def test_loss_weights_that_switch_off_every_term_of_the_model():
+    assert check_loss_weights({"distance": 0, "waypoints": 2}, ("waypoints", "distance")) == {"distance": 0.0,
+                                                                                             "waypoints": 2.0}
+    with pytest.raises(ConfigError, match="nothing would train"):
+        check_loss_weights({"waypoints": 0}, ("waypoints",))
+    check_loss_weights({"waypoints": 0}, ("waypoints", "distance"))  # distance keeps its default weight 1

@@ -131,3 +131,42 @@ def test_waypoint_weights_train_and_are_checked_early(gnm_dataset, tmp_path, cap
     assert cli_main([*args, "--waypoint-weights", "4,2,1,1,1,1,1,1,1,1"]) == 0
     assert cli_main([*args[:4], str(tmp_path / "e"), *args[5:], "--waypoint-weights", "4;2"]) == 2
     assert "comma-separated numbers" in capsys.readouterr().err
+
+
+def test_validation_metres_use_each_datasets_spacing(gnm_dataset, tmp_path):
+    """wp1_err_m / dist_err_m convert each sample by its own dataset's spacing: a model that predicts zeros is as
+    many metres off whatever spacing the data are normalised by."""
+    import torch
+
+    class Zeros(torch.nn.Module):
+        config = TINY
+
+        def forward(self, obs, goal, context=None):
+            return {"waypoints": torch.zeros(len(obs), 10, 4), "distance": torch.zeros(len(obs))}
+
+    errs = []
+    for spacing in (0.25, 0.5):
+        tr = Trainer(cfg(f"{gnm_dataset}:{spacing}", tmp_path / f"s{spacing}", val_fraction=0.5), TINY,
+                     progress=False)  # fmt: skip
+        tr.model = Zeros()
+        val = tr.validate()
+        errs.append((val["val_wp1_err_m"], val["val_dist_err_m"]))
+    assert errs[0][0] > 0.05 and errs[0][1] > 0.1
+    assert errs[1] == pytest.approx(errs[0], rel=1e-5)
+
+
+def test_loss_weights_are_checked_before_decoding(gnm_dataset, tmp_path, capsys):
+    from pignav_sdk import ConfigError
+
+    with pytest.raises(ConfigError, match=">= 0"):
+        cfg(gnm_dataset, tmp_path / "a", loss_weights={"distance": -1})
+    with pytest.raises(ConfigError, match="nothing would train"):
+        Trainer(cfg(gnm_dataset, tmp_path / "b", loss_weights={"waypoints": 0}), TINY.replace(heads=("waypoints",)),
+                progress=False)  # fmt: skip
+    args = ["train", "--data", str(gnm_dataset), "--out", str(tmp_path / "c"), "--size", "custom", "--width", "32",
+            "--depth", "1", "--num-heads", "2", "--image-size", "32", "--patch-size", "8", "--max-steps", "1"]
+    assert cli_main([*args, "--loss-weights", "{distance: 0.2}"]) == 2
+    assert "not JSON" in capsys.readouterr().err
+    assert cli_main([*args, "--loss-weights", "[0.2]"]) == 2
+    assert "JSON object" in capsys.readouterr().err
+    assert not (tmp_path / "c").exists()
