@@ -271,10 +271,15 @@ def sample_targets(traj: Trajectory, t: int, g: int, num_waypoints: int = 10) ->
     }
 
 
-def _cache_key(frames: list[Path], image_size: int, crop: str) -> str:
+def _cache_key(trajectories: list[Trajectory], image_size: int, crop: str) -> str:
+    """A name for the decoded frames of `trajectories`: their paths, and the size and modification time of every
+    file read, so a dataset rendered again into the same folder is decoded again instead of read stale."""
     h = zlib.crc32(f"v{CACHE_VERSION}:{image_size}:{crop}".encode())  # frames.npy or JPEGs: same pixels
-    for f in frames:
-        h = zlib.crc32(str(f).encode(), h)
+    for traj in trajectories:
+        files = [*traj.frames, traj.array] if traj.array is not None else traj.frames
+        for f in files:
+            st = f.stat()
+            h = zlib.crc32(f"{f}:{st.st_size}:{st.st_mtime_ns}".encode(), h)
     return f"{h:08x}"
 
 
@@ -289,7 +294,7 @@ def decode_frames(
     frames = [f for t in trajectories for f in t.frames]
     if cache_dir is not None:
         cache_dir.mkdir(parents=True, exist_ok=True)
-        path = cache_dir / f"frames_{image_size}_{crop}_{_cache_key(frames, image_size, crop)}.npy"
+        path = cache_dir / f"frames_{image_size}_{crop}_{_cache_key(trajectories, image_size, crop)}.npy"
         if path.is_file():
             arr = np.load(path, mmap_mode="r")
             if arr.shape == (len(frames), image_size, image_size, 3):

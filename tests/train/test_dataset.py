@@ -2,6 +2,7 @@ import json
 import math
 import pickle
 
+import cv2
 import numpy as np
 import pytest
 import torch
@@ -110,6 +111,20 @@ def test_load_and_batch(gnm_dataset):
     # the cache is reused: a second dataset reads the same memory-mapped frames
     ds2 = NavDataset([gnm_dataset], image_size=32, split="all", progress=False)
     assert isinstance(ds2.frames, np.memmap) and np.array_equal(ds.frames, ds2.frames)
+
+
+def test_frames_rendered_again_into_the_same_folder_are_decoded_again(gnm_dataset):
+    import os
+
+    ds = NavDataset([gnm_dataset], image_size=32, split="all", progress=False)
+    first = sorted(p for p in gnm_dataset.iterdir() if p.is_dir() and not p.name.startswith("."))[0]
+    white = np.full((64, 64, 3), 255, np.uint8)
+    cv2.imwrite(str(first / "0.jpg"), white)
+    st = (first / "0.jpg").stat()
+    os.utime(first / "0.jpg", ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))  # a later render, whatever the clock
+    again = NavDataset([gnm_dataset], image_size=32, split="all", progress=False)
+    i = next(k for k, f in enumerate(f for t in again.trajectories for f in t.frames) if f == first / "0.jpg")
+    assert again.frames[i].min() > 240 and not np.array_equal(ds.frames[i], again.frames[i])
 
 
 def test_splits_are_disjoint(gnm_dataset):
