@@ -386,9 +386,9 @@ class Trainer:
             positive = ~positive
         constant = {k: v[positive].float().mean(0, keepdim=True).expand_as(v)
                     for k, v in targets.items() if k in pred}  # fmt: skip
-        out["val_loss_mean_target"] = float(
-            pignav_loss(constant, targets, self.cfg.loss_weights, self.cfg.waypoint_weights)[0]
-        )
+        total, terms = pignav_loss(constant, targets, self.cfg.loss_weights, self.cfg.waypoint_weights)
+        out["val_loss_mean_target"] = float(total)
+        out.update({f"val_{k}_mean_target": v for k, v in terms.items()})  # each head's term: which ones learn
         return out
 
     def run(self) -> Path:

@@ -77,7 +77,10 @@ def test_mean_target_reference_is_the_best_constant(gnm_dataset, tmp_path):
             return {k: (v + self.shift).expand(len(obs), *v.shape) for k, v in mean.items()}
 
     tr.model = Constant(0.0)
-    assert tr.validate()["val_loss"] == pytest.approx(reference, rel=1e-5)
+    same = tr.validate()
+    assert same["val_loss"] == pytest.approx(reference, rel=1e-5)
+    for head in TINY.heads:  # and each head's term alone
+        assert same[f"val_{head}"] == pytest.approx(val[f"val_{head}_mean_target"], rel=1e-5)
     tr.model = Constant(0.1)
     assert tr.validate()["val_loss"] > reference * 1.001
 
