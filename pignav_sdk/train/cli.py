@@ -33,12 +33,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         ".pth/.safetensors ViT file (encoder only); default: random initialisation")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in OUT (requires OUT/last/trainer_state.json)")
+    p.add_argument("--spacing", type=float, default=argparse.SUPPRESS, metavar="M",
+                   help="metres per output unit of the trained model (its metric_waypoint_spacing): the frame "
+                        "spacing of the robot it will drive. Labels are learned in units of each --data folder's "
+                        "own spacing, so this is what turns them into metres at inference (default: the --init "
+                        "checkpoint's, 0.25 for a new model)")
     g = p.add_argument_group("model (ignored with a checkpoint --init or --resume, except --image-size)")
     _model_args(g)
     g.add_argument("--fusion", default="early", choices=["early", "late"], help="early (paper) or late fusion")
     g.add_argument("--heads", default=",".join(HEAD_NAMES),
                    help="comma-separated output heads; 'waypoints' alone is the waypoint-only ablation")
-    g.add_argument("--spacing", type=float, default=0.25, help="metric_waypoint_spacing of the model, metres")
     g.add_argument("--context-frames", type=int, default=None, metavar="K",
                    help="the robot's last K frames as context beside the observation (ViNT / NoMaD style; "
                         "0..8). Also works with a checkpoint --init that has none: its new context layers "
@@ -114,7 +118,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         model_config = PigNavConfig(
             size=args.size, image_size=args.image_size or 224, patch_size=args.patch_size, width=args.width,
             depth=args.depth, num_heads=args.num_heads, fusion=args.fusion,
-            heads=tuple(h.strip() for h in args.heads.split(",") if h.strip()), metric_waypoint_spacing=args.spacing,
+            heads=tuple(h.strip() for h in args.heads.split(",") if h.strip()),
+            metric_waypoint_spacing=getattr(args, "spacing", 0.25),
         )  # fmt: skip
     try:
         weights = json.loads(args.loss_weights) if args.loss_weights else {}
@@ -142,7 +147,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         negative_max_distance=args.negative_max_distance,
         steps_per_epoch=args.steps_per_epoch,
         max_steps=args.max_steps, save_every=args.save_every, init=args.init, threads=args.threads,
-        context_frames=args.context_frames,
+        context_frames=args.context_frames, spacing=getattr(args, "spacing", None),
     )  # fmt: skip
     out = train(cfg, model_config)
     print(f"saved {out}  (load it with Policy.from_pretrained({str(out)!r}))")

@@ -71,8 +71,11 @@ class TrainConfig:
     init: str | None = None  # bundled name, checkpoint dir, or a MAE/timm/DINOv2 .pth/.safetensors
     context_frames: int | None = None  # give an init checkpoint without context K past frames (None: as it is)
     threads: int | None = None
+    spacing: float | None = None  # the trained model's metric_waypoint_spacing, metres (None: the init's / config's)
 
     def __post_init__(self) -> None:
+        if self.spacing is not None and not (isinstance(self.spacing, int | float) and 0 < self.spacing < math.inf):
+            raise ConfigError(f"spacing must be a number of metres > 0, got {self.spacing!r}")
         if not self.data:
             raise ConfigError("data: give at least one dataset folder")
         for name in ("epochs", "batch_size", "save_every", "log_every"):
@@ -207,6 +210,19 @@ def check_run_kind(directory: Path, kind: str) -> None:
     )
 
 
+def check_data_spacing(data: NavDataset, spacing: float, given: bool = False) -> None:
+    """Warn (stderr) where the training frames' spacing is not the model's: labels are learned in units of each
+    dataset's own spacing and come out of the model in units of ``spacing``, so a model of 0.25 m trained on frames
+    0.5 m apart would drive half the distances it should unless that is meant (`given`: --spacing was passed)."""
+    found = sorted({t.spacing for t in data.trajectories})
+    if given or found == [spacing]:
+        return
+    print(f"warning: the --data frames are {', '.join(f'{s:g}' for s in found)} m apart but the model outputs units "
+          f"of {spacing:g} m (its metric_waypoint_spacing): its waypoints and distances will be scaled by that "
+          f"spacing at inference. Pass --spacing with the frame spacing of the robot it will drive to confirm or "
+          "change it", file=sys.stderr)  # fmt: skip
+
+
 def restore_run_state(run: Any, directory: Path) -> None:
     """Load a saved run's optimizer state (``optimizer.pt``, tensors only) into ``run.optimizer`` and its step, wall
     time and validation history (``trainer_state.json``) into ``run``; for `Trainer` and the pre-trainer alike."""
@@ -284,8 +300,14 @@ class Trainer:
                     f"{config.context_frames}: leave --context-frames out, or give {K})"
                 )
             self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
+            had = self.model.config.metric_waypoint_spacing
+            if config.spacing is not None and config.spacing != had:
+                raise ConfigError(f"{resume_dir} outputs units of {had} m; a resumed run keeps them (asked for "
+                                  f"{config.spacing}: leave --spacing out, or give {had})")  # fmt: skip
         else:
             self.model, self.provenance = build_model(model_config, config.init, config.context_frames)
+            if config.spacing is not None:
+                self.model.config = self.model.config.replace(metric_waypoint_spacing=float(config.spacing))
             record_camera(self.provenance, config.data)
         self.model.to(self.device)
         mc = self.model.config
@@ -297,6 +319,7 @@ class Trainer:
             negative_prob=config.negative_prob, negative_min_distance=config.negative_min_distance,
             negative_max_distance=config.negative_max_distance, context_frames=mc.context_frames,
         )  # fmt: skip
+        check_data_spacing(self.train_set, mc.metric_waypoint_spacing, given=config.spacing is not None)
         self.val_set = held_out(
             config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
             max_goal_frames=config.max_goal_frames, val_fraction=config.val_fraction, progress=progress,

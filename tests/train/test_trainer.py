@@ -173,3 +173,28 @@ def test_loss_weights_are_checked_before_decoding(gnm_dataset, tmp_path, capsys)
     assert cli_main([*args, "--loss-weights", "[0.2]"]) == 2
     assert "JSON object" in capsys.readouterr().err
     assert not (tmp_path / "c").exists()
+
+
+def test_spacing_of_the_trained_model(gnm_dataset, tmp_path, capsys):
+    """--spacing sets the metres per output unit of the trained model, from a checkpoint --init too; frames at
+    another spacing than the model's, with no --spacing, get a warning."""
+    from pignav_sdk import ConfigError
+
+    base = Policy.from_config(TINY, seed=3)
+    base.save_pretrained(tmp_path / "base")
+    common = dict(max_steps=1, init=str(tmp_path / "base"))
+    train(cfg(f"{gnm_dataset}:0.5", tmp_path / "a", **common), None, progress=False)
+    assert "0.5 m apart but the model outputs units of 0.25 m" in capsys.readouterr().err
+    out = train(cfg(f"{gnm_dataset}:0.5", tmp_path / "b", spacing=0.5, **common), None, progress=False)
+    assert "warning" not in capsys.readouterr().err
+    assert Policy.from_pretrained(out).config.metric_waypoint_spacing == 0.5
+    train(cfg(gnm_dataset, tmp_path / "c", **common), None, progress=False)  # 0.25 frames, 0.25 model: silent
+    assert "warning" not in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="keeps them"):
+        Trainer(cfg(f"{gnm_dataset}:0.5", tmp_path / "b", spacing=0.25, max_steps=2), None, progress=False)
+    with pytest.raises(ConfigError, match="spacing must be"):
+        cfg(gnm_dataset, tmp_path / "d", spacing=0)
+    args = ["train", "--data", f"{gnm_dataset}:0.5", "--out", str(tmp_path / "e"), "--init", str(tmp_path / "base"),
+            "--max-steps", "1", "--batch-size", "4", "--bf16", "off", "--spacing", "0.5"]
+    assert cli_main(args) == 0 and "warning" not in capsys.readouterr().err
+    assert Policy.from_pretrained(tmp_path / "e" / "last").config.metric_waypoint_spacing == 0.5
