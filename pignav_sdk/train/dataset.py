@@ -71,7 +71,8 @@ from ..preprocess import preprocess_images
 from ..units import metric_to_pose4, relative_poses
 
 JUMP_FACTOR = 5.0
-MOVING_STEP_M = 1e-3  # steps shorter than this are standing still, left out of the jump rule's mean
+MOVING_STEP_M = 1e-3  # split_at_jumps' default: steps shorter than this (m) are standing still, out of the mean
+MOVING_SHARE = 0.1  # load_trajectories: steps shorter than this share of the spacing are standing still
 CACHE_VERSION = 2
 
 
@@ -129,12 +130,16 @@ class Trajectory:
         return len(self.positions)
 
 
-def split_at_jumps(positions: np.ndarray, factor: float = JUMP_FACTOR) -> list[tuple[int, int]]:
+def split_at_jumps(
+    positions: np.ndarray, factor: float = JUMP_FACTOR, min_step: float = MOVING_STEP_M
+) -> list[tuple[int, int]]:
     """[start, end) index ranges of a trajectory with every step > factor x mean step removed. The mean is over the
-    steps that move (> 1 mm): frames where the robot stands still (at the start of a drive, blocked against a wall)
-    would otherwise lower it until ordinary driving steps counted as jumps and whole drives were dropped."""
+    steps that move (longer than `min_step` metres; `load_trajectories` gives a tenth of the dataset's spacing):
+    frames where the robot stands still or jitters in place (at the start of a drive, blocked against a wall) would
+    otherwise lower it until ordinary driving steps counted as jumps and whole drives were dropped. As in the paper's
+    rule, a jump in a drive of very few moving steps raises the mean itself and may go uncut."""
     steps = np.linalg.norm(np.diff(positions, axis=0), axis=1)
-    moving = steps[steps > MOVING_STEP_M]
+    moving = steps[steps > min_step]
     if len(moving) == 0:
         return [(0, len(positions))]
     cuts = np.flatnonzero(steps > factor * moving.mean()) + 1
@@ -242,7 +247,7 @@ def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Tr
         array = array if array.is_file() else None
         prefix, n, tries = ranges.get(folder.name, (0, None, 0))
         end = len(pos) if n is None else min(len(pos), prefix + n)  # observations: frames prefix .. end - 1
-        for k, (a, b) in enumerate(split_at_jumps(pos)):
+        for k, (a, b) in enumerate(split_at_jumps(pos, min_step=MOVING_SHARE * spacing)):
             if b <= prefix or a >= end:
                 continue  # no observation in this segment: no sample to draw
             out.append(Trajectory(f"{folder.name}#{k}", pos[a:b], yaw[a:b], frames[a:b], spacing, array, a,

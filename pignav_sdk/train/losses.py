@@ -100,9 +100,13 @@ def check_loss_weights(weights: Mapping[str, float] | None, heads: Sequence[str]
     if unknown:
         raise ConfigError(f"loss weights for unknown heads {sorted(unknown)}; known heads: {HEAD_NAMES}")
     for name, value in weights.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+        try:
+            number = float(value) if not isinstance(value, (bool, str, bytes)) else math.nan
+        except (TypeError, ValueError):
+            number = math.nan
+        if not (math.isfinite(number) and number >= 0):
             raise ConfigError(f"loss weight of {name!r} must be a number >= 0 (0 switches the term off), got {value!r}")
-        weights[name] = float(value)
+        weights[name] = number
     if heads is not None and all({**DEFAULT_WEIGHTS, **weights}[h] == 0 for h in heads):
         raise ConfigError(
             f"every loss term of this model's heads {tuple(heads)} is switched off (weight 0): nothing would train; "

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import numbers
 import os
 import shutil
 import sys
@@ -74,7 +75,8 @@ class TrainConfig:
     spacing: float | None = None  # the trained model's metric_waypoint_spacing, metres (None: the init's / config's)
 
     def __post_init__(self) -> None:
-        if self.spacing is not None and not (isinstance(self.spacing, int | float) and 0 < self.spacing < math.inf):
+        if self.spacing is not None and (isinstance(self.spacing, bool) or not isinstance(self.spacing, numbers.Real)
+                                         or not 0 < self.spacing < math.inf):
             raise ConfigError(f"spacing must be a number of metres > 0, got {self.spacing!r}")
         if not self.data:
             raise ConfigError("data: give at least one dataset folder")
@@ -187,7 +189,6 @@ def record_camera(provenance: dict[str, Any], data: list[str]) -> None:
 
 
 DECODER_FILE = "mae_decoder.safetensors"  # a pre-training run's decoder, beside its checkpoint
-_COMMANDS = {"train": "pignav train", "pretrain": "pignav pretrain"}
 
 
 def check_run_kind(directory: Path, kind: str) -> None:
@@ -200,13 +201,14 @@ def check_run_kind(directory: Path, kind: str) -> None:
     out = directory.parent
     if found == "pretrain":
         raise ConfigError(
-            f"--resume: {out} holds a `pignav pretrain` run, not a `pignav train` one; continue it with `pignav "
-            f"pretrain --resume --out {out}`, or fine-tune from it in a new folder: `pignav train --init {directory} "
-            "--out NEW_DIR`"
+            f"cannot resume: {out} holds a `pignav pretrain` run, not a `pignav train` one; continue it with the "
+            f"`pignav pretrain` command that started it plus --resume, or fine-tune from it in a new folder: `pignav "
+            f"train --init {directory} --out NEW_DIR ...`"
         )
     raise ConfigError(
-        f"--resume: {out} holds a `pignav train` run, not a `pignav pretrain` one; continue it with `pignav train "
-        f"--resume --out {out}`, or pre-train in a new --out (`--init {directory}` starts from its weights)"
+        f"cannot resume: {out} holds a `pignav train` run, not a `pignav pretrain` one; continue it with the `pignav "
+        f"train` command that started it plus --resume, or pre-train in a new --out (`--init {directory}` starts "
+        "from its weights)"
     )
 
 
@@ -319,7 +321,9 @@ class Trainer:
             negative_prob=config.negative_prob, negative_min_distance=config.negative_min_distance,
             negative_max_distance=config.negative_max_distance, context_frames=mc.context_frames,
         )  # fmt: skip
-        check_data_spacing(self.train_set, mc.metric_waypoint_spacing, given=config.spacing is not None)
+        # resumed: the run's spacing was settled (and warned about) when it started
+        given = self.resuming or config.spacing is not None
+        check_data_spacing(self.train_set, mc.metric_waypoint_spacing, given=given)
         self.val_set = held_out(
             config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
             max_goal_frames=config.max_goal_frames, val_fraction=config.val_fraction, progress=progress,

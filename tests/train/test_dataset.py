@@ -76,6 +76,10 @@ def test_split_at_jumps():
     # ... and a real jump after standing still is still cut
     jumped = np.concatenate([idle, idle[-1] + [[5.0, 0], [5.25, 0], [5.5, 0]]])
     assert split_at_jumps(jumped) == [(0, 60), (60, 63)]
+    # odometry that jitters by a few millimetres while standing: a tenth of the spacing is "standing" too
+    rng = np.random.default_rng(0)
+    jitter = np.concatenate([rng.uniform(-0.002, 0.002, (100, 2)), idle[50:]])
+    assert split_at_jumps(jitter, min_step=0.025) == [(0, 110)]
 
 
 def test_read_traj_data_refuses_code(tmp_path):

@@ -101,3 +101,7 @@ def test_loss_weights_that_switch_off_every_term_of_the_model():
     with pytest.raises(ConfigError, match="nothing would train"):
         check_loss_weights({"waypoints": 0}, ("waypoints",))
     check_loss_weights({"waypoints": 0}, ("waypoints", "distance"))  # distance keeps its default weight 1
+    import numpy as np
+
+    assert check_loss_weights({"distance": np.float32(0.5), "waypoints": torch.tensor(2)}) == {"distance": 0.5,
+                                                                                              "waypoints": 2.0}

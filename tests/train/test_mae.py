@@ -152,7 +152,7 @@ def test_a_run_resumes_only_with_the_command_that_made_it(gnm_dataset, tmp_path)
     before = {(d.parent.name, p.name): p.read_bytes() for d in (pre, ft) for p in sorted(d.iterdir())}
     with pytest.raises(ConfigError, match="holds a `pignav pretrain` run.*pignav train --init"):
         train(TrainConfig(out=str(tmp_path / "pre"), **tc), None, progress=False)
-    with pytest.raises(ConfigError, match="holds a `pignav train` run.*pignav train --resume"):
+    with pytest.raises(ConfigError, match="holds a `pignav train` run.*plus --resume"):
         pretrain(cfg(gnm_dataset, tmp_path / "ft"), TINY, progress=False)
     for d in (pre, ft):  # runs saved before the kind was recorded: told apart by the decoder file
         state = json.loads((d / "trainer_state.json").read_text())

@@ -166,6 +166,7 @@ def test_loss_weights_are_checked_before_decoding(gnm_dataset, tmp_path, capsys)
     with pytest.raises(ConfigError, match="nothing would train"):
         Trainer(cfg(gnm_dataset, tmp_path / "b", loss_weights={"waypoints": 0}), TINY.replace(heads=("waypoints",)),
                 progress=False)  # fmt: skip
+    assert not (gnm_dataset / ".pignav_cache").exists()  # refused before a frame was decoded
     args = ["train", "--data", str(gnm_dataset), "--out", str(tmp_path / "c"), "--size", "custom", "--width", "32",
             "--depth", "1", "--num-heads", "2", "--image-size", "32", "--patch-size", "8", "--max-steps", "1"]
     assert cli_main([*args, "--loss-weights", "{distance: 0.2}"]) == 2
