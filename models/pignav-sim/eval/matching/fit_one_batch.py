@@ -1,8 +1,7 @@
 """Session 30: is the trainer's model able to learn the turns at all? One fixed batch of 64 training turns
 (data/rot20, no augmentation), the tiny early-fusion ViT from random weights, AdamW at lr 1e-3 without weight decay,
 session 28's loss, 300 steps on that batch alone: loss, relative-pose term and the correlation of the predicted sine of
-the yaw with the target every 50 steps. Also the correlation, over the batch, of the turn's size |yaw| with the two
-images' mean absolute pixel difference: how plainly the frames show it.
+the yaw with the target every 50 steps.
 
     python models/pignav-sim/eval/matching/fit_one_batch.py OUT_JSON
 """
@@ -29,8 +28,6 @@ def main(out: str) -> None:
                     preprocess=cfg.preprocess)  # fmt: skip
     b = ds.batch(np.arange(0, 64 * 37, 37), np.random.default_rng(1), augment=False)
     rp = b.targets["relative_pose"].numpy()
-    turn = np.abs(np.arctan2(rp[:, 3], rp[:, 2]))
-    pixel_diff = (b.obs - b.goal).abs().mean((1, 2, 3)).numpy()
     model = PigNavModel(cfg)
     opt = adamw(model, 1e-3, 0.0)
     rows = []
@@ -47,8 +44,7 @@ def main(out: str) -> None:
             rows.append({"step": step, "loss": round(float(loss), 4), "relative_pose": round(terms["relative_pose"], 4),
                          "sin_corr": round(float(np.corrcoef(sin, rp[:, 3])[0, 1]), 3)})  # fmt: skip
             print(rows[-1], flush=True)
-    result = {"batch": 64, "turn_vs_pixel_diff_corr": round(float(np.corrcoef(turn, pixel_diff)[0, 1]), 3),
-              "steps": rows}  # fmt: skip
+    result = {"batch": 64, "steps": rows}
     print(json.dumps(result, indent=1))
     with open(out, "w") as f:
         json.dump(result, f, indent=1)
