@@ -94,6 +94,7 @@ class NaiveReference(nn.Module):
         self.fusion = model.config.fusion
         self.patch_embed, self.norm, self.heads = model.patch_embed, model.norm, model.heads
         self.cls_token, self.pos_embed, self.type_embed = model.cls_token, model.pos_embed, model.type_embed
+        self.pair_embed = model.pair_embed
         self.blocks = nn.ModuleList(_NaiveBlock(b) for b in model.blocks)
         self.eval()
 
@@ -108,11 +109,15 @@ class NaiveReference(nn.Module):
         return self.norm(x[:, 0])
 
     def forward(self, obs: torch.Tensor, goal: torch.Tensor) -> dict[str, torch.Tensor]:
+        if self.pair_embed is None:
+            goal_tokens = self._embed(goal, GOAL)
+        else:
+            goal_tokens = self.pair_embed(torch.cat([goal, obs], 1)) + self.pos_embed[:, 1:] + self.type_embed[GOAL]
         if self.fusion == "early":
-            feature = self._encode(torch.cat([self._embed(obs, OBS), self._embed(goal, GOAL)], dim=1))
+            feature = self._encode(torch.cat([self._embed(obs, OBS), goal_tokens], dim=1))
         else:
             B = obs.shape[0]
-            cls_obs, cls_goal = self._encode(torch.cat([self._embed(obs, OBS), self._embed(goal, GOAL)])).split(B)
+            cls_obs, cls_goal = self._encode(torch.cat([self._embed(obs, OBS), goal_tokens])).split(B)
             feature = torch.cat([cls_obs, cls_goal, cls_obs - cls_goal], dim=-1)
         return {name: head(feature) for name, head in self.heads.items()}
 

@@ -25,6 +25,7 @@ SIZE_PRESETS: dict[str, tuple[int, int, int]] = {
 HEAD_NAMES: tuple[str, ...] = ("waypoints", "relative_pose", "distance", "global_path")
 
 FUSIONS = ("early", "late")
+GOAL_EMBEDS = ("image", "pair")
 
 #: Most past frames a model may take as context (`PigNavConfig.context_frames`).
 MAX_CONTEXT_FRAMES = 8
@@ -101,6 +102,14 @@ class PigNavConfig:
         patch_size: side of a square patch in pixels.
         fusion: ``"early"`` (the paper: one encoder over the tokens of both images) or ``"late"``
             (the ablation: each image encoded alone, the two CLS outputs combined).
+        goal_embed: how the goal's tokens are made. ``"image"`` (default, the paper's): the goal image alone,
+            through the patch embedding the observation uses. ``"pair"``: the goal and the observation stacked
+            as six channels, through a convolutional stem (log2(patch_size) 3x3 stride-2 convolutions with
+            BatchNorm and ReLU, then a 1x1 projection; ViNT's goal encoder also sees the pair), so each goal
+            token compares the two images at the pixel level from the first step. Trained from scratch on this
+            project's CPU budgets, only the pair embedding learned to tell two views apart (docs/training.md,
+            "Session 31"). Needs a power-of-two `patch_size`; ViT weights (MAE / DINOv2) initialise everything
+            but the stem.
         heads: enabled output heads; ``("waypoints",)`` is the paper's "waypoint only" ablation.
         num_waypoints: N, the number of waypoints and of global-path poses (10 in the paper).
         head_hidden: hidden width of each head's MLP.
@@ -123,6 +132,7 @@ class PigNavConfig:
     num_heads: int | None = None
     mlp_ratio: float = 4.0
     fusion: str = "early"
+    goal_embed: str = "image"
     heads: tuple[str, ...] = HEAD_NAMES
     num_waypoints: int = 10
     head_hidden: int = 256
@@ -166,6 +176,12 @@ class PigNavConfig:
             f"mlp_ratio must be a number > 0, got {self.mlp_ratio!r}",
         )
         _require(self.fusion in FUSIONS, f"fusion must be one of {FUSIONS}, got {self.fusion!r}")
+        _require(self.goal_embed in GOAL_EMBEDS, f"goal_embed must be one of {GOAL_EMBEDS}, got {self.goal_embed!r}")
+        _require(
+            self.goal_embed != "pair" or (self.patch_size >= 2 and self.patch_size & (self.patch_size - 1) == 0),
+            f"goal_embed='pair' needs a power-of-two patch_size (its stem halves the image log2(patch_size) "
+            f"times), got patch_size={self.patch_size}",
+        )
         _require(
             isinstance(self.heads, list | tuple),
             f"heads must be a list or tuple of head names (e.g. ('waypoints',)), got {self.heads!r}",
@@ -219,6 +235,8 @@ class PigNavConfig:
         data["preprocess"] = self.preprocess.to_dict()
         if self.context_frames == 0:  # the paper's model: config.json as before context existed
             del data["context_frames"]
+        if self.goal_embed == "image":  # likewise before the pair embedding
+            del data["goal_embed"]
         return data
 
     @classmethod

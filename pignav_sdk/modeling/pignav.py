@@ -28,7 +28,7 @@ from ..config import PigNavConfig
 from ..errors import InvalidInputError
 from ..preprocess import black_frame_normalized
 from .heads import DistanceHead, PoseHead, PoseSequenceHead
-from .vit import Block, PatchEmbed
+from .vit import Block, ConvStem, PatchEmbed
 
 OBS, GOAL = 0, 1
 MOTION_HIDDEN = 64  # hidden width of `motion_embed`
@@ -47,6 +47,8 @@ class PigNavModel(nn.Module):
         self.config = config
         C = config.width
         self.patch_embed = PatchEmbed(config.patch_size, C)
+        #: goal_embed="pair": the goal's tokens from the goal and observation stacked (`embed_goal`)
+        self.pair_embed = ConvStem(config.patch_size, C, in_channels=6) if config.goal_embed == "pair" else None
         self.cls_token = nn.Parameter(torch.zeros(1, 1, C))
         self.pos_embed = nn.Parameter(torch.zeros(1, 1 + config.num_patches, C))  # [CLS] + grid
         self.type_embed = nn.Parameter(torch.zeros(2, C))  # (obs, goal)
@@ -121,6 +123,12 @@ class PigNavModel(nn.Module):
         tokens = tokens + self.motion_embed(motion).to(tokens.dtype).unsqueeze(1)
         return tokens + self.context_embed(diff.flatten(1, 2))
 
+    def embed_goal(self, goal: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
+        """The goal's patch tokens: from the goal image alone, or (goal_embed="pair") from goal and observation."""
+        if self.pair_embed is None:
+            return self.embed_patches(goal, GOAL)
+        return self.pair_embed(torch.cat([goal, obs], dim=1)) + self.pos_embed[:, 1:] + self.type_embed[GOAL]
+
     def encode(self, patch_tokens: torch.Tensor) -> torch.Tensor:
         """(B, T, C) patch tokens -> (B, C) normalised CLS output of the encoder."""
         cls = (self.cls_token + self.pos_embed[:, :1]).expand(patch_tokens.shape[0], -1, -1)
@@ -134,14 +142,14 @@ class PigNavModel(nn.Module):
         self, obs: torch.Tensor, goal: torch.Tensor, context: torch.Tensor | None = None
     ) -> torch.Tensor:
         """One encoder pass over [CLS, obs patches, goal patches]: (B, 1 + 2N, C) -> (B, C)."""
-        tokens = torch.cat([self.embed_observation(obs, context), self.embed_patches(goal, GOAL)], dim=1)
+        tokens = torch.cat([self.embed_observation(obs, context), self.embed_goal(goal, obs)], dim=1)
         return self.encode(tokens)
 
     def forward_late(
         self, obs: torch.Tensor, goal: torch.Tensor, context: torch.Tensor | None = None
     ) -> torch.Tensor:
         """Each image encoded on its own (stacked along the batch): -> (B, 3C) = [obs, goal, obs - goal]."""
-        tokens = torch.cat([self.embed_observation(obs, context), self.embed_patches(goal, GOAL)], dim=0)
+        tokens = torch.cat([self.embed_observation(obs, context), self.embed_goal(goal, obs)], dim=0)
         cls_obs, cls_goal = self.encode(tokens).unflatten(0, (2, -1)).unbind(0)  # batch size stays symbolic (ONNX)
         return torch.cat([cls_obs, cls_goal, cls_obs - cls_goal], dim=-1)
 
@@ -186,7 +194,7 @@ class PigNavModel(nn.Module):
 
     def encoder_state_keys(self) -> list[str]:
         """Names of the tensors a pretrained ViT provides (everything but type embedding and heads)."""
-        own = ("heads.", "type_embed", "context_embed", "motion_embed")
+        own = ("heads.", "type_embed", "context_embed", "motion_embed", "pair_embed")
         return [k for k in self.state_dict() if not k.startswith(own)]
 
     def num_parameters(self) -> int:
@@ -200,6 +208,8 @@ class PigNavModel(nn.Module):
         hidden = int(C * c.mlp_ratio)
         seqs = [(1 + 2 * N)] if c.fusion == "early" else [1 + N, 1 + N]
         flops = 2 * (2 + c.context_frames) * N * (3 * c.patch_size**2) * C  # patch embeddings
+        if self.pair_embed is not None:  # the goal's through the stem instead
+            flops += self.pair_embed.flops(c.image_size) - 2 * N * (3 * c.patch_size**2) * C
 
         def block(T: int, queries: int) -> int:
             return T * C * 3 * C + queries * (C * C + 2 * C * hidden + 2 * T * C)

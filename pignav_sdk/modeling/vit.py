@@ -24,6 +24,38 @@ class PatchEmbed(nn.Module):
         return self.proj(x).flatten(2).transpose(1, 2)  # (B, N, C)
 
 
+class ConvStem(nn.Module):
+    """(B, c, H, W) -> (B, H/p * W/p, C) tokens through log2(p) 3x3 stride-2 conv-BatchNorm-ReLU layers (channels
+    doubling up to C) and a 1x1 projection to C: a patch embedding that sees across patch borders and computes
+    non-linear functions of its input channels (Xiao et al. 2021, "Early convolutions help transformers see
+    better"). p must be a power of two."""
+
+    def __init__(self, patch_size: int, width: int, in_channels: int = 3) -> None:
+        super().__init__()
+        n = patch_size.bit_length() - 1
+        if patch_size < 2 or 1 << n != patch_size:
+            raise ValueError(f"ConvStem needs a power-of-two patch size, got {patch_size}")
+        layers, c_in = [], in_channels
+        for i in range(n):
+            c = max(8, width >> (n - 1 - i))
+            layers += [nn.Conv2d(c_in, c, 3, stride=2, padding=1, bias=False), nn.BatchNorm2d(c), nn.ReLU()]
+            c_in = c
+        self.stem = nn.Sequential(*layers)
+        self.proj = nn.Conv2d(c_in, width, kernel_size=1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.proj(self.stem(x)).flatten(2).transpose(1, 2)  # (B, N, C)
+
+    def flops(self, image_size: int) -> int:
+        """Multiply-adds x 2 of one image."""
+        total, side = 0, image_size
+        for m in self.modules():
+            if isinstance(m, nn.Conv2d):
+                side = side // m.stride[0] if m.stride[0] > 1 else side
+                total += side * side * m.out_channels * m.in_channels * m.kernel_size[0] * m.kernel_size[1]
+        return 2 * total
+
+
 class Attention(nn.Module):
     """Multi-head self-attention through `F.scaled_dot_product_attention`."""
 

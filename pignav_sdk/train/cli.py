@@ -41,6 +41,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g = p.add_argument_group("model (ignored with a checkpoint --init or --resume, except --image-size)")
     _model_args(g)
     g.add_argument("--fusion", default="early", choices=["early", "late"], help="early (paper) or late fusion")
+    g.add_argument("--goal-embed", default="image", choices=["image", "pair"],
+                   help="image (paper): the goal's tokens from the goal image alone; pair: from the goal and the "
+                        "observation stacked, through a convolutional stem (learns to compare the two views from "
+                        "scratch; docs/training.md)")  # fmt: skip
     g.add_argument("--heads", default=",".join(HEAD_NAMES),
                    help="comma-separated output heads; 'waypoints' alone is the waypoint-only ablation")
     g.add_argument("--context-frames", type=int, default=None, metavar="K",
@@ -117,7 +121,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.init is None or Path(args.init).suffix in (".pth", ".pt", ".safetensors", ".bin") or args.image_size:
         model_config = PigNavConfig(
             size=args.size, image_size=args.image_size or 224, patch_size=args.patch_size, width=args.width,
-            depth=args.depth, num_heads=args.num_heads, fusion=args.fusion,
+            depth=args.depth, num_heads=args.num_heads, fusion=args.fusion, goal_embed=args.goal_embed,
             heads=tuple(h.strip() for h in args.heads.split(",") if h.strip()),
             metric_waypoint_spacing=getattr(args, "spacing", 0.25),
         )  # fmt: skip

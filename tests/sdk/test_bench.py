@@ -33,7 +33,7 @@ TOP_FIELDS = {
 TIMING_FIELDS = {"p50_ms", "p90_ms", "mean_ms", "n"}
 
 
-@pytest.mark.parametrize("changes", [{}, {"fusion": "late"}, {"layer_scale": 0.5}])
+@pytest.mark.parametrize("changes", [{}, {"fusion": "late"}, {"layer_scale": 0.5}, {"goal_embed": "pair"}])
 def test_naive_reference_is_the_same_network(lively_policy, random_image, changes):
     policy = lively_policy(**changes)
     obs, _ = policy.preprocess([random_image(1), random_image(2)])

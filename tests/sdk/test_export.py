@@ -16,9 +16,9 @@ from pignav_sdk.export import ExportError, export_metadata, export_onnx, onnx_se
 ATOL = 1e-4
 
 
-@pytest.mark.parametrize("fusion", ["early", "late"])
-def test_onnx_matches_torch_at_other_batch_sizes(lively_policy, random_image, tmp_path, fusion):
-    policy = lively_policy(fusion=fusion)
+@pytest.mark.parametrize("changes", [{"fusion": "early"}, {"fusion": "late"}, {"goal_embed": "pair"}])
+def test_onnx_matches_torch_at_other_batch_sizes(lively_policy, random_image, tmp_path, changes):
+    policy = lively_policy(**changes)
     report = export_onnx(policy, tmp_path / "m.onnx")
     assert report.path.is_file() and report.outputs == policy.config.heads
     assert report.max_abs_diff is not None and report.max_abs_diff < ATOL
