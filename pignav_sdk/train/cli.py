@@ -41,10 +41,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g = p.add_argument_group("model (ignored with a checkpoint --init or --resume, except --image-size)")
     _model_args(g)
     g.add_argument("--fusion", default="early", choices=["early", "late"], help="early (paper) or late fusion")
-    g.add_argument("--goal-embed", default="image", choices=["image", "pair"],
-                   help="image (paper): the goal's tokens from the goal image alone; pair: from the goal and the "
-                        "observation stacked, through a convolutional stem (learns to compare the two views from "
-                        "scratch; docs/training.md)")  # fmt: skip
+    g.add_argument("--goal-embed", default=None, choices=["image", "pair"],
+                   help="image (paper, default for a new model): the goal's tokens from the goal image alone; pair: "
+                        "from the goal and the observation stacked, through a convolutional stem (learns to "
+                        "compare the two views from scratch; docs/training.md). Also works with a checkpoint --init "
+                        "that has the image embedding: the stem is added, at its initialisation (default: the "
+                        "--init checkpoint's own)")  # fmt: skip
     g.add_argument("--heads", default=",".join(HEAD_NAMES),
                    help="comma-separated output heads; 'waypoints' alone is the waypoint-only ablation")
     g.add_argument("--context-frames", type=int, default=None, metavar="K",
@@ -121,7 +123,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.init is None or Path(args.init).suffix in (".pth", ".pt", ".safetensors", ".bin") or args.image_size:
         model_config = PigNavConfig(
             size=args.size, image_size=args.image_size or 224, patch_size=args.patch_size, width=args.width,
-            depth=args.depth, num_heads=args.num_heads, fusion=args.fusion, goal_embed=args.goal_embed,
+            depth=args.depth, num_heads=args.num_heads, fusion=args.fusion, goal_embed=args.goal_embed or "image",
             heads=tuple(h.strip() for h in args.heads.split(",") if h.strip()),
             metric_waypoint_spacing=getattr(args, "spacing", 0.25),
         )  # fmt: skip
@@ -151,7 +153,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         negative_max_distance=args.negative_max_distance,
         steps_per_epoch=args.steps_per_epoch,
         max_steps=args.max_steps, save_every=args.save_every, init=args.init, threads=args.threads,
-        context_frames=args.context_frames, spacing=getattr(args, "spacing", None),
+        context_frames=args.context_frames, spacing=getattr(args, "spacing", None), goal_embed=args.goal_embed,
     )  # fmt: skip
     out = train(cfg, model_config)
     print(f"saved {out}  (load it with Policy.from_pretrained({str(out)!r}))")

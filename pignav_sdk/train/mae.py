@@ -266,11 +266,12 @@ class Pretrainer:
                 f"pre-training hides some patches and keeps others: image_size {c.image_size} with patch_size "
                 f"{c.patch_size} gives {c.num_patches} patch; use a smaller --patch-size"
             )
-        if c.fusion != "early" or c.context_frames:
+        if c.fusion != "early" or c.context_frames or c.goal_embed != "image":
             raise ConfigError(
-                f"pre-training needs an early-fusion model without context frames (got fusion={c.fusion!r}, "
-                f"context_frames={c.context_frames}); pre-train the early model, then fine-tune with "
-                "`pignav train --init OUT/last --context-frames K`"
+                f"pre-training needs an early-fusion model without context frames, with the image goal embedding "
+                f"(got fusion={c.fusion!r}, context_frames={c.context_frames}, goal_embed={c.goal_embed!r}); "
+                "pre-train the early model, then fine-tune with `pignav train --init OUT/last --context-frames K` "
+                "or `--goal-embed pair`"
             )
         self.model = MaskedImageModel(encoder, config.decoder_width, config.decoder_depth, config.decoder_heads)
         if self.resuming:

@@ -31,7 +31,7 @@ import torch
 from torch.nn.attention import SDPBackend, sdpa_kernel
 
 from ..checkpoint import load_checkpoint, match_state_dict, save_checkpoint
-from ..config import MAX_CONTEXT_FRAMES, PigNavConfig
+from ..config import GOAL_EMBEDS, MAX_CONTEXT_FRAMES, PigNavConfig
 from ..errors import ConfigError
 from ..modeling.pignav import PigNavModel
 from ..precision import cpu_features
@@ -73,6 +73,7 @@ class TrainConfig:
     context_frames: int | None = None  # give an init checkpoint without context K past frames (None: as it is)
     threads: int | None = None
     spacing: float | None = None  # the trained model's metric_waypoint_spacing, metres (None: the init's / config's)
+    goal_embed: str | None = None  # "pair": give an init checkpoint the pair goal embedding (None: as it is)
 
     def __post_init__(self) -> None:
         if self.spacing is not None and (isinstance(self.spacing, bool) or not isinstance(self.spacing, numbers.Real)
@@ -105,6 +106,8 @@ class TrainConfig:
             raise ConfigError(
                 f"context_frames must be an integer in 0..{MAX_CONTEXT_FRAMES}, got {self.context_frames!r}"
             )
+        if self.goal_embed is not None and self.goal_embed not in GOAL_EMBEDS:
+            raise ConfigError(f"goal_embed must be None or one of {GOAL_EMBEDS}, got {self.goal_embed!r}")
 
 
 def _use_bf16(mode: str, device: torch.device) -> bool:
@@ -125,15 +128,20 @@ def _lr_factor(step: int, warmup: int, total: int) -> float:
 
 
 def build_model(
-    model_config: PigNavConfig | None, init: str | None, context_frames: int | None = None
+    model_config: PigNavConfig | None, init: str | None, context_frames: int | None = None,
+    goal_embed: str | None = None,
 ) -> tuple[PigNavModel, dict[str, Any]]:
     """The model to train: from a checkpoint (`init` name/dir), a foreign ViT (`init` .pth), or random.
 
     `context_frames` (with a checkpoint `init` that has none) adds that many context frames to it; the new
     `context_embed` and `motion_embed` start at zero output, so the model starts out computing exactly what the
-    checkpoint does."""
+    checkpoint does. `goal_embed="pair"` (with a checkpoint `init` that has the image embedding) adds the pair
+    embedding's stem at its initialisation: the goal's tokens then come from it, everything else from the
+    checkpoint."""
     if model_config is not None and context_frames is not None:
         model_config = model_config.replace(context_frames=context_frames)
+    if model_config is not None and goal_embed is not None:
+        model_config = model_config.replace(goal_embed=goal_embed)
     if init and Path(init).suffix in (".pth", ".pt", ".safetensors", ".bin") and Path(init).is_file():
         if model_config is None:
             raise ConfigError("initialising from a ViT weights file needs a model config (--size etc.)")
@@ -154,10 +162,17 @@ def build_model(
                     f"{context_frames} (leave --context-frames out to keep them)"
                 )
             config = config.replace(context_frames=context_frames)
+        stem_added = goal_embed is not None and goal_embed != config.goal_embed
+        if stem_added:
+            if config.goal_embed == "pair":
+                raise ConfigError(
+                    f"{init} has the pair goal embedding; it cannot be taken away (leave --goal-embed out to keep it)"
+                )
+            config = config.replace(goal_embed=goal_embed)  # checked: a power-of-two patch size
         model = PigNavModel(config)
-        if added:  # the new context layers, at their (zero-output) initialisation
-            state.update({k: v for k, v in model.state_dict().items()
-                          if k.startswith(("context_embed.", "motion_embed."))})  # fmt: skip
+        new = (("context_embed.", "motion_embed.") if added else ()) + (("pair_embed.",) if stem_added else ())
+        if new:  # the new layers, at their initialisation
+            state.update({k: v for k, v in model.state_dict().items() if k.startswith(new)})
         resize = config.image_size != ckpt.config.image_size  # otherwise every tensor must match exactly
         state = match_state_dict(model, state, source=str(ckpt.path), resize_pos_embed_to_model=resize)
         model.load_state_dict(state)
@@ -166,6 +181,8 @@ def build_model(
             prov["init_camera"] = ckpt.provenance["camera"]  # (`Trainer` records it where the data has none)
         if added:
             prov["context_frames_added"] = context_frames
+        if stem_added:
+            prov["goal_embed_added"] = goal_embed
         return model, prov
     if model_config is None:
         raise ConfigError("give a model config or an init checkpoint")
@@ -301,13 +318,18 @@ class Trainer:
                     f"{resume_dir} takes {K} context frames; a resumed run keeps them (asked for "
                     f"{config.context_frames}: leave --context-frames out, or give {K})"
                 )
+            had_embed = self.model.config.goal_embed
+            if config.goal_embed is not None and config.goal_embed != had_embed:
+                raise ConfigError(f"{resume_dir} has the {had_embed!r} goal embedding; a resumed run keeps it (asked "
+                                  f"for {config.goal_embed!r}: leave --goal-embed out)")  # fmt: skip
             self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
             had = self.model.config.metric_waypoint_spacing
             if config.spacing is not None and config.spacing != had:
                 raise ConfigError(f"{resume_dir} outputs units of {had} m; a resumed run keeps them (asked for "
                                   f"{config.spacing}: leave --spacing out, or give {had})")  # fmt: skip
         else:
-            self.model, self.provenance = build_model(model_config, config.init, config.context_frames)
+            self.model, self.provenance = build_model(model_config, config.init, config.context_frames,
+                                                      config.goal_embed)  # fmt: skip
             if config.spacing is not None:
                 self.model.config = self.model.config.replace(metric_waypoint_spacing=float(config.spacing))
             record_camera(self.provenance, config.data)
