@@ -33,7 +33,9 @@ def model_section(meta: dict) -> str:
     cam = meta.get("provenance", {}).get("camera")
     return "\n".join([
         "| field | value |", "|---|---|",
-        f"| architecture | {c['fusion']}-fusion ViT, width {c['width']}, depth {c['depth']}, {c['num_heads']} heads |",
+        f"| architecture | {c['fusion']}-fusion ViT, width {c['width']}, depth {c['depth']}, {c['num_heads']} heads"
+        + (", goal tokens from goal and observation stacked (goal_embed pair)" if c.get("goal_embed") == "pair" else "")
+        + " |",
         f"| input | {c['image_size']} x {c['image_size']} px RGB, patch {c['patch_size']} |",
         f"| camera it was trained through | {camera_text(cam)} |",
         f"| heads | {', '.join(c['heads'])} (N = {c['num_waypoints']}) |",

@@ -317,6 +317,8 @@ def _kernels(policy: Policy) -> str:
         PackedPatchEmbed: ", patch embedding packed bf16",
         Float32PatchEmbed: ", patch embedding float32",
     }.get(type(getattr(fast, "patch_embed", None)), "")
+    if isinstance(getattr(fast, "pair_embed", None), InFloat32):
+        embed += ", pair stem float32"
     blocks = [(i, b) for i, b in enumerate(getattr(fast, "blocks", ())) if isinstance(b, InFloat32 | ByBatchSize)]
     if blocks:
         limit = {b.max_batch for _, b in blocks if isinstance(b, ByBatchSize)}
@@ -450,7 +452,8 @@ def run_benchmark(
         result: dict[str, Any] = {
             "model": {"name": model, "weights": weights, "size": c.size, "image_size": c.image_size,
                       "patch_size": c.patch_size, "width": c.width, "depth": c.depth, "fusion": c.fusion,
-                      "tokens": 1 + 2 * c.num_patches, "params": net.num_parameters()},  # fmt: skip
+                      "goal_embed": c.goal_embed, "tokens": 1 + 2 * c.num_patches,
+                      "params": net.num_parameters()},  # fmt: skip
             "dtype": dtype,
             "kernels": _kernels(policy),
             "batch": batch,

@@ -145,8 +145,12 @@ def save_checkpoint(
     state_dict: dict[str, torch.Tensor],
     *,
     provenance: dict[str, Any] | None = None,
+    num_parameters: int | None = None,
 ) -> Path:
-    """Write ``config.json`` and ``model.safetensors`` (atomically) into `directory`; returns it."""
+    """Write ``config.json`` and ``model.safetensors`` (atomically) into `directory`; returns it.
+
+    `num_parameters` is what ``config.json`` records (the model's `num_parameters()`: learned tensors, not
+    buffers such as BatchNorm's running statistics); None: every tensor's elements."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     tensors = {k: v.detach().to("cpu", torch.float32).contiguous() for k, v in state_dict.items()}
@@ -159,7 +163,8 @@ def save_checkpoint(
         "weights": {
             "file": WEIGHTS_FILE,
             "sha256": sha256_bytes(data),
-            "num_parameters": int(sum(t.numel() for t in tensors.values())),
+            "num_parameters": int(num_parameters if num_parameters is not None
+                                  else sum(t.numel() for t in tensors.values())),  # fmt: skip
         },
         "provenance": provenance or {},
     }

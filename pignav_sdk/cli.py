@@ -39,7 +39,8 @@ def cmd_info(args: argparse.Namespace) -> int:
     print(f"checkpoint   {ckpt.path}")
     print(f"sha256       {ckpt.sha256}  (verified)")
     print(f"parameters   {model.num_parameters():,}  (all tensors match the config)")
-    print(f"model        size={c.size} width={c.width} depth={c.depth} heads={c.num_heads} fusion={c.fusion}")
+    print(f"model        size={c.size} width={c.width} depth={c.depth} heads={c.num_heads} fusion={c.fusion} "
+          f"goal_embed={c.goal_embed} context_frames={c.context_frames}")
     print(
         f"input        {c.image_size}x{c.image_size} px, patch {c.patch_size}, "
         f"mean={list(c.preprocess.mean)} std={list(c.preprocess.std)} crop={c.preprocess.crop}"

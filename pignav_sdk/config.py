@@ -108,8 +108,8 @@ class PigNavConfig:
             BatchNorm and ReLU, then a 1x1 projection; ViNT's goal encoder also sees the pair), so each goal
             token compares the two images at the pixel level from the first step. Trained from scratch on this
             project's CPU budgets, only the pair embedding learned to tell two views apart (docs/training.md,
-            "Session 31"). Needs a power-of-two `patch_size`; ViT weights (MAE / DINOv2) initialise everything
-            but the stem.
+            "Session 31"). Needs a power-of-two `patch_size` and early fusion; ViT weights of such a patch size
+            (MAE / timm, patch 16) initialise everything but the stem.
         heads: enabled output heads; ``("waypoints",)`` is the paper's "waypoint only" ablation.
         num_waypoints: N, the number of waypoints and of global-path poses (10 in the paper).
         head_hidden: hidden width of each head's MLP.
@@ -179,8 +179,13 @@ class PigNavConfig:
         _require(self.goal_embed in GOAL_EMBEDS, f"goal_embed must be one of {GOAL_EMBEDS}, got {self.goal_embed!r}")
         _require(
             self.goal_embed != "pair" or (self.patch_size >= 2 and self.patch_size & (self.patch_size - 1) == 0),
-            f"goal_embed='pair' needs a power-of-two patch_size (its stem halves the image log2(patch_size) "
-            f"times), got patch_size={self.patch_size}",
+            f"goal_embed='pair' needs a power-of-two patch_size >= 2 (its stem halves the image log2(patch_size) "
+            f"times), got patch_size={self.patch_size}; use e.g. patch_size 8 or 16, or goal_embed='image'",
+        )
+        _require(
+            self.goal_embed != "pair" or self.fusion == "early",
+            "goal_embed='pair' shows the goal's tokens the observation, so late fusion would no longer encode each "
+            "image alone (the ablation it stands for); use fusion='early' with it",
         )
         _require(
             isinstance(self.heads, list | tuple),

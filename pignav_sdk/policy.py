@@ -220,7 +220,8 @@ class Policy:
         """Write this policy as a checkpoint directory (``config.json`` + ``model.safetensors``)."""
         prov = {k: v for k, v in self.provenance.items() if k not in ("path", "sha256")}
         prov.update(provenance or {})
-        return save_checkpoint(directory, self.config, self.model.state_dict(), provenance=prov)
+        return save_checkpoint(directory, self.config, self.model.state_dict(), provenance=prov,
+                               num_parameters=self.model.num_parameters())  # fmt: skip
 
     # -- properties -----------------------------------------------------------------------------
 
@@ -238,7 +239,10 @@ class Policy:
         c = self.config
         return (
             f"Policy(size={c.size!r}, image_size={c.image_size}, patch_size={c.patch_size}, "
-            f"fusion={c.fusion!r}, params={self.model.num_parameters():,}, device={self.device}, "
+            f"fusion={c.fusion!r}, "
+            + (f"goal_embed={c.goal_embed!r}, " if c.goal_embed != "image" else "")
+            + (f"context_frames={c.context_frames}, " if c.context_frames else "")
+            + f"params={self.model.num_parameters():,}, device={self.device}, "
             f"dtype={self.dtype})"
         )
 

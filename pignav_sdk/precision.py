@@ -196,6 +196,7 @@ def bfloat16_copy(
         if embed_in_float32:
             _embeds_in_float32(fast)
             _motion_in_float32(fast)
+            _pair_stem_in_float32(fast)
         if pack and _packing_works(device):
             _pack_patch_embeds(fast)
             _pack_linears(fast)
@@ -237,6 +238,13 @@ def _motion_in_float32(model: nn.Module) -> None:
     a difference near zero, which a coarse activation scale would round away (and its matmuls are tiny)."""
     if getattr(model, "motion_embed", None) is not None and not isinstance(model.motion_embed, InFloat32):
         model.motion_embed = InFloat32(model.motion_embed)
+
+
+def _pair_stem_in_float32(model: nn.Module) -> None:
+    """Keep a pair model's goal stem (`PigNavModel.pair_embed`) float32, as the patch embedding is: it too sees the
+    raw pixels (of both images)."""
+    if getattr(model, "pair_embed", None) is not None and not isinstance(model.pair_embed, InFloat32):
+        model.pair_embed = InFloat32(model.pair_embed)
 
 
 def _cls_only_last_block(model: nn.Module) -> None:

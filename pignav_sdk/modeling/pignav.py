@@ -208,8 +208,9 @@ class PigNavModel(nn.Module):
         hidden = int(C * c.mlp_ratio)
         seqs = [(1 + 2 * N)] if c.fusion == "early" else [1 + N, 1 + N]
         flops = 2 * (2 + c.context_frames) * N * (3 * c.patch_size**2) * C  # patch embeddings
-        if self.pair_embed is not None:  # the goal's through the stem instead
-            flops += self.pair_embed.flops(c.image_size) - 2 * N * (3 * c.patch_size**2) * C
+        if self.pair_embed is not None:  # the goal's through the stem instead (inference copies may wrap it)
+            stem = getattr(self.pair_embed, "module", self.pair_embed)
+            flops += stem.flops(c.image_size) - 2 * N * (3 * c.patch_size**2) * C
 
         def block(T: int, queries: int) -> int:
             return T * C * 3 * C + queries * (C * C + 2 * C * hidden + 2 * T * C)

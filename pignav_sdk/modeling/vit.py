@@ -24,6 +24,18 @@ class PatchEmbed(nn.Module):
         return self.proj(x).flatten(2).transpose(1, 2)  # (B, N, C)
 
 
+class StemNorm(nn.BatchNorm2d):
+    """BatchNorm2d that normalises with the batch's statistics (and updates its running ones) only while training
+    *with gradients on*: inference (`torch.no_grad`, `torch.inference_mode`) always uses the running statistics and
+    writes nothing, so a `Policy` stepping a model that is in ``train()`` mode gets the same answers as in
+    ``eval()`` and only reads the model."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.training and not torch.is_grad_enabled():
+            return F.batch_norm(x, self.running_mean, self.running_var, self.weight, self.bias, False, 0.0, self.eps)
+        return super().forward(x)
+
+
 class ConvStem(nn.Module):
     """(B, c, H, W) -> (B, H/p * W/p, C) tokens through log2(p) 3x3 stride-2 conv-BatchNorm-ReLU layers (channels
     doubling up to C) and a 1x1 projection to C: a patch embedding that sees across patch borders and computes
@@ -38,7 +50,7 @@ class ConvStem(nn.Module):
         layers, c_in = [], in_channels
         for i in range(n):
             c = max(8, width >> (n - 1 - i))
-            layers += [nn.Conv2d(c_in, c, 3, stride=2, padding=1, bias=False), nn.BatchNorm2d(c), nn.ReLU()]
+            layers += [nn.Conv2d(c_in, c, 3, stride=2, padding=1, bias=False), StemNorm(c), nn.ReLU()]
             c_in = c
         self.stem = nn.Sequential(*layers)
         self.proj = nn.Conv2d(c_in, width, kernel_size=1)

@@ -38,7 +38,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "spacing of the robot it will drive. Labels are learned in units of each --data folder's "
                         "own spacing, so this is what turns them into metres at inference (default: the --init "
                         "checkpoint's, 0.25 for a new model)")
-    g = p.add_argument_group("model (ignored with a checkpoint --init or --resume, except --image-size)")
+    g = p.add_argument_group(
+        "model (ignored with a checkpoint --init or --resume, except --image-size, --context-frames, --goal-embed)"
+    )
     _model_args(g)
     g.add_argument("--fusion", default="early", choices=["early", "late"], help="early (paper) or late fusion")
     g.add_argument("--goal-embed", default=None, choices=["image", "pair"],

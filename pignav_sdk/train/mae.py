@@ -420,7 +420,8 @@ class Pretrainer:
         prov = {**self.provenance, "pretraining": "cross-view" if self.cfg.pair_gap else "mae", "heads": heads,
                 "pretrain_config": asdict(self.cfg), "global_step": self.global_step,
                 "wall_time_s": round(self.wall_time_s, 1)}  # fmt: skip
-        save_checkpoint(tmp, self.model.encoder.config, self.model.encoder.state_dict(), provenance=prov)
+        save_checkpoint(tmp, self.model.encoder.config, self.model.encoder.state_dict(), provenance=prov,
+                        num_parameters=self.model.encoder.num_parameters())  # fmt: skip
         save_file({k: v.detach().cpu().contiguous() for k, v in self.model.decoder_state_dict().items()},
                   str(tmp / DECODER_FILE))  # fmt: skip
         torch.save(self.optimizer.state_dict(), tmp / "optimizer.pt")

@@ -168,7 +168,11 @@ def build_model(
                 raise ConfigError(
                     f"{init} has the pair goal embedding; it cannot be taken away (leave --goal-embed out to keep it)"
                 )
-            config = config.replace(goal_embed=goal_embed)  # checked: a power-of-two patch size
+            try:
+                config = config.replace(goal_embed=goal_embed)
+            except ConfigError as exc:
+                raise ConfigError(f"{init} cannot be given the pair goal embedding: {exc} (a checkpoint's patch "
+                                  "size cannot change; train a new model with --patch-size 8 or 16)") from None
         model = PigNavModel(config)
         new = (("context_embed.", "motion_embed.") if added else ()) + (("pair_embed.",) if stem_added else ())
         if new:  # the new layers, at their initialisation
@@ -321,7 +325,8 @@ class Trainer:
             had_embed = self.model.config.goal_embed
             if config.goal_embed is not None and config.goal_embed != had_embed:
                 raise ConfigError(f"{resume_dir} has the {had_embed!r} goal embedding; a resumed run keeps it (asked "
-                                  f"for {config.goal_embed!r}: leave --goal-embed out)")  # fmt: skip
+                                  f"for {config.goal_embed!r}: leave --goal-embed out, or start a new run with "
+                                  f"--init {resume_dir} --goal-embed {config.goal_embed} --out NEW_DIR)")  # fmt: skip
             self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
             had = self.model.config.metric_waypoint_spacing
             if config.spacing is not None and config.spacing != had:
@@ -369,7 +374,8 @@ class Trainer:
         shutil.rmtree(tmp, ignore_errors=True)
         prov = {**self.provenance, "train_config": asdict(self.cfg), "global_step": self.global_step,
                 "wall_time_s": round(self.wall_time_s, 1)}
-        save_checkpoint(tmp, self.model.config, self.model.state_dict(), provenance=prov)
+        save_checkpoint(tmp, self.model.config, self.model.state_dict(), provenance=prov,
+                        num_parameters=self.model.num_parameters())  # fmt: skip
         torch.save(self.optimizer.state_dict(), tmp / "optimizer.pt")
         state = {"run": "train", "global_step": self.global_step, "wall_time_s": self.wall_time_s,
                  "provenance": self.provenance, "history": self.history}

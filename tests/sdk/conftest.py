@@ -39,6 +39,10 @@ def make_lively(model: torch.nn.Module, seed: int = 0) -> torch.nn.Module:
                 p.copy_(torch.randn(p.shape, generator=gen) * 0.5)
             elif name.endswith("bias"):
                 p.copy_(torch.randn(p.shape, generator=gen) * 0.1)
+        for m in model.modules():  # a pair model's stem: running statistics that are not the identity
+            if isinstance(m, torch.nn.BatchNorm2d):
+                m.running_mean.copy_(torch.rand(m.running_mean.shape, generator=gen) - 0.5)
+                m.running_var.copy_(torch.rand(m.running_var.shape, generator=gen) * 1.5 + 0.5)
     return model
 
 

@@ -18,9 +18,12 @@ def test_config_validates_and_round_trips(tiny_config):
     assert PigNavConfig.from_json(c.to_json()) == c and c.to_dict()["goal_embed"] == "pair"
     with pytest.raises(ConfigError, match="goal_embed must be one of"):
         tiny_config(goal_embed="stacked")
-    with pytest.raises(ConfigError, match="power-of-two patch_size"):
-        tiny_config(goal_embed="pair", image_size=36, patch_size=12)
+    for patch in (12, 1):
+        with pytest.raises(ConfigError, match="power-of-two patch_size >= 2.*goal_embed='image'"):
+            tiny_config(goal_embed="pair", image_size=36, patch_size=patch)
     tiny_config(image_size=36, patch_size=12)  # the image embedding takes any patch size
+    with pytest.raises(ConfigError, match="use fusion='early' with it"):
+        tiny_config(goal_embed="pair", fusion="late")
 
 
 @pytest.mark.parametrize("patch", [2, 4, 8, 16])
@@ -79,20 +82,64 @@ def test_step_batch_pairs_each_goal_with_its_observation(lively_policy, random_i
     policy = lively_policy(goal_embed="pair")
     obs, goals = [random_image(i) for i in range(3)], [random_image(10 + i) for i in range(3)]
     batch = policy.step_batch(obs, goals)
+    against_one = policy.step_batch([obs[0]], goals)  # one observation against many goals (map localisation)
     for i in range(3):
         one = policy.step(obs[i], goals[i])
         np.testing.assert_allclose(batch.waypoints[i], one.waypoints, atol=1e-5)
+        np.testing.assert_allclose(against_one.waypoints[i], policy.step(obs[0], goals[i]).waypoints, atol=1e-5)
+    assert not np.allclose(against_one.waypoints[1], batch.waypoints[1], atol=1e-3)  # the observation matters
+
+
+def test_a_model_left_in_train_mode_steps_as_in_eval_and_is_only_read(lively_policy, random_image):
+    """The stem's BatchNorm normalises with batch statistics only while training with gradients on."""
+    policy = lively_policy(goal_embed="pair")
+    obs, goal = random_image(1), random_image(2)
+    expected = policy.step(obs, goal).waypoints
+    state = {k: v.clone() for k, v in policy.model.state_dict().items()}
+    policy.model.train()
+    np.testing.assert_allclose(policy.step_batch([obs, obs], [goal, goal]).waypoints[0], expected, atol=1e-5)
+    np.testing.assert_array_equal(policy.step(obs, goal).waypoints, expected)
+    for k, v in policy.model.state_dict().items():
+        assert torch.equal(v, state[k]), k  # running statistics untouched
+    x = torch.randn(4, 3, 32, 32)
+    policy.model(x, x.flip(0))  # with gradients, in train mode: batch statistics, running ones updated
+    assert not torch.equal(policy.model.pair_embed.stem[1].running_mean, state["pair_embed.stem.1.running_mean"])
+
+
+def test_policy_describes_and_saves_it(lively_policy, tmp_path):
+    import json
+
+    policy = lively_policy(goal_embed="pair")
+    assert "goal_embed='pair'" in repr(policy) and "goal_embed" not in repr(lively_policy())
+    policy.save_pretrained(tmp_path)
+    meta = json.loads((tmp_path / "config.json").read_text())
+    assert meta["config"]["goal_embed"] == "pair"
+    assert meta["weights"]["num_parameters"] == policy.model.num_parameters()  # learned tensors, not BN statistics
 
 
 @pytest.mark.parametrize("dtype,bound_cm", [("bfloat16", 2.0), ("int8", 4.0)])
 def test_fast_copies_take_the_pair_embedding(lively_policy, random_image, dtype, bound_cm):
     if dtype == "int8" and not torch.backends.quantized.supported_engines:
         pytest.skip("no quantized engine")
+    from pignav_sdk.precision import InFloat32
+
     ref = lively_policy(goal_embed="pair")
     fast = Policy(ref.model, dtype=dtype)
+    if dtype == "bfloat16":  # the stem sees raw pixels, like the patch embedding: kept float32
+        copy_ = fast._inference_model()
+        assert isinstance(copy_.pair_embed, InFloat32)
+        assert all(p.dtype == torch.float32 for p in copy_.pair_embed.parameters())
+        assert copy_.flops_per_step() == ref.model.flops_per_step() - _last_block_rows(ref.model)
     obs, goals = [random_image(i) for i in range(4)], [random_image(10 + i) for i in range(4)]
     d = deviation(ref.step_batch(obs, goals), fast.step_batch(obs, goals))
     assert 0 < d["waypoints_cm_max"] <= bound_cm
+
+
+def _last_block_rows(model: PigNavModel) -> int:
+    """FLOPs the inference copies skip: the last block's attention rows, projection and MLP for all tokens but CLS."""
+    c, T = model.config, 1 + 2 * model.config.num_patches
+    C, hidden = c.width, int(c.width * c.mlp_ratio)
+    return 2 * (T - 1) * (C * C + 2 * C * hidden + 2 * T * C)
 
 
 def test_vit_weights_initialise_all_but_the_stem(tiny_config, make_lively):

@@ -48,7 +48,7 @@ def test_bad_goal_embed_is_refused(gnm_dataset, tmp_path):
         TrainConfig(out=str(tmp_path / "x"), **_kw(gnm_dataset, goal_embed="stacked"))
     odd = PigNavConfig(size="custom", width=32, depth=2, num_heads=2, image_size=36, patch_size=12, head_hidden=32)
     Policy.from_config(odd).save_pretrained(tmp_path / "odd")
-    with pytest.raises(ConfigError, match="power-of-two patch_size"):
+    with pytest.raises(ConfigError, match="odd cannot be given the pair goal embedding.*patch size cannot change"):
         Trainer(TrainConfig(out=str(tmp_path / "y"), **_kw(gnm_dataset, init=str(tmp_path / "odd"), goal_embed="pair")),
                 progress=False)  # fmt: skip
 
@@ -63,6 +63,20 @@ def test_cli_trains_a_new_pair_model(gnm_dataset, tmp_path, capsys):
     assert policy.config.goal_embed == "pair"
     out = policy.step(np.zeros((32, 32, 3), np.uint8), np.full((32, 32, 3), 200, np.uint8))
     assert np.isfinite(out.waypoints).all()
+
+
+def test_cli_gives_a_checkpoint_the_stem(gnm_dataset, tmp_path):
+    import json
+
+    Policy.from_config(TINY, seed=3).save_pretrained(tmp_path / "base")
+    common = ["--data", str(gnm_dataset), "--epochs", "1", "--steps-per-epoch", "2", "--batch-size", "8",
+              "--val-fraction", "0", "--bf16", "off"]  # fmt: skip
+    assert train_main(["train", "--init", str(tmp_path / "base"), "--goal-embed", "pair",
+                       "--out", str(tmp_path / "run"), *common]) == 0  # fmt: skip
+    meta = json.loads((tmp_path / "run" / "last" / "config.json").read_text())
+    assert meta["config"]["goal_embed"] == "pair" and meta["provenance"]["goal_embed_added"] == "pair"
+    assert train_main(["train", "--init", str(tmp_path / "base"), "--out", str(tmp_path / "plain"), *common]) == 0
+    assert "goal_embed" not in json.loads((tmp_path / "plain" / "last" / "config.json").read_text())["config"]
 
 
 def test_pretraining_refuses_a_pair_model(gnm_dataset, tmp_path):
