@@ -10,11 +10,12 @@ With GOALS=far, every pair is one of a turn's first three frames against its las
 yaw_error.py tests), instead of the trainer's goal up to 8 frames ahead (any frame of the turn, so a third of the
 pairs are one frame against itself and the median held-out yaw is 5.6 deg: a shift of 3 px, under half a token).
 
-    python models/pignav-sim/eval/matching/stem_probe.py ARM STEPS OUT_JSON [GOALS]
+    python models/pignav-sim/eval/matching/stem_probe.py ARM STEPS OUT_JSON [GOALS [SAVE_DIR]]
 
 ARM: patch (the paper's embedding) | conv (a conv stem per image) | stack (the goal's tokens from a conv stem over goal
 and observation stacked: what became PigNavConfig(goal_embed="pair"); this file keeps the module it ran with).
-GOALS: near (the trainer's) | far.
+GOALS: near (the trainer's) | far. SAVE_DIR (stack only): the trained model as a checkpoint of the SDK's
+PigNavConfig(goal_embed="pair") (the same tensors under the same names), to initialise `pignav train --init` with.
 """
 
 import json
@@ -91,7 +92,7 @@ def far_goals(ds: NavDataset) -> None:
     ds.pick_goal = pick_goal
 
 
-def main(arm: str, steps: int, out: str, goals: str = "near") -> None:
+def main(arm: str, steps: int, out: str, goals: str = "near", save: str | None = None) -> None:
     torch.manual_seed(0)
     torch.set_num_threads(2)
     cfg = PigNavConfig(size="tiny", image_size=64, patch_size=8, depth=4)
@@ -129,7 +130,14 @@ def main(arm: str, steps: int, out: str, goals: str = "near") -> None:
               "rows": rows}  # fmt: skip
     with open(out, "w") as f:
         json.dump(result, f, indent=1)
+    if save:
+        from pignav_sdk import Policy
+
+        sdk = PigNavModel(cfg.replace(goal_embed="pair"))
+        sdk.load_state_dict(model.state_dict())  # strict: every tensor matches by name and shape
+        Policy(sdk.eval()).save_pretrained(save, provenance={"made_by": "stem_probe.py", "arm": arm, "goals": goals,
+                                                            "steps": steps})  # fmt: skip
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], int(sys.argv[2]), *sys.argv[3:5])
+    main(sys.argv[1], int(sys.argv[2]), *sys.argv[3:6])
