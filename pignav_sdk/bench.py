@@ -275,7 +275,8 @@ def load_policy(
 ) -> tuple[Policy, str]:
     """A size preset (random weights, seed 0) or a bundled name / checkpoint directory -> (policy, weights).
 
-    `shape` (``patch_size``, ``depth``, ...: `PigNavConfig` fields) changes a preset; ``None`` values are ignored.
+    `shape` (``patch_size``, ``depth``, ``goal_embed``, ...: `PigNavConfig` fields) changes a preset; ``None`` values
+    are ignored.
     """
     shape = {k: v for k, v in shape.items() if v is not None}
     if model in SIZES:
@@ -378,6 +379,7 @@ def run_benchmark(
     peak_n: int = 2048,
     patch_size: int | None = None,
     depth: int | None = None,
+    goal_embed: str | None = None,
     profile: bool = False,
     log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
@@ -397,6 +399,7 @@ def run_benchmark(
         deviation_pairs: (obs, goal) pairs the deviation from float32 is measured on (`load_frame_pairs`).
         peak_n: side of the square matmul that measures the peak (2048 in the docs' tables).
         patch_size, depth: change a size preset (e.g. the bundled model's shape: tiny, depth 4, patch 8, 64 px).
+        goal_embed: a size preset's goal embedding, ``"image"`` (the paper's) or ``"pair"`` (`PigNavConfig`).
         profile: also run `torch.profiler` over a few steps; ``result["profile"]`` lists the top operators.
         log: progress messages go here (e.g. ``print``).
     """
@@ -407,7 +410,8 @@ def run_benchmark(
     say = log or (lambda _msg: None)
     with _torch_threads(threads):
         machine = machine_info()
-        policy, weights = load_policy(model, image_size=image_size, dtype=dtype, patch_size=patch_size, depth=depth)
+        policy, weights = load_policy(model, image_size=image_size, dtype=dtype, patch_size=patch_size, depth=depth,
+                                      goal_embed=goal_embed)
         net = policy.model
         H, W = frame_size
         obs, goal = synthetic_frames(2, H, W, seed=1)

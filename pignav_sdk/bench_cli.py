@@ -27,6 +27,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--image-size", type=int, default=None, help="model input side in pixels (default 224 or ckpt's)")
     p.add_argument("--patch-size", type=int, default=None, help="change a size preset's patch size (default 16)")
     p.add_argument("--depth", type=int, default=None, help="change a size preset's depth (default 12)")
+    p.add_argument("--goal-embed", default=None, choices=["image", "pair"],
+                   help="a size preset's goal embedding (default image, the paper's; pair: PigNavConfig.goal_embed)")
     p.add_argument("--dtype", default="float32", choices=["float32", "bfloat16", "int8"], help="compute dtype")
     p.add_argument("--batch", type=int, default=1,
                    help="B > 1 also times one step_batch of 1 observation against B goals")
@@ -60,6 +62,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--model", default=None, metavar="NAME_OR_DIR", help="a bundled checkpoint name or directory")
     g.add_argument("--size", default=None, choices=list(SIZE_PRESETS), help="a size preset with random weights")
     p.add_argument("--image-size", type=int, default=None, help="model input side in pixels")
+    p.add_argument("--patch-size", type=int, default=None, help="change a size preset's patch size (default 16)")
+    p.add_argument("--depth", type=int, default=None, help="change a size preset's depth (default 12)")
+    p.add_argument("--goal-embed", default=None, choices=["image", "pair"],
+                   help="a size preset's goal embedding (default image, the paper's; pair: PigNavConfig.goal_embed)")
     p.add_argument("--opset", type=int, default=17, help="ONNX opset")
     p.add_argument("--no-check", action="store_true", help="skip the onnxruntime comparison")
     p.set_defaults(func=cmd_export)
@@ -87,7 +93,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         args.model, image_size=args.image_size, dtype=args.dtype, batch=args.batch, threads=args.threads,
         frame_size=_frame_size(args.frame), seconds=args.seconds, reference=not args.no_reference,
         with_onnx=args.onnx, frames_dir=args.frames, deviation_pairs=args.pairs, peak_n=args.peak_size,
-        patch_size=args.patch_size, depth=args.depth, profile=args.profile, log=print,
+        patch_size=args.patch_size, depth=args.depth, goal_embed=args.goal_embed, profile=args.profile, log=print,
     )  # fmt: skip
     print(format_result(result))
     if args.json:
@@ -101,7 +107,8 @@ def cmd_export(args: argparse.Namespace) -> int:
     from .bench import load_policy
     from .export import export_onnx
 
-    policy, weights = load_policy(args.model or args.size or "tiny", image_size=args.image_size)
+    policy, weights = load_policy(args.model or args.size or "tiny", image_size=args.image_size,
+                                  patch_size=args.patch_size, depth=args.depth, goal_embed=args.goal_embed)
     report = export_onnx(policy, args.onnx, opset=args.opset, check=not args.no_check)
     print(f"wrote {report.path}  ({weights} weights; outputs {', '.join(report.outputs)}; opset {report.opset})")
     if report.max_abs_diff is not None:

@@ -39,7 +39,9 @@ first n frames after the prefix observations (the rest are still waypoint, goal 
 symlinks to another's trajectories with such rows weights the states a drive starts from. ``"blocked_tries":
 n`` shows the row's samples as after n more blocked tries at the same pose: the newest n context frames are the
 observation itself, then the recorded frames (for drives handed over where the robot was blocked, `pignav-demo
-onpolicy --handover-at collision`: a robot that keeps trying sees exactly that). Crops,
+onpolicy --handover-at collision`: a robot that keeps trying sees exactly that). ``"goal": "end"`` in a row makes
+every sample's goal the segment's last frame instead of one up to ``max_goal_frames`` ahead (with ``"sample_frames"``,
+pairs a fixed distance apart: e.g. a turn in place's first frames against its last). Crops,
 colour jitter and mirroring are drawn once per sample and applied to the observation and its context alike,
 so a robot that has not moved shows the model identical frames in training as in a rollout (black frames stay
 black).
@@ -125,6 +127,7 @@ class Trajectory:
     first_sample: int = 0  # frames before this one are context only (the sidecar's "context_prefix")
     end_sample: int | None = None  # observations end before this frame (the sidecar's "sample_frames"); None: all
     blocked_tries: int = 0  # seen as after this many more blocked moves (the sidecar's "blocked_tries")
+    goal_at_end: bool = False  # every goal is the last frame (the sidecar's "goal": "end")
 
     def __len__(self) -> int:
         return len(self.positions)
@@ -196,10 +199,10 @@ def frame_groups(root: Path) -> dict[str, str]:
     return {str(r["name"]): f"world:{r['scene']}" for r in rows if isinstance(r, dict) and "name" in r and "scene" in r}
 
 
-def sample_ranges(root: Path) -> dict[str, tuple[int, int | None, int]]:
+def sample_ranges(root: Path) -> dict[str, tuple[int, int | None, int, bool]]:
     """{trajectory folder name: (leading context-only frames, observation frames after them or None, blocked
-    tries)} from the sidecar's rows' ``context_prefix``, ``sample_frames`` and ``blocked_tries`` (module
-    docstring)."""
+    tries, goal always the last frame)} from the sidecar's rows' ``context_prefix``, ``sample_frames``,
+    ``blocked_tries`` and ``goal`` (module docstring)."""
     path = root / "dataset.json"
     try:
         meta = json.loads(path.read_text()) if path.is_file() else {}
@@ -216,8 +219,12 @@ def sample_ranges(root: Path) -> dict[str, tuple[int, int | None, int]]:
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise InvalidInputError(f"{path}: trajectory {r['name']!r} has {key} {v!r}; expected an integer "
                                         f">= {low}")  # fmt: skip
-        if prefix or n is not None or tries:
-            out[str(r["name"])] = (prefix, n, tries)
+        goal = r.get("goal", "any")
+        if goal not in ("any", "end"):
+            raise InvalidInputError(f"{path}: trajectory {r['name']!r} has goal {goal!r}; expected 'end' (the goal "
+                                    "is always the last frame) or 'any' (the default: up to max_goal_frames ahead)")
+        if prefix or n is not None or tries or goal == "end":
+            out[str(r["name"])] = (prefix, n, tries, goal == "end")
     return out
 
 
@@ -245,13 +252,13 @@ def load_trajectories(root: str | Path, spacing: float | None = None) -> list[Tr
             )
         array = folder / "frames.npy"
         array = array if array.is_file() else None
-        prefix, n, tries = ranges.get(folder.name, (0, None, 0))
+        prefix, n, tries, goal_end = ranges.get(folder.name, (0, None, 0, False))
         end = len(pos) if n is None else min(len(pos), prefix + n)  # observations: frames prefix .. end - 1
         for k, (a, b) in enumerate(split_at_jumps(pos, min_step=MOVING_SHARE * spacing)):
             if b <= prefix or a >= end:
                 continue  # no observation in this segment: no sample to draw
             out.append(Trajectory(f"{folder.name}#{k}", pos[a:b], yaw[a:b], frames[a:b], spacing, array, a,
-                                  max(0, prefix - a), None if end >= b else end - a, tries))  # fmt: skip
+                                  max(0, prefix - a), None if end >= b else end - a, tries, goal_end))  # fmt: skip
     if not out:
         raise InvalidInputError(f"{root}: no <traj>/traj_data.pkl found; is this a GNM-layout dataset?")
     return out
@@ -448,8 +455,9 @@ class NavDataset:
 
     def pick_goal(self, i: int, rng: np.random.Generator) -> tuple[int, int, int]:
         traj_id, t = (int(v) for v in self.index[i])
-        T = len(self.trajectories[traj_id])
-        g = int(rng.integers(t, min(t + self.max_goal_frames, T - 1) + 1))
+        traj = self.trajectories[traj_id]
+        T = len(traj)
+        g = T - 1 if traj.goal_at_end else int(rng.integers(t, min(t + self.max_goal_frames, T - 1) + 1))
         return traj_id, t, g
 
     def batch(

@@ -130,6 +130,18 @@ def test_cli_bench_json_and_table(lively_policy, tmp_path, capsys):
     assert "int8" in table[2]
 
 
+def test_cli_bench_random_pair_preset(tmp_path, capsys):
+    """--goal-embed pair builds a size preset with the pair goal embedding (random weights) and says so."""
+    out = tmp_path / "pair.json"
+    args = ["bench", "--size", "tiny", "--image-size", "32", "--patch-size", "8", "--depth", "1", "--goal-embed",
+            "pair", "--frame", "48x64", "--seconds", "0.1", "--peak-size", "128", "--threads", "1", "--no-reference",
+            "--json", str(out)]  # fmt: skip
+    assert main(args) == 0
+    r = json.loads(out.read_text())
+    assert r["model"]["goal_embed"] == "pair" and r["model"]["depth"] == 1
+    assert r["model"]["weights"].startswith("random")
+
+
 def test_cli_bench_rejects_bad_frame(capsys):
     assert main(["bench", "--size", "tiny", "--frame", "640"]) == 2
     assert "--frame" in capsys.readouterr().err

@@ -58,6 +58,20 @@ def test_cli_export(lively_policy, tmp_path, capsys):
     assert "matches torch" in out and (tmp_path / "out" / "m.onnx").is_file()
 
 
+def test_cli_export_random_preset_with_pair_embedding(tmp_path, capsys):
+    """A size preset with random weights takes the shape options, --goal-embed pair included; a checkpoint refuses
+    them with a message that says why."""
+    out = tmp_path / "pair.onnx"
+    args = ["export", "--onnx", str(out), "--size", "tiny", "--image-size", "32", "--patch-size", "8", "--depth", "1",
+            "--goal-embed", "pair"]  # fmt: skip
+    assert main(args) == 0
+    assert "matches torch" in capsys.readouterr().out
+    config = export_metadata(out)["pignav_config"]
+    assert config["goal_embed"] == "pair" and config["depth"] == 1 and config["patch_size"] == 8
+    assert main(["export", "--onnx", str(out), "--model", "pignav-sim", "--goal-embed", "pair"]) == 2
+    assert "only change a size preset" in capsys.readouterr().err
+
+
 def test_missing_extra_names_it(lively_policy, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "onnx", None)  # import onnx -> ImportError
     with pytest.raises(ExportError, match=r"pignav-sdk\[onnx\]"):

@@ -100,6 +100,43 @@ def test_sample_frames_rows_limit_the_observations(gnm_dataset, tmp_path):
 
 
 
+def test_goal_end_rows_pair_every_observation_with_the_last_frame(gnm_dataset, tmp_path):
+    """"goal": "end" (with "sample_frames": 3): the first three frames of each trajectory, each against its last
+    frame, whatever max_goal_frames says; the targets are the paper's for that pair."""
+    import json
+
+    from pignav_sdk.train.dataset import sample_targets
+
+    names = sorted(p.name for p in gnm_dataset.iterdir() if p.is_dir() and not p.name.startswith("."))
+    view = tmp_path / "far"
+    view.mkdir()
+    for n in names:
+        (view / n).symlink_to(gnm_dataset / n)
+    rows = [{"name": n, "sample_frames": 3, "goal": "end"} for n in names]
+    (view / "dataset.json").write_text(json.dumps({"metric_waypoint_spacing": 0.25, "trajectories": rows}))
+    ds = NavDataset([view], image_size=32, split="all", progress=False, max_goal_frames=2)
+    full = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, max_goal_frames=2)
+    assert len(ds) == 3 * len(names)
+    rng = np.random.default_rng(0)
+    for i in range(len(ds)):
+        traj_id, t, g = ds.pick_goal(i, rng)
+        assert t < 3 and g == len(ds.trajectories[traj_id]) - 1
+    last = [full.offsets[k] + len(tr) - 1 for k, tr in enumerate(full.trajectories)]
+    b = ds.batch(np.arange(len(ds)), np.random.default_rng(1))
+    whole = full.batch(np.array([full.offsets[k] for k in range(len(names))]), np.random.default_rng(1))
+    for i, (traj_id, t) in enumerate(ds.index):
+        traj = ds.trajectories[traj_id]
+        want = sample_targets(traj, int(t), len(traj) - 1)
+        np.testing.assert_allclose(b.targets["relative_pose"][i].numpy(), want["relative_pose"], atol=1e-6)
+        assert torch.equal(b.goal[i], preprocess_images(full.frames[last[traj_id]][None], 32, full.preprocess)[0][0])
+    # the plain folder's goals stay within max_goal_frames: none of its first frames sees its last one
+    assert not any(torch.equal(whole.goal[k], b.goal[3 * k]) for k in range(len(names)))
+    rows[0]["goal"] = "start"
+    (view / "dataset.json").write_text(json.dumps({"metric_waypoint_spacing": 0.25, "trajectories": rows}))
+    with pytest.raises(Exception, match="goal 'start'; expected 'end'"):
+        NavDataset([view], image_size=32, split="all", progress=False, cache=False)
+
+
 def test_blocked_tries_rows_show_the_observation_as_its_newest_context(gnm_dataset, tmp_path):
     """"blocked_tries": n in a row: the newest n context frames of its samples are the observation (the robot
     tried to move n more times and did not), then the recorded frames."""
