@@ -75,6 +75,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "paper). The paper's sum is dominated by the far waypoints; a robot that re-plans every step "
                         "drives only the first ones, e.g. 1 + 30/k^2: "
                         "31,8.5,4.33,2.88,2.2,1.83,1.61,1.47,1.37,1.3")
+    o.add_argument("--pose-weights", default=None, metavar="X,Y,COS,SIN",
+                   help="weights of a pose error's four components inside every pose loss (waypoints, relative pose, "
+                        "global path), comma-separated (default: 1,1,1,1, the paper). Navigation data is mostly "
+                        "forward motion; e.g. 1,4,1,4 asks for the sideways part (which way to turn) more strongly")
     o.add_argument("--max-goal-frames", type=int, default=40, help="goals are at most this many frames ahead")
     o.add_argument("--no-augment", action="store_true", help="disable crop and colour augmentation")
     o.add_argument("--max-crop", type=float, default=0.1, metavar="F",
@@ -145,12 +149,19 @@ def cmd_train(args: argparse.Namespace) -> int:
                 f"--waypoint-weights: expected comma-separated numbers such as 4,2,1,1,1,1,1,1,1,1, got "
                 f"{args.waypoint_weights!r}"
             ) from None
+    pose_weights = None
+    if args.pose_weights:
+        try:
+            pose_weights = [float(v) for v in args.pose_weights.split(",")]
+        except ValueError:
+            raise ConfigError(f"--pose-weights: expected 4 comma-separated numbers (x, y, cos, sin) such as 1,4,1,4, "
+                              f"got {args.pose_weights!r}") from None  # fmt: skip
     cfg = TrainConfig(
         data=args.data, out=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         weight_decay=args.weight_decay, warmup_steps=args.warmup_steps, clip_grad=args.clip_grad, bf16=args.bf16,
         seed=args.seed, val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames,
         augment=not args.no_augment, max_crop=args.max_crop, flip_prob=args.flip_prob, loss_weights=weights,
-        waypoint_weights=wp_weights,
+        waypoint_weights=wp_weights, pose_weights=pose_weights,
         negative_prob=args.negative_prob, negative_min_distance=args.negative_min_distance,
         negative_max_distance=args.negative_max_distance,
         steps_per_epoch=args.steps_per_epoch,

@@ -15,6 +15,10 @@ Each term is averaged over the batch; the total is the weighted sum of the enabl
 units an angular error at waypoint k costs about k^2 times what it costs at waypoint 1, so the paper's sum is
 dominated by the far waypoints, while a robot that re-plans every step only ever drives the first one or two.
 Weights such as ``1 + c / k^2`` give the near waypoints (the steering) back their share.
+
+``pose_weights`` (4 floats for x, y, cos, sin; default all 1: the paper) weights the components of D in every pose
+term (waypoints, relative pose, global path). Forward motion dominates navigation data, so most of D is in x and
+cos; weighting y and sin asks for the sideways part (which way to turn, which side the goal is on) more strongly.
 """
 
 from __future__ import annotations
@@ -30,9 +34,28 @@ from ..errors import ConfigError
 DEFAULT_WEIGHTS: dict[str, float] = {name: 1.0 for name in HEAD_NAMES}
 
 
-def pose_distance(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    """D(p, q) over the last dimension: (..., 4) x (..., 4) -> (...)."""
-    return ((pred - target) ** 2).sum(dim=-1)
+def pose_distance(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tensor | None = None) -> torch.Tensor:
+    """D(p, q) over the last dimension: (..., 4) x (..., 4) -> (...); `weights` (4,) weights x, y, cos, sin."""
+    sq = (pred - target) ** 2
+    return (sq if weights is None else sq * weights).sum(dim=-1)
+
+
+POSE_COMPONENTS = ("x", "y", "cos", "sin")
+
+
+def check_pose_weights(weights) -> tuple[float, float, float, float] | None:
+    """`weights` (x, y, cos, sin) as a tuple of 4 finite floats >= 0, not all 0 (None stays None)."""
+    if weights is None:
+        return None
+    try:
+        out = tuple(float(w) for w in weights)
+    except (TypeError, ValueError):
+        raise ConfigError(f"pose_weights must be 4 numbers (x, y, cos, sin), got {weights!r}") from None
+    if len(out) != 4:
+        raise ConfigError(f"pose_weights must be 4 numbers, one each for x, y, cos, sin; got {len(out)}: {list(out)}")
+    if any(not (w >= 0 and w < float("inf")) for w in out) or not any(out):
+        raise ConfigError(f"pose_weights must be finite numbers >= 0, not all 0, got {list(out)}")
+    return out  # type: ignore[return-value]
 
 
 def check_waypoint_weights(weights, num_waypoints: int | None = None) -> tuple[float, ...] | None:
@@ -57,10 +80,12 @@ def loss_terms(
     pred: Mapping[str, torch.Tensor],
     target: Mapping[str, torch.Tensor],
     waypoint_weights: Sequence[float] | None = None,
+    pose_weights: Sequence[float] | None = None,
 ) -> dict[str, torch.Tensor]:
     """Per-head losses (batch means) for every head present in `pred`.
 
-    `waypoint_weights` (one per waypoint; None: all 1) weights each waypoint's D in the waypoints term.
+    `waypoint_weights` (one per waypoint; None: all 1) weights each waypoint's D in the waypoints term;
+    `pose_weights` (x, y, cos, sin; None: all 1) weights D's components in every pose term.
 
     Samples with ``target["negative"] == 1`` (a look-alike goal elsewhere; see `pignav_sdk.train.dataset`) count
     only in the distance term, as a one-sided penalty ``max(0, bound - pred)^2`` below their lower bound; the
@@ -69,19 +94,21 @@ def loss_terms(
     neg = target.get("negative")
     neg = None if neg is None else neg > 0.5  # all False: the same terms as without the mask
     terms = {}
+    pw = check_pose_weights(pose_weights)
     for name, p in pred.items():
         t = target[name].to(p.dtype)
+        cw = None if pw is None else torch.as_tensor(pw, dtype=p.dtype, device=p.device)
         if name == "distance":
             err = p - t if neg is None else torch.where(neg, torch.clamp(t - p, min=0), p - t)
             terms[name] = (err**2).mean()
             continue
         if name == "waypoints" and waypoint_weights is not None:
             w = torch.as_tensor(check_waypoint_weights(waypoint_weights, p.shape[-2]), dtype=p.dtype, device=p.device)
-            per_sample = (pose_distance(p, t) * w).sum(dim=-1)
+            per_sample = (pose_distance(p, t, cw) * w).sum(dim=-1)
         elif name in ("waypoints", "global_path"):
-            per_sample = pose_distance(p, t).sum(dim=-1)  # (B, N) -> (B,)
+            per_sample = pose_distance(p, t, cw).sum(dim=-1)  # (B, N) -> (B,)
         elif name == "relative_pose":
-            per_sample = pose_distance(p, t)
+            per_sample = pose_distance(p, t, cw)
         else:
             raise ConfigError(f"no loss is defined for head {name!r}; known heads: {HEAD_NAMES}")
         if neg is None:
@@ -120,10 +147,12 @@ def pignav_loss(
     target: Mapping[str, torch.Tensor],
     weights: Mapping[str, float] | None = None,
     waypoint_weights: Sequence[float] | None = None,
+    pose_weights: Sequence[float] | None = None,
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """(total loss, {head: float term}) for the heads in `pred`; a weight of 0 switches a term off.
-    `waypoint_weights`: one weight per waypoint inside the waypoints term (None: all 1, the paper)."""
+    `waypoint_weights`: one weight per waypoint inside the waypoints term (None: all 1, the paper);
+    `pose_weights`: x, y, cos, sin inside every pose term (None: all 1, the paper)."""
     weights = {**DEFAULT_WEIGHTS, **check_loss_weights(weights)}
-    terms = loss_terms(pred, target, waypoint_weights)
+    terms = loss_terms(pred, target, waypoint_weights, pose_weights)
     total = sum(weights[name] * value for name, value in terms.items() if weights[name] != 0)
     return total, {name: float(value.detach()) for name, value in terms.items()}

@@ -37,7 +37,7 @@ from ..modeling.pignav import PigNavModel
 from ..precision import cpu_features
 from ..vit_import import load_vit_weights
 from .dataset import NavDataset, data_camera
-from .losses import check_loss_weights, check_waypoint_weights, pignav_loss
+from .losses import check_loss_weights, check_pose_weights, check_waypoint_weights, pignav_loss
 
 
 @dataclass
@@ -65,6 +65,7 @@ class TrainConfig:
     negative_max_distance: float | None = None  # metres: cap of a negative's lower bound (None: max_goal_frames)
     loss_weights: dict[str, float] = field(default_factory=dict)
     waypoint_weights: list[float] | None = None  # one weight per waypoint in the waypoints term (None: all 1)
+    pose_weights: list[float] | None = None  # x, y, cos, sin inside every pose term (None: all 1, the paper)
     steps_per_epoch: int | None = None  # None: one pass over the training frames
     max_steps: int | None = None  # stop (and save) after this many optimizer steps in total
     save_every: int = 500  # also save OUT/last every this many steps
@@ -98,6 +99,8 @@ class TrainConfig:
             raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
         if self.waypoint_weights is not None:
             self.waypoint_weights = list(check_waypoint_weights(self.waypoint_weights))
+        if self.pose_weights is not None:
+            self.pose_weights = list(check_pose_weights(self.pose_weights))
         self.loss_weights = check_loss_weights(self.loss_weights)
         if self.context_frames is not None and not (
             isinstance(self.context_frames, int) and not isinstance(self.context_frames, bool)
@@ -397,7 +400,8 @@ class Trainer:
             with self._autocast():
                 pred = self.model(batch.obs, batch.goal, batch.context)
             pred = {k: v.float() for k, v in pred.items()}
-            loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights, self.cfg.waypoint_weights)
+            loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights, self.cfg.waypoint_weights,
+                                      self.cfg.pose_weights)
             self.optimizer.zero_grad(set_to_none=True)
             loss.backward()
         grad_norm = torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.cfg.clip_grad)
@@ -425,7 +429,8 @@ class Trainer:
             with self._autocast():
                 pred = self.model(batch.obs, batch.goal, batch.context)
             pred = {k: v.float() for k, v in pred.items()}
-            loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights, self.cfg.waypoint_weights)
+            loss, terms = pignav_loss(pred, batch.targets, self.cfg.loss_weights, self.cfg.waypoint_weights,
+                                      self.cfg.pose_weights)
             # metres: each sample's targets are in units of its own dataset's spacing
             spacing = batch.spacing if batch.spacing is not None else self.model.config.metric_waypoint_spacing
             wp1_err = (pred["waypoints"][:, 0, :2] - batch.targets["waypoints"][:, 0, :2]).norm(dim=-1)
@@ -441,7 +446,8 @@ class Trainer:
             positive = ~positive
         constant = {k: v[positive].float().mean(0, keepdim=True).expand_as(v)
                     for k, v in targets.items() if k in pred}  # fmt: skip
-        total, terms = pignav_loss(constant, targets, self.cfg.loss_weights, self.cfg.waypoint_weights)
+        total, terms = pignav_loss(constant, targets, self.cfg.loss_weights, self.cfg.waypoint_weights,
+                                   self.cfg.pose_weights)
         out["val_loss_mean_target"] = float(total)
         out.update({f"val_{k}_mean_target": v for k, v in terms.items()})  # each head's term: which ones learn
         return out

@@ -86,6 +86,36 @@ def test_waypoint_weights_errors(bad, match):
         loss_terms(pred, {"waypoints": torch.zeros(1, 3, 4)}, bad)
 
 
+def test_pose_weights_weight_each_component_in_every_pose_term():
+    """Errors of 1 in x, 2 in y, 3 in cos, 4 in sin: D = 1 + 4 + 9 + 16 = 30 per pose; weights (1, 4, 0, 2) make it
+    1 + 16 + 0 + 32 = 49 in waypoints, relative pose and global path alike; the distance term is untouched."""
+    err = torch.tensor([1.0, 2.0, 3.0, 4.0])
+    pred = {"waypoints": torch.zeros(2, 3, 4), "relative_pose": torch.zeros(2, 4), "global_path": torch.zeros(2, 3, 4),
+            "distance": torch.zeros(2)}  # fmt: skip
+    target = {"waypoints": err.expand(2, 3, 4), "relative_pose": err.expand(2, 4), "global_path": err.expand(2, 3, 4),
+              "distance": torch.ones(2)}  # fmt: skip
+    plain = loss_terms(pred, target)
+    weighted = loss_terms(pred, target, pose_weights=[1, 4, 0, 2])
+    assert float(plain["relative_pose"]) == pytest.approx(30) and float(weighted["relative_pose"]) == pytest.approx(49)
+    assert float(weighted["waypoints"]) == pytest.approx(3 * 49)
+    assert float(weighted["global_path"]) == pytest.approx(3 * 49)
+    assert float(weighted["distance"]) == float(plain["distance"]) == pytest.approx(1)
+    both = loss_terms(pred, target, [2.0, 1.0, 0.0], [1, 4, 0, 2])  # with per-waypoint weights: 49 * (2 + 1 + 0)
+    assert float(both["waypoints"]) == pytest.approx(147)
+    ones = loss_terms(pred, target, pose_weights=[1, 1, 1, 1])
+    assert all(float(ones[k]) == pytest.approx(float(plain[k])) for k in plain)
+    total, _ = pignav_loss(pred, target, {"waypoints": 0, "global_path": 0, "distance": 0}, pose_weights=(1, 4, 0, 2))
+    assert float(total) == pytest.approx(49)
+
+
+@pytest.mark.parametrize("bad, match", [([1, 1, 1], "4 numbers, one each"), ([1, -1, 1, 1], ">= 0"),
+                                        ([0, 0, 0, 0], "not all 0"), ([1, float("inf"), 1, 1], "finite"),
+                                        ("abcd", "4 numbers")])
+def test_pose_weights_errors(bad, match):
+    with pytest.raises(ConfigError, match=match):
+        loss_terms({"relative_pose": torch.zeros(1, 4)}, {"relative_pose": torch.zeros(1, 4)}, pose_weights=bad)
+
+
 @pytest.mark.parametrize("bad, match", [({"distance": -1.0}, ">= 0"), ({"distance": float("nan")}, ">= 0"),
                                         ({"distance": "0.2"}, "a number"), ({"speed": 1.0}, "unknown heads")])
 def test_loss_weights_errors(bad, match):

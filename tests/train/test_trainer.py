@@ -136,6 +136,27 @@ def test_waypoint_weights_train_and_are_checked_early(gnm_dataset, tmp_path, cap
     assert "comma-separated numbers" in capsys.readouterr().err
 
 
+def test_pose_weights_train_are_recorded_and_checked(gnm_dataset, tmp_path, capsys):
+    """--pose-weights reaches the loss (the same batch, another loss), is recorded with the recipe, and a bad value
+    is refused before any data is read."""
+    held = dict(max_steps=1, val_fraction=0.5)
+    plain = Trainer(cfg(gnm_dataset, tmp_path / "p", **held), TINY, progress=False)
+    weighted = Trainer(cfg(gnm_dataset, tmp_path / "q", pose_weights=[1, 4, 1, 4], **held), TINY, progress=False)
+    a, b = plain.validate(), weighted.validate()  # the same weights (same seed), the same held-out pairs
+    assert b["val_relative_pose"] > a["val_relative_pose"] > 0  # y and sin errors counted 4 times
+    out = train(cfg(gnm_dataset, tmp_path / "w", max_steps=2, pose_weights=[1, 4, 1, 4]), TINY, progress=False)
+    prov = json.loads((out / "config.json").read_text())["provenance"]
+    assert prov["train_config"]["pose_weights"] == [1.0, 4.0, 1.0, 4.0]
+    with pytest.raises(Exception, match="one each for x, y, cos, sin"):
+        cfg(gnm_dataset, tmp_path / "x", pose_weights=[1.0, 2.0])
+    args = ["train", "--data", str(gnm_dataset), "--out", str(tmp_path / "c"), "--size", "custom", "--width", "32",
+            "--depth", "1", "--num-heads", "2", "--image-size", "32", "--patch-size", "8", "--max-steps", "1",
+            "--batch-size", "4", "--bf16", "off"]
+    assert cli_main([*args, "--pose-weights", "1,4,1,4"]) == 0
+    assert cli_main([*args[:4], str(tmp_path / "e"), *args[5:], "--pose-weights", "1;4"]) == 2
+    assert "4 comma-separated numbers" in capsys.readouterr().err
+
+
 def test_validation_metres_use_each_datasets_spacing(gnm_dataset, tmp_path):
     """wp1_err_m / dist_err_m convert each sample by its own dataset's spacing: a model that predicts zeros is as
     many metres off whatever spacing the data are normalised by."""
