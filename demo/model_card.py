@@ -59,6 +59,9 @@ def training_section(meta: dict) -> str:
     if tc.get("waypoint_weights"):
         lines.append(f"- weights per waypoint in the waypoints loss (`--waypoint-weights`): "
                      f"{', '.join(f'{w:g}' for w in tc['waypoint_weights'])}")
+    if tc.get("pose_weights"):
+        lines.append("- weights of x, y, cos, sin in every pose loss (`--pose-weights`): "
+                     f"{', '.join(f'{w:g}' for w in tc['pose_weights'])}")
     if tc.get("negative_prob"):
         if "negative_max_distance" not in tc:  # trained before the option existed: the cap was fixed then
             cap = (f"{2 * tc.get('max_goal_frames', 0)} frames (twice the goal range: a run before "

@@ -271,7 +271,7 @@ def deviation(reference: StepOutput, other: StepOutput) -> dict[str, float]:
 
 
 def load_policy(
-    model: str, *, image_size: int | None = None, dtype: str = "float32", **shape: int | None
+    model: str, *, image_size: int | None = None, dtype: str = "float32", **shape: int | str | None
 ) -> tuple[Policy, str]:
     """A size preset (random weights, seed 0) or a bundled name / checkpoint directory -> (policy, weights).
 

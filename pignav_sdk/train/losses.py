@@ -40,14 +40,13 @@ def pose_distance(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tenso
     return (sq if weights is None else sq * weights).sum(dim=-1)
 
 
-POSE_COMPONENTS = ("x", "y", "cos", "sin")
-
-
 def check_pose_weights(weights) -> tuple[float, float, float, float] | None:
     """`weights` (x, y, cos, sin) as a tuple of 4 finite floats >= 0, not all 0 (None stays None)."""
     if weights is None:
         return None
     try:
+        if isinstance(weights, (str, bytes)):
+            raise TypeError
         out = tuple(float(w) for w in weights)
     except (TypeError, ValueError):
         raise ConfigError(f"pose_weights must be 4 numbers (x, y, cos, sin), got {weights!r}") from None
@@ -97,11 +96,11 @@ def loss_terms(
     pw = check_pose_weights(pose_weights)
     for name, p in pred.items():
         t = target[name].to(p.dtype)
-        cw = None if pw is None else torch.as_tensor(pw, dtype=p.dtype, device=p.device)
         if name == "distance":
             err = p - t if neg is None else torch.where(neg, torch.clamp(t - p, min=0), p - t)
             terms[name] = (err**2).mean()
             continue
+        cw = None if pw is None else torch.as_tensor(pw, dtype=p.dtype, device=p.device)
         if name == "waypoints" and waypoint_weights is not None:
             w = torch.as_tensor(check_waypoint_weights(waypoint_weights, p.shape[-2]), dtype=p.dtype, device=p.device)
             per_sample = (pose_distance(p, t, cw) * w).sum(dim=-1)

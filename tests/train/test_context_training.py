@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from pignav_sdk import ConfigError, PigNavConfig, Policy
+from pignav_sdk import ConfigError, InvalidInputError, PigNavConfig, Policy
 from pignav_sdk.preprocess import preprocess_images
 from pignav_sdk.train import TrainConfig, Trainer
 from pignav_sdk.train.dataset import NavDataset, augment_images
@@ -131,9 +131,21 @@ def test_goal_end_rows_pair_every_observation_with_the_last_frame(gnm_dataset, t
         assert torch.equal(b.goal[i], preprocess_images(full.frames[last[traj_id]][None], 32, full.preprocess)[0][0])
     # the plain folder's goals stay within max_goal_frames: none of its first frames sees its last one
     assert not any(torch.equal(whole.goal[k], b.goal[3 * k]) for k in range(len(names)))
+    # a jump splits a trajectory: the goal is its segment's last frame (frame 9 before a jump at 10)
+    import pickle
+
+    from pignav_sdk.train.dataset import read_traj_data
+
+    pos, yaw = read_traj_data(gnm_dataset / names[0] / "traj_data.pkl")
+    pos[10:] += 20.0
+    with open(gnm_dataset / names[0] / "traj_data.pkl", "wb") as f:
+        pickle.dump({"position": pos, "yaw": yaw}, f)
+    split = NavDataset([view], image_size=32, split="all", progress=False, cache=False)
+    assert len(split) == 3 * len(names) and len(split.trajectories[0]) == 10
+    assert {split.pick_goal(i, rng)[2] for i in range(3)} == {9}
     rows[0]["goal"] = "start"
     (view / "dataset.json").write_text(json.dumps({"metric_waypoint_spacing": 0.25, "trajectories": rows}))
-    with pytest.raises(Exception, match="goal 'start'; expected 'end'"):
+    with pytest.raises(InvalidInputError, match="goal 'start'; expected 'end'"):
         NavDataset([view], image_size=32, split="all", progress=False, cache=False)
 
 

@@ -110,7 +110,7 @@ def test_pose_weights_weight_each_component_in_every_pose_term():
 
 @pytest.mark.parametrize("bad, match", [([1, 1, 1], "4 numbers, one each"), ([1, -1, 1, 1], ">= 0"),
                                         ([0, 0, 0, 0], "not all 0"), ([1, float("inf"), 1, 1], "finite"),
-                                        ("abcd", "4 numbers")])
+                                        ("1414", "4 numbers")])
 def test_pose_weights_errors(bad, match):
     with pytest.raises(ConfigError, match=match):
         loss_terms({"relative_pose": torch.zeros(1, 4)}, {"relative_pose": torch.zeros(1, 4)}, pose_weights=bad)

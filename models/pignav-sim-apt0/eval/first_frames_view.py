@@ -1,15 +1,16 @@
-"""A view of a dataset whose samples are only each drive's first frame (after its context prefix): a folder of
+"""A view of a dataset whose samples are only each drive's first frame(s) (after its context prefix): a folder of
 symlinks to SRC's trajectories with a `dataset.json` whose rows say `"sample_frames": 1` (the drive's other frames
 stay waypoint, goal and path targets; `pignav_sdk.train.dataset`). Repeating `--data DST` then weights the states
 the drives start from: the hand-over states of `pignav-demo onpolicy`, the contact states of `datagen
 --contact-prob`. `--blocked-tries N` also shows them as after N more blocked moves at the same pose. `--sample-frames
 N` keeps each drive's first N frames as observations; `--goal-end` makes every sample's goal the drive's last frame
-(`"goal": "end"`: session 32's far turn pairs, a turn's first three frames against its last).
+(`"goal": "end"`; of its segment, where the dataset splits a drive at a jump): session 32's far turn pairs, a turn's
+first three frames against its last.
 
     python models/pignav-sim-apt0/eval/first_frames_view.py data/contact_cl data/contact_cl_first
     python models/pignav-sim-apt0/eval/first_frames_view.py data/rot20 data/rot20_far --sample-frames 3 --goal-end
 
-Does nothing if DST/dataset.json exists.
+Does nothing (and says so) if DST/dataset.json exists.
 """
 
 import argparse
@@ -26,6 +27,7 @@ def main() -> None:
     ap.add_argument("--goal-end", action="store_true", help="every goal is the drive's last frame")
     args = ap.parse_args()
     if (args.dst / "dataset.json").exists():
+        print(f"{args.dst}/dataset.json exists: left as it is (delete the folder to write the view again)")
         return
     meta = json.loads((args.src / "dataset.json").read_text())
     args.dst.mkdir(parents=True, exist_ok=True)

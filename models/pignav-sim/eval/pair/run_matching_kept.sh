@@ -6,7 +6,8 @@
 # frames against its last ("sample_frames": 3, "goal": "end"; models/pignav-sim-apt0/eval/first_frames_view.py),
 # given 8 times. 3 x 500 steps (one schedule over 1500, as run_pretext_init.sh's one epoch), so the yaw of unseen
 # turns (yaw_error.py) and steering agreement (diagnose) in unseen scenes 1000 and 1001 and training scene 5 are read
-# every 500 steps. Needs run.sh's data. Run from the repository root; about 13 + 33 + 8 min on the 2-core AMD; stages
+# every 500 steps (the validation losses are not comparable with run_pretext_init.sh's: a fifth of the held-out pairs
+# are far turns here too). Needs run.sh's data. Run from the repository root; about 13 + 33 + 8 min on the 2-core AMD; stages
 # skip when done (training resumes from its last checkpoint).
 set -euo pipefail
 HERE=models/pignav-sim/eval/pair
