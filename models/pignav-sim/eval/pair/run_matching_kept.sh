@@ -14,7 +14,7 @@ HERE=models/pignav-sim/eval/pair
 PRE=runs/pair_pretext
 RUN=runs/zs_pair_kept
 [ -f $PRE/model.safetensors ] || python models/pignav-sim/eval/matching/stem_probe.py stack 600 \
-  $HERE/pretext_stack_far.json far $PRE
+  $HERE/pretext_stack_far_s32.json far $PRE
 python models/pignav-sim-apt0/eval/first_frames_view.py data/rot20 data/rot20_far --sample-frames 3 --goal-end
 FAR=$(for k in $(seq 1 8); do printf -- "--data data/rot20_far "; done)
 RESUME=""
