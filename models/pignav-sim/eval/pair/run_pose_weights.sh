@@ -3,9 +3,9 @@
 # pairs about a fifth of every batch, and after 500 steps the yaw of unseen turns was gone all the same (35.0 deg
 # against 35.0 for "no turn", prediction std 0.7 deg): D sums squared errors of x, y (in spacings: up to 16 for a
 # goal 4 m away) and of cos, sin (at most 2), so a turn pair's whole loss is about 0.3 against a navigation sample's
-# 10-40, and the yaw is under 1 % of the gradient. Across the navigation mix's targets the variances are about
-# x 3.7, y 1.6, cos 0.05, sin 0.13 (waypoints; relative pose 6.5 / 3.2 / 0.08 / 0.15): --pose-weights 1,2,25,25
-# gives the four components about equal shares (cos and sin: the headings, which way the robot turns, as well as
+# 10-40, and the yaw is under 1 % of the gradient. Across the in-view recoveries' targets the variances are about
+# x 3.4, y 1.6, cos 0.05, sin 0.14 (waypoints; relative pose 6.7 / 3.6 / 0.08 / 0.16; target_variance.py, .json):
+# --pose-weights 1,2,25,25 gives the four components about equal shares (cos and sin: the headings, which way the robot turns, as well as
 # the turn pairs' yaw). The rest is run_matching_kept.sh: the same start (the pretext checkpoint), data, schedule,
 # seed. Then, every 500 steps, the yaw of unseen turns (yaw_error.py) and steering agreement (diagnose) in unseen
 # scenes 1000 and 1001 and training scene 5. Needs run_matching_kept.sh's pretext checkpoint and far view (it makes
