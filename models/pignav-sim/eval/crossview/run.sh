@@ -1,4 +1,6 @@
 #!/usr/bin/env bash
+# Ran on pignav-sim version 1: models/pignav-sim is version 2 since session 32 (restore version 1 with
+# `git show 625ff5b^:models/pignav-sim/model.safetensors` and config.json, and point this script at it).
 # Session 29: does cross-view pre-training of the encoder make the many-scene model steer? (pignav-sim, issue #4's
 # zero-shot bar). Session 28 trained on goals in view across scenes 1-199 and the model still output the mean action:
 # it never learned to compare the observation with the goal. Here the encoder is first pre-trained, without labels, to

@@ -1,4 +1,6 @@
 #!/usr/bin/env bash
+# Ran on pignav-sim version 1: models/pignav-sim is version 2 since session 32 (restore version 1 with
+# `git show 625ff5b^:models/pignav-sim/model.safetensors` and config.json, and point this script at it).
 # Session 28: can the many-scene model learn to steer toward a goal it can see? (pignav-sim, issue #4's zero-shot bar)
 # Sessions 11 and 15 trained on scene seeds 1-199 and the model never steered, not even in its training scenes
 # (open-loop steering error = "straight ahead"). Their turn-around data rotated the start 35-90 deg away from the

@@ -1,4 +1,6 @@
 #!/usr/bin/env bash
+# Ran on pignav-sim version 1: models/pignav-sim is version 2 since session 32 (restore version 1 with
+# `git show 625ff5b^:models/pignav-sim/model.safetensors` and config.json, and point this script at it).
 # Session 30: can this ViT learn to match two views at all? A pretext with nothing but matching in it: turns in place
 # (make_rotations.py: 20 scenes x 100 spots, 10-60 deg in 8 steps, version 6's camera), the yaw between the first and
 # last view read off the relative-pose head (yaw_error.py) in unseen scenes 1000-1002. First the navigation models

@@ -16,6 +16,8 @@ PRE=runs/pair_pretext
 RUN=runs/zs_pair_pw
 [ -f $PRE/model.safetensors ] || python models/pignav-sim/eval/matching/stem_probe.py stack 600 \
   $HERE/pretext_stack_far_s32.json far $PRE
+[ -f $HERE/yaw_pretext_s32.json ] || python models/pignav-sim/eval/matching/yaw_error.py $PRE data/rot_unseen \
+  $HERE/yaw_pretext_s32.json > /dev/null
 python models/pignav-sim-apt0/eval/first_frames_view.py data/rot20 data/rot20_far --sample-frames 3 --goal-end
 FAR=$(printf -- '--data data/rot20_far %.0s' 1 2 3 4 5 6 7 8)
 RESUME=""

@@ -1,4 +1,6 @@
 #!/usr/bin/env bash
+# Ran on pignav-sim version 1: models/pignav-sim is version 2 since session 32 (restore version 1 with
+# `git show 625ff5b^:models/pignav-sim/model.safetensors` and config.json, and point this script at it).
 # A candidate pignav-sim version 2 (session 11; not bundled: no gain over version 1, docs/training.md "Session 11"):
 # version 1 was plain imitation on 40 scenes and never steered (0-10 % of easy goals in unseen layouts). This
 # applies what made pignav-sim-apt0 steer and leave walls (docs/training.md, sessions 2, 3 and 10) to the

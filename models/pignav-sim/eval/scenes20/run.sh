@@ -1,4 +1,6 @@
 #!/usr/bin/env bash
+# Ran on pignav-sim version 1: models/pignav-sim is version 2 since session 32 (restore version 1 with
+# `git show 625ff5b^:models/pignav-sim/model.safetensors` and config.json, and point this script at it).
 # Session 29: is it the number of scenes? Session 28's recipe (goals in view, version 6's camera and loss, from
 # pignav-sim v1, 2 x 1000 steps) on scenes 1-20 only instead of 1-199: the same data folders, viewed through symlinks.
 # One scene (apt0) trains a model that steers; 199 train one that outputs the mean action (sessions 11, 15, 28, and
