@@ -132,11 +132,13 @@ def main(arm: str, steps: int, out: str, goals: str = "near", save: str | None =
         json.dump(result, f, indent=1)
     if save:
         from pignav_sdk import Policy
+        from pignav_sdk.train.trainer import record_camera
 
         sdk = PigNavModel(cfg.replace(goal_embed="pair"))
         sdk.load_state_dict(model.state_dict())  # strict: every tensor matches by name and shape
-        Policy(sdk.eval()).save_pretrained(save, provenance={"made_by": "stem_probe.py", "arm": arm, "goals": goals,
-                                                            "steps": steps})  # fmt: skip
+        prov = {"made_by": "stem_probe.py", "arm": arm, "goals": goals, "steps": steps}
+        record_camera(prov, ["data/rot20"])  # (since session 32) the camera the turns were rendered through
+        Policy(sdk.eval()).save_pretrained(save, provenance=prov)
 
 
 if __name__ == "__main__":
