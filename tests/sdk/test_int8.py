@@ -125,8 +125,11 @@ def test_int8_step_batch_pairs_do_not_depend_on_each_other(lively_policy, pair_b
     obs, goals = pair_batches
     full = q.step_batch(obs, goals)
     part = q.step_batch(obs[:3], goals[:3])  # the same pairs without the other three
-    np.testing.assert_array_equal(part.waypoints, full.waypoints[:3])
-    np.testing.assert_array_equal(part.distance, full.distance[:3])
+    # Scales shared across the batch would move these by about 1e-2 of their range (int8 steps); what remains is
+    # float rounding: oneDNN blocks its bf16 / float kernels by batch size on some CPUs (AVX512-VNNI without AMX:
+    # ~1e-7), exactly equal on others.
+    np.testing.assert_allclose(part.waypoints, full.waypoints[:3], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(part.distance, full.distance[:3], rtol=1e-5, atol=1e-6)
 
 
 def test_int8_fallback_without_onednn(lively_policy, pair_batches, monkeypatch):
