@@ -67,7 +67,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--warmup-steps", type=int, default=200, help="linear warm-up steps before the cosine decay")
     o.add_argument("--clip-grad", type=float, default=1.0, help="gradient-norm clipping")
     o.add_argument("--bf16", default="auto", choices=["auto", "on", "off"],
-                   help="bfloat16 autocast (auto: on with CPU AMX or a bf16 GPU)")
+                   help="bfloat16 autocast (auto: on with CPU AMX or AVX512-BF16, or a bf16 GPU)")
     o.add_argument("--loss-weights", default=None,
                    help='JSON weights per head, e.g. \'{"distance": 0.1}\' (0 switches a term off)')
     o.add_argument("--waypoint-weights", default=None, metavar="W1,W2,...",
@@ -215,7 +215,7 @@ def add_pretrain_parser(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--warmup-steps", type=int, default=100, help="linear warm-up steps before the cosine decay")
     o.add_argument("--clip-grad", type=float, default=1.0, help="gradient-norm clipping")
     o.add_argument("--bf16", default="auto", choices=["auto", "on", "off"],
-                   help="bfloat16 autocast (auto: on with CPU AMX or a bf16 GPU)")
+                   help="bfloat16 autocast (auto: on with CPU AMX or AVX512-BF16, or a bf16 GPU)")
     o.add_argument("--no-augment", action="store_true", help="disable crop and colour augmentation")
     o.add_argument("--max-crop", type=float, default=0.1, metavar="F",
                    help="augmentation crops keep 1 - U(0, F) of the image side (0: colour jitter only)")

@@ -118,9 +118,10 @@ def _use_bf16(mode: str, device: torch.device) -> bool:
         return mode == "on"
     if device.type == "cuda":
         return torch.cuda.is_bf16_supported()
-    # AMX only: with it bf16 autocast is what the bundled models were trained in, without any bf16 unit it ran at
-    # 0.42x of float32 (docs/training.md, "Speed on a CPU"); AVX512-BF16 alone is unmeasured, so float32 there
-    return cpu_features()["amx"]
+    # native bf16 only (AMX tiles or AVX512-BF16): with AMX the bundled models were trained in bf16 autocast, with
+    # AVX512-BF16 alone it ran at 2.22x float32's speed (session 32), without either unit at 0.42x (emulated;
+    # docs/training.md, "Speed on a CPU")
+    return cpu_features()["native_bfloat16"]
 
 
 def _lr_factor(step: int, warmup: int, total: int) -> float:
@@ -463,7 +464,7 @@ class Trainer:
         bar = tqdm(total=last_steps, initial=start_step, desc="training", disable=not self.progress, unit="step")
         if self.progress and start_step < last_steps:
             auto_off = not self.bf16 and cfg.bf16 == "auto" and self.device.type == "cpu"
-            why = " (auto: this CPU has no AMX)" if auto_off else ""
+            why = " (auto: this CPU has no AMX or AVX512-BF16)" if auto_off else ""
             bar.write(f"training on {self.device}, bfloat16 autocast {'on' if self.bf16 else 'off'}{why}, "
                       f"{torch.get_num_threads()} threads")
         t0, seen = time.perf_counter(), 0

@@ -165,18 +165,20 @@ def test_native_bfloat16_without_the_probes(monkeypatch):
     assert cpu_features() == {"amx": False, "avx512_bf16": False, "native_bfloat16": False, "int8_vnni": False}
 
 
-@pytest.mark.parametrize("amx,vnni", [(False, False), (False, True), (True, False), (True, True)])
-def test_one_probe_serves_the_benchmark_and_the_trainer(monkeypatch, amx, vnni):
+@pytest.mark.parametrize("amx,vnni,avx512_bf16", [(False, False, False), (False, True, False), (True, False, False),
+                                                  (True, True, False), (False, True, True)])
+def test_one_probe_serves_the_benchmark_and_the_trainer(monkeypatch, amx, vnni, avx512_bf16):
     from pignav_sdk.bench import machine_info
     from pignav_sdk.train.trainer import _use_bf16
 
     monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: amx)
-    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: False)
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: avx512_bf16)
     monkeypatch.setattr(torch.cpu, "_is_vnni_supported", lambda: vnni)
     assert cpu_features()["int8_vnni"] is (amx or vnni)  # AMX-INT8 serves the u8s8 kernels too
     m = machine_info()
-    assert (m["amx"], m["native_bfloat16"], m["int8_vnni"]) == (amx, amx, amx or vnni)
-    assert _use_bf16("auto", torch.device("cpu")) is amx  # training autocasts to bf16 with AMX only
+    native = amx or avx512_bf16
+    assert (m["amx"], m["native_bfloat16"], m["int8_vnni"]) == (amx, native, amx or vnni)
+    assert _use_bf16("auto", torch.device("cpu")) is native  # training autocasts to bf16 where bf16 is native
     assert _use_bf16("on", torch.device("cpu")) and not _use_bf16("off", torch.device("cpu"))
 
 
