@@ -20,7 +20,7 @@ RESUME=""
   --size tiny --image-size 64 --patch-size 8 --depth 4 --goal-embed pair --out $RUN --epochs $EPOCHS \
   --steps-per-epoch 1000 --batch-size 64 --lr 3e-4 --warmup-steps 200 --max-goal-frames 16 \
   --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
-  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --save-every 250 --seed 311 $RESUME \
+  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --save-every 250 --seed 311 --bf16 off $RESUME \
   && touch $RUN/done; }
 cp $RUN/log.jsonl $HERE/log.jsonl
 for k in $(seq 1 $EPOCHS); do

@@ -22,7 +22,7 @@ RESUME=""
 [ -f $RUN/done ] || { pignav train --data data/zs_inview --data data/zs_inview --data data/zs_expert --data data/rot20 \
   $FAR --init $PRE --out $RUN --epochs 3 --steps-per-epoch 500 --batch-size 64 --lr 3e-4 --warmup-steps 100 \
   --max-goal-frames 16 --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
-  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --save-every 250 --seed 312 $RESUME \
+  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --save-every 250 --seed 312 --bf16 off $RESUME \
   && touch $RUN/done; }
 cp $RUN/log.jsonl $HERE/log_matching_kept.jsonl
 for k in 1 2 3; do

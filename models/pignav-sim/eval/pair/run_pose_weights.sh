@@ -13,7 +13,9 @@
 set -euo pipefail
 HERE=models/pignav-sim/eval/pair
 PRE=runs/pair_pretext
-RUN=runs/zs_pair_pw
+RUN=${RUN:-runs/zs_pair_pw}
+TAG=${TAG:-pw}
+BF16=${BF16:-off}  # float32, as the bundled run (--bf16 auto was AMX-only then); BF16=auto RUN=... TAG=pwbf16: bf16
 [ -f $PRE/model.safetensors ] || python models/pignav-sim/eval/matching/stem_probe.py stack 600 \
   $HERE/pretext_stack_far_s32.json far $PRE
 [ -f $HERE/yaw_pretext_s32.json ] || python models/pignav-sim/eval/matching/yaw_error.py $PRE data/rot_unseen \
@@ -26,14 +28,14 @@ RESUME=""
   $FAR --init $PRE --out $RUN --epochs 3 --steps-per-epoch 500 --batch-size 64 --lr 3e-4 --warmup-steps 100 \
   --max-goal-frames 16 --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
   --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --pose-weights 1,2,25,25 \
-  --save-every 250 --seed 312 $RESUME && touch $RUN/done; }
-cp $RUN/log.jsonl $HERE/log_pose_weights.jsonl
+  --save-every 250 --seed 312 --bf16 $BF16 $RESUME && touch $RUN/done; }
+cp $RUN/log.jsonl $HERE/log_pose_weights$([ $TAG = pw ] || echo _$TAG).jsonl
 for k in 1 2 3; do
   ck=$(printf epoch_%03d $k)
-  [ -f $HERE/yaw_pw_$ck.json ] || python models/pignav-sim/eval/matching/yaw_error.py $RUN/$ck data/rot_unseen \
-    $HERE/yaw_pw_$ck.json > /dev/null
+  [ -f $HERE/yaw_${TAG}_$ck.json ] || python models/pignav-sim/eval/matching/yaw_error.py $RUN/$ck data/rot_unseen \
+    $HERE/yaw_${TAG}_$ck.json > /dev/null
   for s in 1000 1001 5; do
-    [ -f $HERE/diagnose_pw_${ck}_s$s.json ] || python -m pignav_demo.diagnose --model $RUN/$ck --scene $s --n 24 \
-      --pairs 128 --goal-range 1.5 4 --json $HERE/diagnose_pw_${ck}_s$s.json > /dev/null
+    [ -f $HERE/diagnose_${TAG}_${ck}_s$s.json ] || python -m pignav_demo.diagnose --model $RUN/$ck --scene $s --n 24 \
+      --pairs 128 --goal-range 1.5 4 --json $HERE/diagnose_${TAG}_${ck}_s$s.json > /dev/null
   done
 done
