@@ -123,6 +123,16 @@ def _check_resume(args: argparse.Namespace) -> None:
         raise ConfigError(f"{args.out} already holds a run; pass --resume to continue it or pick another --out")
 
 
+def _numbers(text: str | None, option: str, expected: str) -> list[float] | None:
+    """A comma-separated option's numbers (None: not given); a clear error naming `option` otherwise."""
+    if not text:
+        return None
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        raise ConfigError(f"{option}: expected {expected}, got {text!r}") from None
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     _check_resume(args)
     model_config = None
@@ -140,22 +150,10 @@ def cmd_train(args: argparse.Namespace) -> int:
                           '\'{"distance": 0.2, "global_path": 0.2}\'') from None  # fmt: skip
     if not isinstance(weights, dict):
         raise ConfigError(f"--loss-weights: expected a JSON object of head -> weight, got {args.loss_weights!r}")
-    wp_weights = None
-    if args.waypoint_weights:
-        try:
-            wp_weights = [float(v) for v in args.waypoint_weights.split(",")]
-        except ValueError:
-            raise ConfigError(
-                f"--waypoint-weights: expected comma-separated numbers such as 4,2,1,1,1,1,1,1,1,1, got "
-                f"{args.waypoint_weights!r}"
-            ) from None
-    pose_weights = None
-    if args.pose_weights:
-        try:
-            pose_weights = [float(v) for v in args.pose_weights.split(",")]
-        except ValueError:
-            raise ConfigError(f"--pose-weights: expected 4 comma-separated numbers (x, y, cos, sin) such as 1,4,1,4, "
-                              f"got {args.pose_weights!r}") from None  # fmt: skip
+    wp_weights = _numbers(args.waypoint_weights, "--waypoint-weights", "comma-separated numbers such as "
+                          "4,2,1,1,1,1,1,1,1,1")
+    pose_weights = _numbers(args.pose_weights, "--pose-weights", "4 comma-separated numbers (x, y, cos, sin) such "
+                            "as 1,4,1,4")
     cfg = TrainConfig(
         data=args.data, out=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         weight_decay=args.weight_decay, warmup_steps=args.warmup_steps, clip_grad=args.clip_grad, bf16=args.bf16,

@@ -121,6 +121,13 @@ def test_training_with_negatives(gnm_dataset, tmp_path):
         cfg(gnm_dataset, tmp_path / "x", negative_prob=2.0)
 
 
+def _tiny_train_args(data, out) -> list[str]:
+    """`pignav train` arguments for a one-step run of a tiny model (OUT at index 4)."""
+    return ["train", "--data", str(data), "--out", str(out), "--size", "custom", "--width", "32", "--depth", "1",
+            "--num-heads", "2", "--image-size", "32", "--patch-size", "8", "--max-steps", "1", "--batch-size", "4",
+            "--bf16", "off"]
+
+
 def test_waypoint_weights_train_and_are_checked_early(gnm_dataset, tmp_path, capsys):
     w = [4.0, 2.0] + [1.0] * 8
     out = train(cfg(gnm_dataset, tmp_path / "w", max_steps=2, waypoint_weights=w), TINY, progress=False)
@@ -128,9 +135,7 @@ def test_waypoint_weights_train_and_are_checked_early(gnm_dataset, tmp_path, cap
     assert prov["train_config"]["waypoint_weights"] == w  # recorded with the recipe
     with pytest.raises(Exception, match="predicts 10 waypoints"):
         Trainer(cfg(gnm_dataset, tmp_path / "x", waypoint_weights=[1.0, 2.0]), TINY, progress=False)
-    args = ["train", "--data", str(gnm_dataset), "--out", str(tmp_path / "c"), "--size", "custom", "--width", "32",
-            "--depth", "1", "--num-heads", "2", "--image-size", "32", "--patch-size", "8", "--max-steps", "1",
-            "--batch-size", "4", "--bf16", "off"]
+    args = _tiny_train_args(gnm_dataset, tmp_path / "c")
     assert cli_main([*args, "--waypoint-weights", "4,2,1,1,1,1,1,1,1,1"]) == 0
     assert cli_main([*args[:4], str(tmp_path / "e"), *args[5:], "--waypoint-weights", "4;2"]) == 2
     assert "comma-separated numbers" in capsys.readouterr().err
@@ -149,9 +154,7 @@ def test_pose_weights_train_are_recorded_and_checked(gnm_dataset, tmp_path, caps
     assert prov["train_config"]["pose_weights"] == [1.0, 4.0, 1.0, 4.0]
     with pytest.raises(Exception, match="one each for x, y, cos, sin"):
         cfg(gnm_dataset, tmp_path / "x", pose_weights=[1.0, 2.0])
-    args = ["train", "--data", str(gnm_dataset), "--out", str(tmp_path / "c"), "--size", "custom", "--width", "32",
-            "--depth", "1", "--num-heads", "2", "--image-size", "32", "--patch-size", "8", "--max-steps", "1",
-            "--batch-size", "4", "--bf16", "off"]
+    args = _tiny_train_args(gnm_dataset, tmp_path / "c")
     assert cli_main([*args, "--pose-weights", "1,4,1,4"]) == 0
     assert cli_main([*args[:4], str(tmp_path / "e"), *args[5:], "--pose-weights", "1;4"]) == 2
     assert "4 comma-separated numbers" in capsys.readouterr().err
