@@ -261,6 +261,45 @@ def restore_run_state(run: Any, directory: Path) -> None:
     run.history = state.get("history", [])
 
 
+# what a resumed `pignav train` run must keep: the loss, the samples and the schedule up to the step it stopped at
+# (--epochs, --max-steps, --save-every, --log-every, --threads, --bf16 and the data folders' paths may change)
+RESUME_KEEPS = ("batch_size", "lr", "weight_decay", "warmup_steps", "clip_grad", "seed", "val_fraction", "val_samples",
+                "max_goal_frames", "augment", "max_crop", "flip_prob", "negative_prob", "negative_min_distance",
+                "negative_max_distance", "loss_weights", "waypoint_weights", "pose_weights", "steps_per_epoch")
+
+
+def check_resumed_options(directory: Path, config: TrainConfig) -> None:
+    """Refuse to resume the run saved in `directory` (``OUT/last``) with options that change its loss, its samples
+    or its schedule (a resumed run would silently train something else from the step it stopped at)."""
+    saved = json.loads((directory / "config.json").read_text()).get("provenance", {}).get("train_config", {})
+    now = json.loads(json.dumps(asdict(config)))  # the form the saved options took (lists, str keys)
+    changed = [k for k in RESUME_KEEPS if k in saved and saved[k] != now[k]]
+    if changed:
+        raise ConfigError(
+            f"--resume: {directory} was trained with "
+            + ", ".join(_option_text(k, saved[k]) + f" (now {_option_text(k, now[k])})" for k in changed)
+            + "; a resumed run keeps them (only --epochs, --max-steps, --save-every, --log-every, --threads and --bf16 "
+            f"may change): give the command that started it plus --resume, or fine-tune from it in a new folder "
+            f"(--init {directory} --out NEW_DIR)"
+        )
+
+
+def _option_text(name: str, value: Any) -> str:
+    """An option as `pignav train` takes it: ``--lr 0.0003``, ``--pose-weights 1,2,25,25``, ``--no-augment``."""
+    if name == "augment":
+        return "augmentation" if value else "--no-augment"
+    if name == "val_samples":  # TrainConfig only
+        return f"val_samples={value}"
+    flag = "--" + name.replace("_", "-")
+    if value is None:
+        return f"{flag} unset"
+    if isinstance(value, dict):
+        return f"{flag} '" + json.dumps(value, separators=(",", ":")) + "'"
+    if isinstance(value, list):
+        return f"{flag} " + ",".join(f"{v:g}" for v in value)
+    return f"{flag} {value}"
+
+
 def held_out(roots: list[str], **kwargs) -> NavDataset | None:
     """The validation split of `roots` (`NavDataset` options in `kwargs`); None where no share is held out or the
     datasets have too few trajectories to hold any out."""
@@ -332,6 +371,7 @@ class Trainer:
                                   f"for {config.goal_embed!r}: leave --goal-embed out, or start a new run with "
                                   f"--init {resume_dir} --goal-embed {config.goal_embed} --out NEW_DIR)")  # fmt: skip
             self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
+            check_resumed_options(resume_dir, config)
             had = self.model.config.metric_waypoint_spacing
             if config.spacing is not None and config.spacing != had:
                 raise ConfigError(f"{resume_dir} outputs units of {had} m; a resumed run keeps them (asked for "

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from safetensors.torch import load_file
 
-from pignav_sdk import PigNavConfig, Policy
+from pignav_sdk import ConfigError, PigNavConfig, Policy
 from pignav_sdk.cli import main as cli_main
 from pignav_sdk.train import TrainConfig, Trainer, train
 
@@ -223,3 +223,21 @@ def test_spacing_of_the_trained_model(gnm_dataset, tmp_path, capsys):
             "--max-steps", "1", "--batch-size", "4", "--bf16", "off", "--spacing", "0.5"]
     assert cli_main(args) == 0 and "warning" not in capsys.readouterr().err
     assert Policy.from_pretrained(tmp_path / "e" / "last").config.metric_waypoint_spacing == 0.5
+
+
+def test_resume_refuses_options_that_change_the_run(gnm_dataset, tmp_path, capsys):
+    """A resumed run keeps its loss, samples and schedule: other weights, lr or seed are refused before any step,
+    naming what differs; the run's checkpoint is left as it was; --max-steps may change."""
+    out = tmp_path / "run"
+    train(cfg(gnm_dataset, out, max_steps=1, pose_weights=[1, 2, 25, 25]), TINY, progress=False)
+    before = (out / "last" / "model.safetensors").read_bytes()
+    with pytest.raises(ConfigError, match=r"--pose-weights 1,2,25,25 \(now --pose-weights unset\)"):
+        train(cfg(gnm_dataset, out, max_steps=2), TINY, progress=False)
+    with pytest.raises(ConfigError, match=r"--lr 0.001 \(now --lr 0.0003\).*--seed 0 \(now --seed 4\)"):
+        train(cfg(gnm_dataset, out, max_steps=2, pose_weights=[1, 2, 25, 25], lr=3e-4, seed=4), TINY, progress=False)
+    assert (out / "last" / "model.safetensors").read_bytes() == before
+    args = _tiny_train_args(gnm_dataset, tmp_path / "c")
+    assert cli_main(args) == 0
+    assert cli_main([*args, "--resume", "--max-steps", "2", "--loss-weights", '{"distance": 0.5}']) == 2
+    assert "--loss-weights '{}' (now --loss-weights '{\"distance\":0.5}')" in capsys.readouterr().err
+    assert cli_main([*args, "--resume", "--max-steps", "2"]) == 0
