@@ -261,9 +261,10 @@ def restore_run_state(run: Any, directory: Path) -> None:
     run.history = state.get("history", [])
 
 
-# what a resumed `pignav train` run must keep: the loss, the samples and the schedule up to the step it stopped at
-# (--epochs, --max-steps, --save-every, --log-every, --threads, --bf16 and the data folders' paths may change)
-RESUME_KEEPS = ("batch_size", "lr", "weight_decay", "warmup_steps", "clip_grad", "seed", "val_fraction", "val_samples",
+# what a resumed `pignav train` run must keep: its loss, its samples and its schedule. --max-steps, --save-every,
+# --threads, --bf16 and the data folders' paths may change, and --epochs, which re-plans the cosine decay from the
+# step the run stopped at (the data's sample count is checked apart: Trainer.__init__)
+RESUME_KEEPS = ("batch_size", "lr", "weight_decay", "warmup_steps", "clip_grad", "seed", "val_fraction",
                 "max_goal_frames", "augment", "max_crop", "flip_prob", "negative_prob", "negative_min_distance",
                 "negative_max_distance", "loss_weights", "waypoint_weights", "pose_weights", "steps_per_epoch")
 
@@ -278,26 +279,28 @@ def check_resumed_options(directory: Path, config: TrainConfig) -> None:
         raise ConfigError(
             f"--resume: {directory} was trained with "
             + ", ".join(_option_text(k, saved[k]) + f" (now {_option_text(k, now[k])})" for k in changed)
-            + "; a resumed run keeps them (only --epochs, --max-steps, --save-every, --log-every, --threads and --bf16 "
-            f"may change): give the command that started it plus --resume, or fine-tune from it in a new folder "
-            f"(--init {directory} --out NEW_DIR)"
+            + "; a resumed run keeps them (--max-steps, --save-every, --threads, --bf16, the --data paths and "
+            f"--epochs may change): give the command that started it plus --resume, or fine-tune from it in a new "
+            f"folder (--init {directory} --out NEW_DIR)"
         )
 
 
 def _option_text(name: str, value: Any) -> str:
     """An option as `pignav train` takes it: ``--lr 0.0003``, ``--pose-weights 1,2,25,25``, ``--no-augment``."""
     if name == "augment":
-        return "augmentation" if value else "--no-augment"
-    if name == "val_samples":  # TrainConfig only
-        return f"val_samples={value}"
+        return "without --no-augment" if value else "--no-augment"
     flag = "--" + name.replace("_", "-")
-    if value is None:
+    if value is None or value == {}:
         return f"{flag} unset"
     if isinstance(value, dict):
         return f"{flag} '" + json.dumps(value, separators=(",", ":")) + "'"
     if isinstance(value, list):
-        return f"{flag} " + ",".join(f"{v:g}" for v in value)
+        return f"{flag} " + ",".join(_number_text(v) for v in value)
     return f"{flag} {value}"
+
+
+def _number_text(v: float) -> str:
+    return str(int(v)) if float(v).is_integer() else repr(float(v))
 
 
 def held_out(roots: list[str], **kwargs) -> NavDataset | None:
@@ -409,6 +412,12 @@ class Trainer:
         self.history: list[dict[str, Any]] = []
         if self.resuming:
             restore_run_state(self, resume_dir)
+            had_samples = json.loads((resume_dir / "trainer_state.json").read_text()).get("train_samples")
+            if had_samples is not None and had_samples != len(self.train_set):
+                raise ConfigError(f"--resume: the --data folders hold {len(self.train_set)} training samples, "
+                                  f"{had_samples} when {self.out} started: a resumed run keeps its data; give the "
+                                  f"folders it started with, or fine-tune from it in a new folder (--init "
+                                  f"{resume_dir} --out NEW_DIR)")  # fmt: skip
 
     # -- state ----------------------------------------------------------------------------------
 
@@ -422,6 +431,7 @@ class Trainer:
                         num_parameters=self.model.num_parameters())  # fmt: skip
         torch.save(self.optimizer.state_dict(), tmp / "optimizer.pt")
         state = {"run": "train", "global_step": self.global_step, "wall_time_s": self.wall_time_s,
+                 "train_samples": len(self.train_set),
                  "provenance": self.provenance, "history": self.history}
         (tmp / "trainer_state.json").write_text(json.dumps(state, indent=1))
         return replace_dir(tmp, directory)

@@ -226,18 +226,29 @@ def test_spacing_of_the_trained_model(gnm_dataset, tmp_path, capsys):
 
 
 def test_resume_refuses_options_that_change_the_run(gnm_dataset, tmp_path, capsys):
-    """A resumed run keeps its loss, samples and schedule: other weights, lr or seed are refused before any step,
-    naming what differs; the run's checkpoint is left as it was; --max-steps may change."""
+    """A resumed run keeps its loss, samples and schedule: other weights, lr, seed or data are refused before any
+    step, naming what differs; the run's checkpoint is left as it was; the same options resume, --max-steps may
+    change."""
     out = tmp_path / "run"
     train(cfg(gnm_dataset, out, max_steps=1, pose_weights=[1, 2, 25, 25]), TINY, progress=False)
     before = (out / "last" / "model.safetensors").read_bytes()
-    with pytest.raises(ConfigError, match=r"--pose-weights 1,2,25,25 \(now --pose-weights unset\)"):
+    with pytest.raises(ConfigError, match=r"trained with --pose-weights 1,2,25,25 \(now --pose-weights unset\); "):
         train(cfg(gnm_dataset, out, max_steps=2), TINY, progress=False)
-    with pytest.raises(ConfigError, match=r"--lr 0.001 \(now --lr 0.0003\).*--seed 0 \(now --seed 4\)"):
+    with pytest.raises(ConfigError, match=r"with --lr 0.001 \(now --lr 0.0003\), --seed 0 \(now --seed 4\); "):
         train(cfg(gnm_dataset, out, max_steps=2, pose_weights=[1, 2, 25, 25], lr=3e-4, seed=4), TINY, progress=False)
+    twice = cfg(gnm_dataset, out, max_steps=2, pose_weights=(1, 2, 25, 25))
+    twice.data = [str(gnm_dataset)] * 2  # the same folder twice: twice the samples
+    with pytest.raises(ConfigError, match=r"training samples, \d+ when .* started"):
+        train(twice, TINY, progress=False)
     assert (out / "last" / "model.safetensors").read_bytes() == before
-    args = _tiny_train_args(gnm_dataset, tmp_path / "c")
+    train(cfg(gnm_dataset, out, max_steps=2, pose_weights=(1, 2, 25, 25)), TINY, progress=False)
+    assert json.loads((out / "last" / "trainer_state.json").read_text())["global_step"] == 2
+    weights = ["--loss-weights", '{"distance": 0.5}', "--pose-weights", "1,2,25,25", "--waypoint-weights",
+               "5.49,1.5,1,1,1,1,1,1,1,1"]
+    args = [*_tiny_train_args(gnm_dataset, tmp_path / "c"), *weights]
     assert cli_main(args) == 0
-    assert cli_main([*args, "--resume", "--max-steps", "2", "--loss-weights", '{"distance": 0.5}']) == 2
-    assert "--loss-weights '{}' (now --loss-weights '{\"distance\":0.5}')" in capsys.readouterr().err
     assert cli_main([*args, "--resume", "--max-steps", "2"]) == 0
+    assert cli_main([*args, "--resume", "--max-steps", "3", "--loss-weights", '{"distance": 0.2}']) == 2
+    err = capsys.readouterr().err
+    assert "--loss-weights '{\"distance\":0.5}' (now --loss-weights '{\"distance\":0.2}')" in err
+    assert "--pose-weights" not in err and "--waypoint-weights" not in err
