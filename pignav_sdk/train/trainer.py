@@ -288,7 +288,7 @@ def check_resumed_options(directory: Path, config: TrainConfig) -> None:
 def _option_text(name: str, value: Any) -> str:
     """An option as `pignav train` takes it: ``--lr 0.0003``, ``--pose-weights 1,2,25,25``, ``--no-augment``."""
     if name == "augment":
-        return "without --no-augment" if value else "--no-augment"
+        return "augmentation on" if value else "--no-augment"
     flag = "--" + name.replace("_", "-")
     if value is None or value == {}:
         return f"{flag} unset"
