@@ -3,6 +3,7 @@
 toward goals in view against "straight ahead", all pairs likewise, and how much waypoint 5's y varies with the goal.
 
     python models/pignav-sim/eval/pair/summarize.py pretext_init kept_epoch_001 pw_epoch_001 pw_epoch_002 pw_epoch_003
+    python models/pignav-sim/eval/pair/summarize.py --dir models/pignav-sim/eval/dagger dag0 dag1   # session 33's
 """
 
 import json
@@ -13,15 +14,19 @@ HERE = Path(__file__).parent
 
 
 def main() -> None:
+    args = sys.argv[1:]
+    here = HERE
+    if args[:1] == ["--dir"]:
+        here, args = Path(args[1]), args[2:]
     print("| checkpoint | yaw error deg (no turn) / right sign | scene: in-view steering err (straight) | all pairs "
           "err (straight) | wp5 y varies with goal, m |")
     print("|---|---|---|---|---|")
-    for tag in sys.argv[1:]:
-        y = json.loads((HERE / f"yaw_{tag}.json").read_text())
+    for tag in args:
+        y = json.loads((here / f"yaw_{tag}.json").read_text())
         yaw = f"{y['median_abs_error_deg']:.1f} ({y['predict_zero_median_abs_error_deg']:.1f}) / {y['right_sign']:.2f}"
         view, full, vary = [], [], []
         for s in (1000, 1001, 5):
-            path = HERE / f"diagnose_{tag}_s{s}.json"
+            path = here / f"diagnose_{tag}_s{s}.json"
             if not path.exists():
                 continue
             d = json.loads(path.read_text())
