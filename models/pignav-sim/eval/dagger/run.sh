@@ -8,8 +8,9 @@
 # 2's loss (pose weights 1,2,25,25), lr 1e-4; then the checks of run_pose_weights.sh and closed loop in scenes
 # 1000-1002 (50 episodes a level, as eval_v2_sS.json). Needs version 2's data (the card's commands) and
 # data/rot20_far (run_pose_weights.sh makes it). Run from the repository root.
-#   R=1 MODEL=models/pignav-sim INIT=models/pignav-sim bash models/pignav-sim/eval/dagger/run.sh   # round 1
-#   R=0 bash models/pignav-sim/eval/dagger/run.sh        # control: the same 1500 steps without on-policy data
+#   R=1 bash models/pignav-sim/eval/dagger/run.sh   # round 1, as session 33 ran it: models/pignav-sim held version 2
+#   (version 3 since: to rerun round 1 give MODEL=INIT=version 2's folder, runs/zs_pair_pw/last or one restored from git)
+#   R=0 INIT=... bash models/pignav-sim/eval/dagger/run.sh   # control: the same 1500 steps without on-policy data
 #   R=2 MODEL=runs/zs_dag1/last INIT=runs/zs_dag1/last PREV="data/zs_dag1" bash ...   # round 2 (adds round 1's data)
 set -euo pipefail
 HERE=models/pignav-sim/eval/dagger
