@@ -373,7 +373,8 @@ class Trainer:
                 raise ConfigError(f"{resume_dir} has the {had_embed!r} goal embedding; a resumed run keeps it (asked "
                                   f"for {config.goal_embed!r}: leave --goal-embed out, or start a new run with "
                                   f"--init {resume_dir} --goal-embed {config.goal_embed} --out NEW_DIR)")  # fmt: skip
-            self.provenance = json.loads((resume_dir / "trainer_state.json").read_text())["provenance"]
+            saved_state = json.loads((resume_dir / "trainer_state.json").read_text())
+            self.provenance = saved_state["provenance"]
             check_resumed_options(resume_dir, config)
             had = self.model.config.metric_waypoint_spacing
             if config.spacing is not None and config.spacing != had:
@@ -412,7 +413,7 @@ class Trainer:
         self.history: list[dict[str, Any]] = []
         if self.resuming:
             restore_run_state(self, resume_dir)
-            had_samples = json.loads((resume_dir / "trainer_state.json").read_text()).get("train_samples")
+            had_samples = saved_state.get("train_samples")
             if had_samples is not None and had_samples != len(self.train_set):
                 raise ConfigError(f"--resume: the --data folders hold {len(self.train_set)} training samples, "
                                   f"{had_samples} when {self.out} started: a resumed run keeps its data; give the "

@@ -51,15 +51,5 @@ for s in 1000 1001 5; do
   [ -f $HERE/diagnose_dag${R}_s$s.json ] || python -m pignav_demo.diagnose --model $RUN/last --scene $s --n 24 \
     --pairs 128 --goal-range 1.5 4 --json $HERE/diagnose_dag${R}_s$s.json > /dev/null
 done
-for s in 1000 1001 1002; do
-  [ -f $HERE/eval_dag${R}_s$s.json ] || OMP_NUM_THREADS=1 pignav-demo eval --model $RUN/last --scene $s --level all \
-    --episodes 50 --json $HERE/eval_dag${R}_s$s.json --quiet &
-done
-wait
-R=$R python - <<'PY'
-import json, os
-for s in (1000, 1001, 1002):
-    d = json.load(open(f"models/pignav-sim/eval/dagger/eval_dag{os.environ['R']}_s{s}.json"))["levels"]
-    print(s, " / ".join(f"{d[k]['sr']:.2f} ({d[k]['collisions']})" for k in ("easy", "medium", "hard")))
-PY
+bash $HERE/eval_unseen.sh $RUN/last $HERE/eval_dag$R
 echo DONE

@@ -8,15 +8,5 @@ set -euo pipefail
 HERE=models/pignav-sim/eval/dagger
 MODEL=${MODEL:-pignav-sim}
 TAG=$([ "$MODEL" = pignav-sim ] && echo v3 || echo "$MODEL")
-for s in 1000 1001 1002; do
-  [ -f $HERE/eval_${TAG}_guard_s$s.json ] || OMP_NUM_THREADS=1 pignav-demo eval --model $MODEL --guard --scene $s \
-    --level all --episodes 50 --json $HERE/eval_${TAG}_guard_s$s.json --quiet &
-done
-wait
-TAG=$TAG python - <<'PY'
-import json, os
-for s in (1000, 1001, 1002):
-    d = json.load(open(f"models/pignav-sim/eval/dagger/eval_{os.environ['TAG']}_guard_s{s}.json"))["levels"]
-    print(s, " / ".join(f"{d[k]['sr']:.2f} ({d[k]['collisions']})" for k in ("easy", "medium", "hard")))
-PY
+bash $HERE/eval_unseen.sh $MODEL $HERE/eval_${TAG}_guard --guard
 echo DONE
