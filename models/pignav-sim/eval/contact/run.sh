@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Session 34: contact starts for the zero-shot model. Version 3 still spends 90 % of its moves in unseen scenes
+# blocked (eval/dagger/eval_dag1_s*.json): a robot pinned against a wall sees the same image again and repeats the
+# move. pignav-sim-apt0 learned to back off what it sees from drives that start touching an obstacle (its card,
+# version 5-6: datagen --contact-prob 1). Here the same across scenes 1-199 (25 drives a scene, through the zero-shot
+# model's camera, the clearance-keeping expert), their first frames weighted x4 (first_frames_view.py), then 1500
+# steps from version 3 on version 3's own mix (eval/dagger/run.sh, PREV=data/zs_dag1) plus the contact drives twice,
+# and its checks, into eval/contact/ (*_ct1). ARM=control runs the same 1500 steps without the contact data
+# (*_ct0): what the extra steps alone do. Run from the repository root (resumable):
+#   bash models/pignav-sim/eval/contact/run.sh              # contact arm
+#   ARM=control bash models/pignav-sim/eval/contact/run.sh  # control arm
+set -euo pipefail
+HERE=models/pignav-sim/eval/contact
+INIT=${INIT:-models/pignav-sim}   # version 3
+CAM="--camera-hfov 120 --camera-forward -0.35"; CL="--clearance-weight 3 --preferred-clearance 0.3"
+SCENES=$(for s in $(seq 1 199); do printf -- "--scene %d " "$s"; done)
+C=data/zs_contact
+if [ "${ARM:-contact}" = control ]; then
+  TAG=ct0 EXTRA=""
+else
+  [ -f $C/dataset.json ] || pignav-demo datagen $SCENES --trajectories 25 --out $C --workers 2 --quiet --seed 541 \
+    $CAM $CL --contact-prob 1 --contact-gap 0.05 --recovery-prob 0 --max-length 8 --max-frames 10
+  python models/pignav-sim-apt0/eval/first_frames_view.py $C ${C}_first
+  TAG=ct1 EXTRA="--data $C --data $C $(printf -- "--data ${C}_first %.0s" 1 2 3 4)"
+fi
+HERE=$HERE TAG=$TAG EXTRA="$EXTRA" R=0 PREV=data/zs_dag1 MODEL=$INIT INIT=$INIT \
+  bash models/pignav-sim/eval/dagger/run.sh
