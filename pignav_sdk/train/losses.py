@@ -40,8 +40,9 @@ def pose_distance(pred: torch.Tensor, target: torch.Tensor, weights: torch.Tenso
     return (sq if weights is None else sq * weights).sum(dim=-1)
 
 
-def check_pose_weights(weights) -> tuple[float, float, float, float] | None:
-    """`weights` (x, y, cos, sin) as a tuple of 4 finite floats >= 0, not all 0 (None stays None)."""
+def _check_weights(name: str, weights, what: str, n: int | None, for_what: str) -> tuple[float, ...] | None:
+    """`weights` as a tuple of `n` (any number if None) finite floats >= 0, not all 0 (None stays None); else a
+    ConfigError naming `name`, saying what the values are for (`what`) and why `n` of them (`for_what`)."""
     if weights is None:
         return None
     try:
@@ -49,30 +50,25 @@ def check_pose_weights(weights) -> tuple[float, float, float, float] | None:
             raise TypeError
         out = tuple(float(w) for w in weights)
     except (TypeError, ValueError):
-        raise ConfigError(f"pose_weights must be 4 numbers (x, y, cos, sin), got {weights!r}") from None
-    if len(out) != 4:
-        raise ConfigError(f"pose_weights must be 4 numbers, one each for x, y, cos, sin; got {len(out)}: {list(out)}")
-    if any(not (w >= 0 and w < float("inf")) for w in out) or not any(out):
-        raise ConfigError(f"pose_weights must be finite numbers >= 0, not all 0, got {list(out)}")
-    return out  # type: ignore[return-value]
+        raise ConfigError(f"{name} must be a list of numbers ({what}), got {weights!r}") from None
+    if n is not None and len(out) != n:
+        raise ConfigError(f"{name} has {len(out)} values but {for_what}; give {n}, {what}: got {list(out)}")
+    if not out or any(not (w >= 0 and w < float("inf")) for w in out) or not any(out):
+        raise ConfigError(f"{name} must be finite numbers >= 0, not all 0 ({what}), got {list(out)}")
+    return out
+
+
+def check_pose_weights(weights) -> tuple[float, float, float, float] | None:
+    """`weights` (x, y, cos, sin) as a tuple of 4 finite floats >= 0, not all 0 (None stays None)."""
+    return _check_weights("pose_weights", weights, "one each for x, y, cos, sin", 4, "a pose has 4 components")  # type: ignore[return-value]
 
 
 def check_waypoint_weights(weights, num_waypoints: int | None = None) -> tuple[float, ...] | None:
-    """`weights` as a tuple of finite floats >= 0 (None stays None); a clear error for anything else."""
-    if weights is None:
-        return None
-    try:
-        out = tuple(float(w) for w in weights)
-    except (TypeError, ValueError):
-        raise ConfigError(f"waypoint_weights must be a list of numbers, got {weights!r}") from None
-    if not out or any(not (w >= 0 and w < float("inf")) for w in out) or not any(out):
-        raise ConfigError(f"waypoint_weights must be finite numbers >= 0, not all 0, got {list(out)}")
-    if num_waypoints is not None and len(out) != num_waypoints:
-        raise ConfigError(
-            f"waypoint_weights has {len(out)} values but the model predicts {num_waypoints} waypoints; give one "
-            "weight per waypoint"
-        )
-    return out
+    """`weights` as a tuple of finite floats >= 0, one per waypoint when `num_waypoints` is given (None stays None)."""
+    return _check_weights(
+        "waypoint_weights", weights, "one per waypoint", num_waypoints,
+        f"the model predicts {num_waypoints} waypoints",
+    )
 
 
 def loss_terms(

@@ -79,7 +79,7 @@ def test_waypoint_weights_weight_each_waypoint():
 
 @pytest.mark.parametrize("bad, match", [([1.0, 2.0], "predicts 3 waypoints"), ([1, -1, 1], ">= 0"),
                                         ([0, 0, 0], "not all 0"), ([1, float("nan"), 1], "finite"),
-                                        ("abc", "list of numbers")])
+                                        ("abc", "list of numbers"), ("123", "list of numbers")])
 def test_waypoint_weights_errors(bad, match):
     pred = {"waypoints": torch.zeros(1, 3, 4)}
     with pytest.raises(ConfigError, match=match):
@@ -108,9 +108,9 @@ def test_pose_weights_weight_each_component_in_every_pose_term():
     assert float(total) == pytest.approx(49)
 
 
-@pytest.mark.parametrize("bad, match", [([1, 1, 1], "4 numbers, one each"), ([1, -1, 1, 1], ">= 0"),
-                                        ([0, 0, 0, 0], "not all 0"), ([1, float("inf"), 1, 1], "finite"),
-                                        ("1414", "4 numbers")])
+@pytest.mark.parametrize("bad, match", [([1, 1, 1], "has 3 values .* give 4, one each for x, y, cos, sin"),
+                                        ([1, -1, 1, 1], ">= 0"), ([0, 0, 0, 0], "not all 0"),
+                                        ([1, float("inf"), 1, 1], "finite"), ("1414", "list of numbers")])
 def test_pose_weights_errors(bad, match):
     with pytest.raises(ConfigError, match=match):
         loss_terms({"relative_pose": torch.zeros(1, 4)}, {"relative_pose": torch.zeros(1, 4)}, pose_weights=bad)
