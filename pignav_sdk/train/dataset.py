@@ -172,7 +172,7 @@ def data_camera(roots: Sequence[str | Path]) -> tuple[dict | None, list[dict]]:
     older generators) are skipped."""
     found: list[dict] = []
     for root in roots:
-        path = _parse_root(root)[0] / "dataset.json"
+        path = parse_root(root)[0] / "dataset.json"
         try:
             meta = json.loads(path.read_text()) if path.is_file() else {}
         except json.JSONDecodeError:
@@ -414,7 +414,7 @@ class NavDataset:
         groups: list[str | None] = []
         per_root = []
         for root in roots:
-            path, spacing = _parse_root(root)
+            path, spacing = parse_root(root)
             trajs = [t for t in load_trajectories(path, spacing) if _in_split(t.name, split, val_fraction)]
             named = frame_groups(path)
             groups += [named.get(t.name.split("#")[0]) for t in trajs]
@@ -583,7 +583,8 @@ def augment_images(images: np.ndarray, rng: np.random.Generator, max_crop: float
     return np.clip(x, 0, 255).astype(np.uint8)
 
 
-def _parse_root(root: str | Path) -> tuple[Path, float | None]:
+def parse_root(root: str | Path) -> tuple[Path, float | None]:
+    """A `--data` entry ``DIR`` or ``DIR:SPACING`` as (folder, spacing in metres or None)."""
     text = str(root)
     if ":" in text:
         head, tail = text.rsplit(":", 1)

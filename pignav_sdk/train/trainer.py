@@ -36,7 +36,7 @@ from ..errors import ConfigError
 from ..modeling.pignav import PigNavModel
 from ..precision import cpu_features
 from ..vit_import import load_vit_weights
-from .dataset import NavDataset, data_camera
+from .dataset import NavDataset, data_camera, parse_root
 from .losses import check_loss_weights, check_pose_weights, check_waypoint_weights, pignav_loss
 
 
@@ -54,8 +54,9 @@ class TrainConfig:
     clip_grad: float = 1.0
     bf16: str = "auto"  # "auto" | "on" | "off"
     seed: int = 0
-    val_fraction: float = 0.05
+    val_fraction: float = 0.05  # share of the data's trajectories held out (unused with val_data)
     val_samples: int = 1024
+    val_data: list[str] | None = None  # validate on every trajectory of these folders; `data` is then trained in full
     max_goal_frames: int = 40
     augment: bool = True
     max_crop: float = 0.1  # random crops keep 1 - U(0, max_crop) of the side (0: colour jitter only)
@@ -97,6 +98,19 @@ class TrainConfig:
             raise ConfigError(f"negative_min_distance must be > 0 metres, got {self.negative_min_distance}")
         if not 0 <= self.val_fraction < 1:
             raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
+        if self.val_data is not None:
+            self.val_data = [str(v) for v in ([self.val_data] if isinstance(self.val_data, (str, Path))
+                                              else self.val_data)]  # fmt: skip
+            if not self.val_data:
+                raise ConfigError("val_data: give at least one dataset folder, or None to hold out val_fraction "
+                                  "of data's trajectories")  # fmt: skip
+            trained = {parse_root(d)[0].resolve() for d in self.data}
+            shared = [v for v in self.val_data if parse_root(v)[0].resolve() in trained]
+            if shared:
+                raise ConfigError(
+                    f"val_data {shared} is also in data: a validation set must be one the model is not trained on "
+                    "(drop it from data, or leave val_data unset to hold out a share of data's trajectories)"
+                )
         if self.waypoint_weights is not None:
             self.waypoint_weights = list(check_waypoint_weights(self.waypoint_weights))
         if self.pose_weights is not None:
@@ -261,12 +275,13 @@ def restore_run_state(run: Any, directory: Path) -> None:
     run.history = state.get("history", [])
 
 
-# what a resumed `pignav train` run must keep: its loss, its samples and its schedule. --max-steps, --save-every,
-# --threads, --bf16 and the data folders' paths may change, and --epochs, which re-plans the cosine decay from the
-# step the run stopped at (the data's sample count is checked apart: Trainer.__init__)
+# what a resumed `pignav train` run must keep: its loss, its samples, its schedule and its validation set.
+# --max-steps, --save-every, --threads, --bf16 and the --data folders' paths may change, and --epochs, which re-plans
+# the cosine decay from the step the run stopped at (the data's sample count is checked apart: Trainer.__init__)
 RESUME_KEEPS = ("batch_size", "lr", "weight_decay", "warmup_steps", "clip_grad", "seed", "val_fraction",
                 "max_goal_frames", "augment", "max_crop", "flip_prob", "negative_prob", "negative_min_distance",
-                "negative_max_distance", "loss_weights", "waypoint_weights", "pose_weights", "steps_per_epoch")
+                "negative_max_distance", "loss_weights", "waypoint_weights", "pose_weights", "steps_per_epoch",
+                "val_data")
 
 
 def check_resumed_options(directory: Path, config: TrainConfig) -> None:
@@ -292,6 +307,8 @@ def _option_text(name: str, value: Any) -> str:
     flag = "--" + name.replace("_", "-")
     if value is None or value == {}:
         return f"{flag} unset"
+    if name == "val_data":
+        return " ".join(f"{flag} {v}" for v in value)
     if isinstance(value, dict):
         return f"{flag} '" + json.dumps(value, separators=(",", ":")) + "'"
     if isinstance(value, list):
@@ -392,18 +409,21 @@ class Trainer:
         check_loss_weights(config.loss_weights, mc.heads)
         self.train_set = NavDataset(
             config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
-            max_goal_frames=config.max_goal_frames, split="train", val_fraction=config.val_fraction, progress=progress,
+            max_goal_frames=config.max_goal_frames, split="train", progress=progress,
+            val_fraction=0.0 if config.val_data else config.val_fraction,
             negative_prob=config.negative_prob, negative_min_distance=config.negative_min_distance,
             negative_max_distance=config.negative_max_distance, context_frames=mc.context_frames,
         )  # fmt: skip
         # resumed: the run's spacing was settled (and warned about) when it started
         given = self.resuming or config.spacing is not None
         check_data_spacing(self.train_set, mc.metric_waypoint_spacing, given=given)
-        self.val_set = held_out(
-            config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
-            max_goal_frames=config.max_goal_frames, val_fraction=config.val_fraction, progress=progress,
-            context_frames=mc.context_frames,
-        )  # fmt: skip
+        val_options = dict(image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
+                           max_goal_frames=config.max_goal_frames, progress=progress,
+                           context_frames=mc.context_frames)  # fmt: skip
+        if config.val_data:  # a fixed set, the same for every run given it: their validation losses compare
+            self.val_set: NavDataset | None = NavDataset(config.val_data, split="all", **val_options)
+        else:
+            self.val_set = held_out(config.data, val_fraction=config.val_fraction, **val_options)
         self.optimizer = adamw(self.model, config.lr, config.weight_decay)
         self.bf16 = _use_bf16(config.bf16, self.device)
         self.steps_per_epoch = config.steps_per_epoch or max(1, len(self.train_set) // config.batch_size)

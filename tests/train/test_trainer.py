@@ -252,3 +252,34 @@ def test_resume_refuses_options_that_change_the_run(gnm_dataset, tmp_path, capsy
     err = capsys.readouterr().err
     assert "--loss-weights '{\"distance\":0.5}' (now --loss-weights '{\"distance\":0.2}')" in err
     assert "--pose-weights" not in err and "--waypoint-weights" not in err
+
+
+def test_val_data_is_a_fixed_validation_set(gnm_dataset, make_gnm_dataset, tmp_path, capsys):
+    """--val-data validates on every trajectory of other folders and trains on all of --data: runs on different data
+    score one model alike (their validation losses compare); a folder in both, or with --val-fraction, is refused;
+    a resumed run keeps its set."""
+    other = make_gnm_dataset(tmp_path / "other", num_traj=3, seed=7)
+    held = Trainer(cfg(gnm_dataset, tmp_path / "h", val_fraction=0.5), TINY, progress=False)
+    fixed = Trainer(cfg(gnm_dataset, tmp_path / "a", val_fraction=0.5, val_data=[str(other)]), TINY, progress=False)
+    assert len(fixed.train_set.trajectories) == 6 > len(held.train_set.trajectories)  # --data in full
+    assert {t.name.split("#")[0] for t in fixed.val_set.trajectories} == {f"traj_{k:03d}" for k in range(3)}
+    more = Trainer(cfg(gnm_dataset, tmp_path / "b", val_data=str(other)), TINY, progress=False)
+    more.train_set = held.train_set  # other training data, the same validation set
+    more.model.load_state_dict(fixed.model.state_dict())
+    assert more.validate() == fixed.validate()
+    assert fixed.validate() != held.validate()
+    with pytest.raises(ConfigError, match="also in data: a validation set must be one the model is not trained on"):
+        cfg(gnm_dataset, tmp_path / "c", val_data=[f"{gnm_dataset}:0.5"])
+    with pytest.raises(ConfigError, match="at least one dataset folder"):
+        cfg(gnm_dataset, tmp_path / "c", val_data=[])
+    args = [*_tiny_train_args(gnm_dataset, tmp_path / "cli"), "--epochs", "1", "--steps-per-epoch", "1", "--val-data",
+            str(other)]
+    assert cli_main([*args, "--val-fraction", "0.1"]) == 2
+    assert "give one of them" in capsys.readouterr().err
+    assert cli_main(args) == 0
+    rows = [json.loads(line) for line in (tmp_path / "cli" / "log.jsonl").read_text().splitlines()]
+    assert any("val_loss" in r for r in rows)
+    saved = json.loads((tmp_path / "cli" / "last" / "config.json").read_text())["provenance"]["train_config"]
+    assert saved["val_data"] == [str(other)]
+    assert cli_main([*args[:-2], "--val-data", str(tmp_path / "elsewhere"), "--resume", "--max-steps", "2"]) == 2
+    assert f"--val-data {other} (now --val-data {tmp_path / 'elsewhere'})" in capsys.readouterr().err

@@ -13,7 +13,7 @@ import json
 
 import numpy as np
 
-from pignav_sdk.train.dataset import _parse_root, load_trajectories, sample_targets
+from pignav_sdk.train.dataset import load_trajectories, parse_root, sample_targets
 
 COMPONENTS = ("x", "y", "cos", "sin")
 
@@ -27,7 +27,7 @@ def main() -> None:
     args = ap.parse_args()
     out = {}
     for root in args.data:
-        path, spacing = _parse_root(root)
+        path, spacing = parse_root(root)
         trajs = load_trajectories(path, spacing)
         rng = np.random.default_rng(0)
         rows = {"waypoints": [], "relative_pose": []}
