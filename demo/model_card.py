@@ -110,8 +110,10 @@ def main(argv: list[str] | None = None) -> int:
     ckpt = Path(args.checkpoint)
     meta = json.loads((ckpt / "config.json").read_text())
     state = Path(args.trainer_state) if args.trainer_state else ckpt / "trainer_state.json"
+    val_data = meta.get("provenance", {}).get("train_config", {}).get("val_data")
+    held = f"every trajectory of {', '.join(f'`{v}`' for v in val_data)}" if val_data else "held-out trajectories"
     parts = ["## Model", model_section(meta), "## Training record", training_section(meta),
-             "### Validation (held-out trajectories)", validation_section(state), "## Benchmark"]
+             f"### Validation ({held})", validation_section(state), "## Benchmark"]
     parts += [eval_section(Path(e)) for e in args.eval] or ["(not evaluated)"]
     print("\n\n".join(parts))
     return 0

@@ -97,8 +97,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--negative-max-distance", type=float, default=None, metavar="M",
                    help="metres at which a negative's lower bound is capped (default: --max-goal-frames spacings, "
                         "the farthest goal a plain sample shows)")
-    o.add_argument("--val-fraction", type=float, default=None,
-                   help="share of the --data trajectories held out for validation (default 0.05; not with "
+    o.add_argument("--val-fraction", type=float, default=argparse.SUPPRESS,
+                   help="share of the --data trajectories held out for validation (default: 0.05; not with "
                         "--val-data)")
     o.add_argument("--val-data", action="append", default=None, metavar="DIR[:SPACING]",
                    help="validate on every trajectory of this folder instead (repeatable; not one of the --data "
@@ -139,13 +139,6 @@ def _numbers(text: str | None, option: str, expected: str) -> list[float] | None
         raise ConfigError(f"{option}: expected {expected}, got {text!r}") from None
 
 
-def _val_fraction(args: argparse.Namespace) -> float:
-    if args.val_data and args.val_fraction is not None:
-        raise ConfigError("--val-fraction holds out a share of --data for validation, --val-data validates on "
-                          "other folders: give one of them")  # fmt: skip
-    return 0.05 if args.val_fraction is None else args.val_fraction
-
-
 def cmd_train(args: argparse.Namespace) -> int:
     _check_resume(args)
     model_config = None
@@ -170,7 +163,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     cfg = TrainConfig(
         data=args.data, out=args.out, epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
         weight_decay=args.weight_decay, warmup_steps=args.warmup_steps, clip_grad=args.clip_grad, bf16=args.bf16,
-        seed=args.seed, val_fraction=_val_fraction(args), val_data=args.val_data,
+        seed=args.seed, val_fraction=getattr(args, "val_fraction", None), val_data=args.val_data,
         max_goal_frames=args.max_goal_frames,
         augment=not args.no_augment, max_crop=args.max_crop, flip_prob=args.flip_prob, loss_weights=weights,
         waypoint_weights=wp_weights, pose_weights=pose_weights,

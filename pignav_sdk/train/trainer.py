@@ -18,7 +18,9 @@ import contextlib
 import json
 import math
 import numbers
+import operator
 import os
+import shlex
 import shutil
 import sys
 import time
@@ -54,7 +56,7 @@ class TrainConfig:
     clip_grad: float = 1.0
     bf16: str = "auto"  # "auto" | "on" | "off"
     seed: int = 0
-    val_fraction: float = 0.05  # share of the data's trajectories held out (unused with val_data)
+    val_fraction: float | None = None  # share of data's trajectories held out (None: 0.05, or 0 with val_data)
     val_samples: int = 1024
     val_data: list[str] | None = None  # validate on every trajectory of these folders; `data` is then trained in full
     max_goal_frames: int = 40
@@ -96,21 +98,12 @@ class TrainConfig:
             raise ConfigError(f"negative_prob must be in [0, 1], got {self.negative_prob}")
         if not self.negative_min_distance > 0:
             raise ConfigError(f"negative_min_distance must be > 0 metres, got {self.negative_min_distance}")
+        if self.val_data is not None:
+            self._check_val_data()
+        elif self.val_fraction is None:
+            self.val_fraction = 0.05
         if not 0 <= self.val_fraction < 1:
             raise ConfigError(f"val_fraction must be in [0, 1), got {self.val_fraction}")
-        if self.val_data is not None:
-            self.val_data = [str(v) for v in ([self.val_data] if isinstance(self.val_data, (str, Path))
-                                              else self.val_data)]  # fmt: skip
-            if not self.val_data:
-                raise ConfigError("val_data: give at least one dataset folder, or None to hold out val_fraction "
-                                  "of data's trajectories")  # fmt: skip
-            trained = {parse_root(d)[0].resolve() for d in self.data}
-            shared = [v for v in self.val_data if parse_root(v)[0].resolve() in trained]
-            if shared:
-                raise ConfigError(
-                    f"val_data {shared} is also in data: a validation set must be one the model is not trained on "
-                    "(drop it from data, or leave val_data unset to hold out a share of data's trajectories)"
-                )
         if self.waypoint_weights is not None:
             self.waypoint_weights = list(check_waypoint_weights(self.waypoint_weights))
         if self.pose_weights is not None:
@@ -125,6 +118,30 @@ class TrainConfig:
             )
         if self.goal_embed is not None and self.goal_embed not in GOAL_EMBEDS:
             raise ConfigError(f"goal_embed must be None or one of {GOAL_EMBEDS}, got {self.goal_embed!r}")
+
+
+    def _check_val_data(self) -> None:
+        """`val_data` as a list of distinct existing folders, none of them trained on; `val_fraction` 0."""
+        given = [self.val_data] if isinstance(self.val_data, (str, Path)) else self.val_data
+        self.val_data = list(dict.fromkeys(str(v) for v in given))  # a folder given twice counts once
+        if not self.val_data:
+            raise ConfigError("val_data (--val-data): give at least one dataset folder, or None to hold out "
+                              "val_fraction of data's trajectories")  # fmt: skip
+        if self.val_fraction:
+            raise ConfigError("val_fraction (--val-fraction) holds out a share of data for validation, val_data "
+                              "(--val-data) validates on other folders: give one of them")  # fmt: skip
+        self.val_fraction = 0.0
+        missing = [v for v in self.val_data if not parse_root(v)[0].is_dir()]
+        if missing:
+            raise ConfigError(f"val_data (--val-data): {missing} is not a folder; give GNM-layout dataset folders "
+                              "(<traj>/<i>.jpg + traj_data.pkl), as for --data")  # fmt: skip
+        trained = {parse_root(d)[0].resolve() for d in self.data}
+        shared = [v for v in self.val_data if parse_root(v)[0].resolve() in trained]
+        if shared:
+            raise ConfigError(
+                f"val_data (--val-data) {shared} is also in data: a validation set must be one the model is not "
+                "trained on (drop it from --data, or leave --val-data unset to hold out a share of --data)"
+            )
 
 
 def _use_bf16(mode: str, device: torch.device) -> bool:
@@ -227,6 +244,16 @@ def record_camera(provenance: dict[str, Any], data: list[str]) -> None:
         provenance["camera"] = camera
 
 
+def check_val_camera(val_data: list[str], data: list[str]) -> None:
+    """Warn when the validation folders were recorded through another camera than the training data."""
+    val_camera, val_cameras = data_camera(val_data)
+    camera, cameras = data_camera(data)
+    if val_cameras and cameras and (val_camera is None or val_camera != camera):
+        print(f"warning: the --val-data folders were recorded through another camera ({val_cameras}) than the "
+              f"--data folders ({cameras}): the validation losses measure a change of camera too",
+              file=sys.stderr)  # fmt: skip
+
+
 DECODER_FILE = "mae_decoder.safetensors"  # a pre-training run's decoder, beside its checkpoint
 
 
@@ -276,20 +303,29 @@ def restore_run_state(run: Any, directory: Path) -> None:
 
 
 # what a resumed `pignav train` run must keep: its loss, its samples, its schedule and its validation set.
-# --max-steps, --save-every, --threads, --bf16 and the --data folders' paths may change, and --epochs, which re-plans
+# --max-steps, --save-every, --threads, --bf16 and the --data folders' paths may change (--val-data's may be written
+# otherwise but must name the same folders), and --epochs, which re-plans
 # the cosine decay from the step the run stopped at (the data's sample count is checked apart: Trainer.__init__)
 RESUME_KEEPS = ("batch_size", "lr", "weight_decay", "warmup_steps", "clip_grad", "seed", "val_fraction",
                 "max_goal_frames", "augment", "max_crop", "flip_prob", "negative_prob", "negative_min_distance",
                 "negative_max_distance", "loss_weights", "waypoint_weights", "pose_weights", "steps_per_epoch",
                 "val_data")
+RESUME_ABSENT = {"val_data": None}  # what a saved run without the key ran with
+
+
+def _resolved(roots: list[str] | None) -> list[tuple[Path, float | None]] | None:
+    """Data folders as (absolute folder, spacing): relative paths are taken from the working directory."""
+    return None if roots is None else [(p.resolve(), sp) for p, sp in map(parse_root, roots)]
 
 
 def check_resumed_options(directory: Path, config: TrainConfig) -> None:
     """Refuse to resume the run saved in `directory` (``OUT/last``) with options that change its loss, its samples
     or its schedule (a resumed run would silently train something else from the step it stopped at)."""
     saved = json.loads((directory / "config.json").read_text()).get("provenance", {}).get("train_config", {})
+    saved = {**RESUME_ABSENT, **saved}  # a run saved before an option existed ran as if it were unset
     now = json.loads(json.dumps(asdict(config)))  # the form the saved options took (lists, str keys)
-    changed = [k for k in RESUME_KEEPS if k in saved and saved[k] != now[k]]
+    same = {"val_data": lambda a, b: _resolved(a) == _resolved(b)}
+    changed = [k for k in RESUME_KEEPS if k in saved and not same.get(k, operator.eq)(saved[k], now[k])]
     if changed:
         raise ConfigError(
             f"--resume: {directory} was trained with "
@@ -308,7 +344,7 @@ def _option_text(name: str, value: Any) -> str:
     if value is None or value == {}:
         return f"{flag} unset"
     if name == "val_data":
-        return " ".join(f"{flag} {v}" for v in value)
+        return " ".join(f"{flag} {shlex.quote(v)}" for v in value)
     if isinstance(value, dict):
         return f"{flag} '" + json.dumps(value, separators=(",", ":")) + "'"
     if isinstance(value, list):
@@ -409,8 +445,7 @@ class Trainer:
         check_loss_weights(config.loss_weights, mc.heads)
         self.train_set = NavDataset(
             config.data, image_size=mc.image_size, preprocess=mc.preprocess, num_waypoints=mc.num_waypoints,
-            max_goal_frames=config.max_goal_frames, split="train", progress=progress,
-            val_fraction=0.0 if config.val_data else config.val_fraction,
+            max_goal_frames=config.max_goal_frames, split="train", val_fraction=config.val_fraction, progress=progress,
             negative_prob=config.negative_prob, negative_min_distance=config.negative_min_distance,
             negative_max_distance=config.negative_max_distance, context_frames=mc.context_frames,
         )  # fmt: skip
@@ -422,6 +457,7 @@ class Trainer:
                            context_frames=mc.context_frames)  # fmt: skip
         if config.val_data:  # a fixed set, the same for every run given it: their validation losses compare
             self.val_set: NavDataset | None = NavDataset(config.val_data, split="all", **val_options)
+            check_val_camera(config.val_data, config.data)
         else:
             self.val_set = held_out(config.data, val_fraction=config.val_fraction, **val_options)
         self.optimizer = adamw(self.model, config.lr, config.weight_decay)

@@ -256,15 +256,18 @@ def test_resume_refuses_options_that_change_the_run(gnm_dataset, tmp_path, capsy
 
 def test_val_data_is_a_fixed_validation_set(gnm_dataset, make_gnm_dataset, tmp_path, capsys):
     """--val-data validates on every trajectory of other folders and trains on all of --data: runs on different data
-    score one model alike (their validation losses compare); a folder in both, or with --val-fraction, is refused;
-    a resumed run keeps its set."""
+    score one model alike (their validation losses compare); a folder in both, a missing one, or --val-fraction
+    beside it is refused; a resumed run keeps its set, also one saved before the option existed."""
     other = make_gnm_dataset(tmp_path / "other", num_traj=3, seed=7)
+    third = make_gnm_dataset(tmp_path / "third", num_traj=4, seed=9)
     held = Trainer(cfg(gnm_dataset, tmp_path / "h", val_fraction=0.5), TINY, progress=False)
-    fixed = Trainer(cfg(gnm_dataset, tmp_path / "a", val_fraction=0.5, val_data=[str(other)]), TINY, progress=False)
+    fixed = Trainer(cfg(gnm_dataset, tmp_path / "a", val_data=[str(other)]), TINY, progress=False)
     assert len(fixed.train_set.trajectories) == 6 > len(held.train_set.trajectories)  # --data in full
     assert {t.name.split("#")[0] for t in fixed.val_set.trajectories} == {f"traj_{k:03d}" for k in range(3)}
-    more = Trainer(cfg(gnm_dataset, tmp_path / "b", val_data=str(other)), TINY, progress=False)
-    more.train_set = held.train_set  # other training data, the same validation set
+    two = cfg(gnm_dataset, tmp_path / "b", val_data=str(other))
+    two.data = [str(gnm_dataset), str(third)]
+    more = Trainer(two, TINY, progress=False)
+    assert len(more.train_set.trajectories) == 10  # other training data, the same validation set
     more.model.load_state_dict(fixed.model.state_dict())
     assert more.validate() == fixed.validate()
     assert fixed.validate() != held.validate()
@@ -272,6 +275,10 @@ def test_val_data_is_a_fixed_validation_set(gnm_dataset, make_gnm_dataset, tmp_p
         cfg(gnm_dataset, tmp_path / "c", val_data=[f"{gnm_dataset}:0.5"])
     with pytest.raises(ConfigError, match="at least one dataset folder"):
         cfg(gnm_dataset, tmp_path / "c", val_data=[])
+    with pytest.raises(ConfigError, match="give one of them"):
+        cfg(gnm_dataset, tmp_path / "c", val_data=[str(other)], val_fraction=0.1)
+    with pytest.raises(ConfigError, match=r"--val-data\): \[.*nowhere'\] is not a folder"):
+        cfg(gnm_dataset, tmp_path / "c", val_data=[str(tmp_path / "nowhere")])
     args = [*_tiny_train_args(gnm_dataset, tmp_path / "cli"), "--epochs", "1", "--steps-per-epoch", "1", "--val-data",
             str(other)]
     assert cli_main([*args, "--val-fraction", "0.1"]) == 2
@@ -279,7 +286,16 @@ def test_val_data_is_a_fixed_validation_set(gnm_dataset, make_gnm_dataset, tmp_p
     assert cli_main(args) == 0
     rows = [json.loads(line) for line in (tmp_path / "cli" / "log.jsonl").read_text().splitlines()]
     assert any("val_loss" in r for r in rows)
-    saved = json.loads((tmp_path / "cli" / "last" / "config.json").read_text())["provenance"]["train_config"]
-    assert saved["val_data"] == [str(other)]
-    assert cli_main([*args[:-2], "--val-data", str(tmp_path / "elsewhere"), "--resume", "--max-steps", "2"]) == 2
-    assert f"--val-data {other} (now --val-data {tmp_path / 'elsewhere'})" in capsys.readouterr().err
+    config = tmp_path / "cli" / "last" / "config.json"
+    saved = json.loads(config.read_text())
+    assert saved["provenance"]["train_config"]["val_data"] == [str(other)]
+    assert saved["provenance"]["train_config"]["val_fraction"] == 0.0
+    assert cli_main([*args[:-2], "--val-data", str(third), "--resume", "--max-steps", "2"]) == 2
+    assert f"--val-data {other} (now --val-data {third})" in capsys.readouterr().err
+    del saved["provenance"]["train_config"]["val_data"]  # as a run saved before --val-data existed
+    config.write_text(json.dumps(saved))
+    assert cli_main([*args, "--resume", "--max-steps", "2"]) == 2
+    assert f"--val-data unset (now --val-data {other})" in capsys.readouterr().err
+    saved["provenance"]["train_config"]["val_data"] = [str(other) + "/"]  # the same folder, written otherwise
+    config.write_text(json.dumps(saved))
+    assert cli_main([*args, "--resume", "--max-steps", "2"]) == 0

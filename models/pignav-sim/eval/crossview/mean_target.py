@@ -11,8 +11,8 @@ from pignav_sdk.train import TrainConfig, Trainer
 ckpt, out = sys.argv[1], sys.argv[2]
 cfg = json.load(open(f"{ckpt}/config.json"))["provenance"]["train_config"]
 cfg.update(init=ckpt, out="/tmp/mean_target_unused")
-if len(sys.argv) > 3:
-    cfg["data"] = sys.argv[3:]
+if len(sys.argv) > 3:  # a run with --val-data: these replace its validation folders
+    cfg["val_data" if cfg.get("val_data") else "data"] = sys.argv[3:]
 trainer = Trainer(TrainConfig(**cfg), None, progress=False)
 val = trainer.validate()
 result = {"checkpoint": ckpt, **{k: round(v, 4) for k, v in val.items()}}
