@@ -6,9 +6,11 @@
 # model's camera, the clearance-keeping expert), their first frames weighted x4 (first_frames_view.py), then 1500
 # steps from version 3 on version 3's own mix (eval/dagger/run.sh, PREV=data/zs_dag1) plus the contact drives twice,
 # and its checks, into eval/contact/ (*_ct1). ARM=control runs the same 1500 steps without the contact data
-# (*_ct0): what the extra steps alone do. Run from the repository root (resumable):
-#   bash models/pignav-sim/eval/contact/run.sh              # contact arm
-#   ARM=control bash models/pignav-sim/eval/contact/run.sh  # control arm
+# (*_ct0): what the extra steps alone do. FIRST=N repeats the first frames N times instead of 4, as TAG (default
+# ct1, with FIRST=4). Run from the repository root (resumable):
+#   bash models/pignav-sim/eval/contact/run.sh              # contact arm (ct1)
+#   ARM=control bash models/pignav-sim/eval/contact/run.sh  # control arm (ct0)
+#   FIRST=24 TAG=ct2 bash models/pignav-sim/eval/contact/run.sh  # first frames x24: about a fifth of the samples
 set -euo pipefail
 HERE=models/pignav-sim/eval/contact
 INIT=${INIT:-models/pignav-sim}   # version 3
@@ -21,7 +23,8 @@ else
   [ -f $C/dataset.json ] || pignav-demo datagen $SCENES --trajectories 25 --out $C --workers 2 --quiet --seed 541 \
     $CAM $CL --contact-prob 1 --contact-gap 0.05 --recovery-prob 0 --max-length 8 --max-frames 10
   python models/pignav-sim-apt0/eval/first_frames_view.py $C ${C}_first
-  TAG=ct1 EXTRA="--data $C --data $C $(printf -- "--data ${C}_first %.0s" 1 2 3 4)"
+  FIRST=${FIRST:-4}
+  TAG=${TAG:-ct1} EXTRA="--data $C --data $C $(for _ in $(seq $FIRST); do printf -- "--data ${C}_first "; done)"
 fi
 HERE=$HERE TAG=$TAG EXTRA="$EXTRA" R=0 PREV=data/zs_dag1 MODEL=$INIT INIT=$INIT \
   bash models/pignav-sim/eval/dagger/run.sh
