@@ -28,3 +28,4 @@ else
 fi
 HERE=$HERE TAG=$TAG EXTRA="$EXTRA" R=0 PREV=data/zs_dag1 MODEL=$INIT INIT=$INIT \
   bash models/pignav-sim/eval/dagger/run.sh
+bash $HERE/checks.sh runs/zs_$TAG/last $TAG
