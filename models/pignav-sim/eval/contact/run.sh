@@ -11,6 +11,8 @@
 #   bash models/pignav-sim/eval/contact/run.sh              # contact arm (ct1)
 #   ARM=control bash models/pignav-sim/eval/contact/run.sh  # control arm (ct0)
 #   FIRST=24 TAG=ct2 bash models/pignav-sim/eval/contact/run.sh  # first frames x24: about a fifth of the samples
+# OWN=N also repeats N times the first frames of data/zs_dag1_collide's drives: the states version 2 itself was
+# blocked at, where the expert took over (ct3: FIRST=24 OWN=24)
 set -euo pipefail
 HERE=models/pignav-sim/eval/contact
 INIT=${INIT:-models/pignav-sim}   # version 3
@@ -25,6 +27,10 @@ else
   python models/pignav-sim-apt0/eval/first_frames_view.py $C ${C}_first
   FIRST=${FIRST:-4}
   TAG=${TAG:-ct1} EXTRA="--data $C --data $C $(for _ in $(seq $FIRST); do printf -- "--data ${C}_first "; done)"
+  if [ "${OWN:-0}" != 0 ]; then
+    python models/pignav-sim-apt0/eval/first_frames_view.py data/zs_dag1_collide data/zs_dag1_collide_first
+    EXTRA="$EXTRA $(for _ in $(seq $OWN); do printf -- "--data data/zs_dag1_collide_first "; done)"
+  fi
 fi
 HERE=$HERE TAG=$TAG EXTRA="$EXTRA" R=0 PREV=data/zs_dag1 MODEL=$INIT INIT=$INIT \
   bash models/pignav-sim/eval/dagger/run.sh
