@@ -7,6 +7,6 @@
 set -euo pipefail
 HERE=models/pignav-sim/eval/dagger
 MODEL=${MODEL:-pignav-sim}
-TAG=$([ "$MODEL" = pignav-sim ] && echo v3 || echo "$MODEL")
+TAG=${TAG:-$([ "$MODEL" = pignav-sim ] && echo v4 || echo "$MODEL")}   # v3 in session 33 (TAG=v3 with version 3)
 bash $HERE/eval_unseen.sh $MODEL $HERE/eval_${TAG}_guard --guard
 echo DONE
