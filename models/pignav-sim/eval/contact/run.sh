@@ -10,12 +10,12 @@
 # ct1, with FIRST=4). Run from the repository root (resumable):
 #   bash models/pignav-sim/eval/contact/run.sh              # contact arm (ct1)
 #   ARM=control bash models/pignav-sim/eval/contact/run.sh  # control arm (ct0)
-#   FIRST=24 TAG=ct2 bash models/pignav-sim/eval/contact/run.sh  # first frames x24: about a fifth of the samples
+#   FIRST=24 TAG=ct2 bash models/pignav-sim/eval/contact/run.sh  # first frames x24: about a sixth of the samples (17 %)
 # OWN=N also repeats N times the first frames of data/zs_dag1_collide's drives: the states version 2 itself was
 # blocked at, where the expert took over (ct3: FIRST=24 OWN=24)
 set -euo pipefail
 HERE=models/pignav-sim/eval/contact
-INIT=${INIT:-models/pignav-sim}   # version 3
+INIT=${INIT:-models/pignav-sim}   # version 3 when session 34 ran it (version 4 since: give INIT=runs/zs_dag1/last)
 CAM="--camera-hfov 120 --camera-forward -0.35"; CL="--clearance-weight 3 --preferred-clearance 0.3"
 SCENES=$(for s in $(seq 1 199); do printf -- "--scene %d " "$s"; done)
 C=data/zs_contact
