@@ -19,7 +19,12 @@ def _add_datagen(sub) -> None:
     p.add_argument("--scene", type=int, action="append", required=True, metavar="SEED",
                    help="apartment seed (repeatable: --scene 0 --scene 1); 0 is the demo apartment")
     p.add_argument("--trajectories", type=int, required=True, metavar="N", help="trajectories per scene")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder (must not exist or be empty)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder (must not exist or be empty, unless --resume)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish an interrupted run into --out: give the same options; what it finished is kept, "
+                        "the rest is generated, and the result is what an uninterrupted run writes (a finished "
+                        "dataset is left as it is)")
     p.add_argument("--workers", type=int, default=1, metavar="W",
                    help="parallel processes (default 1; PyBullet holds the GIL, so use processes)")
     p.add_argument("--image-size", type=int, default=96, metavar="PX", help="square camera resolution (default 96)")
@@ -99,7 +104,7 @@ def _cmd_datagen(args) -> int:
                         contact_prob=args.contact_prob, contact_gap=args.contact_gap,
                         branch_prefix=args.branch_prefix, clearance_weight=args.clearance_weight,
                         preferred_clearance=args.preferred_clearance, **_camera_fields(args))
-    meta = generate_dataset(cfg, progress=not args.quiet)
+    meta = generate_dataset(cfg, progress=not args.quiet, resume=args.resume)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0
 
@@ -221,7 +226,12 @@ def _add_onpolicy(sub) -> None:
     p.add_argument("--scene", type=int, action="append", required=True, metavar="SEED",
                    help="apartment seed (repeatable)")
     p.add_argument("--rollouts", type=int, required=True, metavar="N", help="rollouts per scene")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder (must not exist or be empty)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder (must not exist or be empty, unless --resume)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish an interrupted run into --out: give the same options; what it finished is kept, "
+                        "the rest is generated, and the result is what an uninterrupted run writes (a finished "
+                        "dataset is left as it is)")
     p.add_argument("--handovers", type=int, default=2, metavar="K", help="expert hand-overs per rollout (default 2)")
     p.add_argument("--min-steps", type=int, default=3, metavar="N",
                    help="earliest policy step of a hand-over (default 3)")
@@ -273,7 +283,7 @@ def _cmd_onpolicy(args) -> int:
                        near_radius=args.near_radius, guard=args.guard, clearance_weight=args.clearance_weight,
                        preferred_clearance=args.preferred_clearance, context_prefix=args.context_prefix,
                        **_camera_fields(args))
-    meta = generate_onpolicy(cfg, progress=not args.quiet)
+    meta = generate_onpolicy(cfg, progress=not args.quiet, resume=args.resume)
     print(f"wrote {len(meta['trajectories'])} trajectories, {meta['num_frames']} frames to {args.out}")
     return 0
 

@@ -32,6 +32,7 @@ after its k-th hand-over point. Deterministic for (seed, scene, rollout) and the
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -43,6 +44,7 @@ from tqdm import tqdm
 
 from pignav_sdk.config import MAX_CONTEXT_FRAMES
 
+from . import journal
 from .benchmark import LEVELS, SUCCESS_RADIUS, Episode, EpisodeRunner, load_policy, policy_camera
 from .datagen import (
     DatagenConfig,
@@ -52,6 +54,8 @@ from .datagen import (
     _validate_camera,
     _validate_clearance,
     drive_expert,
+    job_key,
+    start_journal,
     write_dataset_json,
     write_trajectory,
 )
@@ -300,15 +304,23 @@ def _job(args: tuple[dict, int, int]) -> list[dict]:
         rows.append({"name": traj.name, "scene": scene, "rollout": index, "frames": len(traj.positions),
                      "length_m": round(path_length(traj.positions[prefix:]), 4),
                      **({"context_prefix": prefix} if cfg.context_prefix else {})})
+    journal.record(cfg.out, job_key(scene, index), rows)
     return rows
 
 
-def generate_onpolicy(cfg: DaggerConfig, *, progress: bool = True) -> dict:
-    """Run all rollouts and write the dataset; returns the sidecar written to ``OUT/dataset.json``."""
+def generate_onpolicy(cfg: DaggerConfig, *, progress: bool = True, resume: bool = False) -> dict:
+    """Run all rollouts and write the dataset; returns the sidecar written to ``OUT/dataset.json``.
+
+    ``resume``: finish an interrupted run into ``cfg.out`` with the same options and the same weights (as
+    `pignav_demo.datagen.generate_dataset`; the journal records the checkpoint's sha256, so a model retrained
+    under the same name is refused).
+    """
     cfg.validate()
     out = Path(cfg.out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise DatagenError(f"output folder {out} exists and is not empty; choose a new --out")
+    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not resume:
+        raise DatagenError(f"output folder {out} exists and is not empty; choose a new --out"
+                           + (", or --resume to finish an interrupted run into it"
+                              if (out / journal.PROGRESS).is_dir() else ""))
     policy = load_policy(cfg.model)  # fail early, in this process, with the loader's clear message
     camera, warnings = policy_camera(policy, cfg.image_size, hfov_deg=cfg.camera_hfov_deg,
                                      forward_m=cfg.camera_forward_m, height_m=cfg.camera_height_m)  # fmt: skip
@@ -316,10 +328,16 @@ def generate_onpolicy(cfg: DaggerConfig, *, progress: bool = True) -> dict:
         print(f"warning: {w}", file=sys.stderr)
     cfg = replace(cfg, camera_hfov_deg=camera.hfov_deg, camera_forward_m=camera.forward_m,
                   camera_height_m=camera.height_m)  # what the workers render: the model's camera unless overridden
-    out.mkdir(parents=True, exist_ok=True)
+    sha = (getattr(policy, "provenance", None) or {}).get("sha256")  # None for a random policy
+    done = start_journal(cfg, resume=resume, pattern=r"r\d{4}_\d{5}_h\d+",
+                         extra={"weights_sha256": sha})
+    if done is None:
+        return json.loads((out / "dataset.json").read_text())
     jobs = [(asdict(cfg), s, k) for s in cfg.scenes for k in range(cfg.rollouts)]
-    rows: list[dict] = []
-    with tqdm(total=len(jobs), desc="on-policy rollouts", unit="rollout", disable=not progress) as bar:
+    rows = [r for j in jobs if (key := job_key(j[1], j[2])) in done for r in done[key]]
+    jobs = [j for j in jobs if job_key(j[1], j[2]) not in done]
+    with tqdm(total=len(jobs) + len(done), initial=len(done), desc="on-policy rollouts", unit="rollout",
+              disable=not progress) as bar:
         if cfg.workers == 1:
             for j in jobs:
                 rows += _job(j)
@@ -330,4 +348,6 @@ def generate_onpolicy(cfg: DaggerConfig, *, progress: bool = True) -> dict:
                     rows += r
                     bar.update(1)
     rows.sort(key=lambda r: r["name"])
-    return write_dataset_json(out, cfg, rows, model=cfg.model)
+    meta = write_dataset_json(out, cfg, rows, model=cfg.model, weights_sha256=sha)
+    journal.finish(out)
+    return meta

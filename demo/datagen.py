@@ -12,6 +12,9 @@ Output layout (``OUT`` is the ``--out`` folder)::
                                          frame i of the array is the image i.jpg was encoded from
                                          (omitted with ``--no-npy``)
 
+While a run is in progress ``OUT/.progress/`` journals its options and finished jobs, so that ``resume``
+(``--resume``) can finish a killed run (`pignav_demo.journal`); it is removed when ``dataset.json`` is written.
+
 ``<traj>`` is ``s<scene:04d>_t<index:05d>``. Trajectory k of scene s is generated from
 ``np.random.SeedSequence([seed, s, k])`` only, so the output does not depend on ``--workers`` and the same
 arguments give the same files (JPEG bytes included, for the same OpenCV build).
@@ -51,6 +54,7 @@ import json
 import math
 import os
 import pickle
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -59,6 +63,7 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from . import journal
 from .expert import Expert, Planner, PlanningError, check_clearance_options, path_length, resample
 from .robot import CameraConfig, World, WorldError, wrap_angle
 
@@ -426,23 +431,58 @@ def _job(args: tuple[dict, int, int]) -> list[dict]:
                     "length_m": round(path_length(traj.positions), 4), "perturbed_start": traj.perturbed_start,
                     "drift": traj.drift, **({"branch": k} if cfg.branches > 1 else {}),
                     **({"contact_start": True} if traj.contact_start else {})})
+    journal.record(cfg.out, job_key(scene, index), out)
     return out
 
 
-def generate_dataset(cfg: DatagenConfig, *, progress: bool = True) -> dict:
+def job_key(scene: int, index: int) -> str:
+    """The journal's name for job ``index`` (a trajectory task, or a rollout) of ``scene``."""
+    return f"s{scene:04d}_k{index:05d}"
+
+
+def journal_options(cfg) -> dict:
+    """What a resumed run must repeat: every option but the output folder and the worker count."""
+    return {k: v for k, v in asdict(cfg).items() if k not in ("out", "workers")}
+
+
+def start_journal(cfg, *, resume: bool, pattern: str, extra: dict | None = None):
+    """`journal.start` for a writer's config (plus ``extra`` options), its errors as :class:`DatagenError`;
+    returns the finished jobs' rows by key, or None when ``cfg.out`` already holds the finished dataset."""
+    try:
+        done = journal.start(cfg.out, {**journal_options(cfg), **(extra or {})}, resume=resume)
+    except journal.ResumeError as e:
+        raise DatagenError(str(e)) from None
+    if done is None:
+        print(f"{cfg.out} is complete (dataset.json written with these options): nothing to do", file=sys.stderr)
+        return None
+    removed = journal.clean_unfinished(cfg.out, done, pattern)
+    if resume and (done or removed):
+        print(f"resuming {cfg.out}: {len(done)} jobs finished before, {removed} half-written trajectories removed",
+              file=sys.stderr)
+    return done
+
+
+def generate_dataset(cfg: DatagenConfig, *, progress: bool = True, resume: bool = False) -> dict:
     """Generate and write the whole dataset described by ``cfg``; returns the sidecar dict.
 
+    ``resume``: ``cfg.out`` may hold an interrupted run with the same options (`pignav_demo.journal`): its
+    finished trajectories are kept and the rest generated, giving the files an uninterrupted run writes. A
+    finished dataset with the same options is returned as it is.
+
     Raises:
-        DatagenError: bad options, or ``cfg.out`` exists and is not empty.
+        DatagenError: bad options; ``cfg.out`` exists and is not empty (without ``resume``); with ``resume``, it
+            holds a run with other options or data this tool did not write.
     """
     cfg.validate()
     out = Path(cfg.out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise DatagenError(f"output folder {out} exists and is not empty; choose a new --out")
-    out.mkdir(parents=True, exist_ok=True)
+    done = start_journal(cfg, resume=resume, pattern=r"s\d{4}_t\d{5}")
+    if done is None:
+        return json.loads((out / "dataset.json").read_text())
     jobs = [(asdict(cfg), s, k) for s in cfg.scenes for k in range(cfg.trajectories)]
     bar = tqdm(total=len(jobs), desc="datagen", unit="traj", disable=not progress)
-    results = []
+    results = [r for j in jobs if (key := job_key(j[1], j[2])) in done for r in done[key]]
+    jobs = [j for j in jobs if job_key(j[1], j[2]) not in done]
+    bar.update(bar.total - len(jobs))
     if cfg.workers == 1:
         for j in jobs:
             results.extend(_job(j))
@@ -458,7 +498,9 @@ def generate_dataset(cfg: DatagenConfig, *, progress: bool = True) -> dict:
                 bar.update(1)
     bar.close()
     results.sort(key=lambda r: r["name"])
-    return write_dataset_json(out, cfg, results, trajectories_per_scene=cfg.trajectories, seed=cfg.seed)
+    meta = write_dataset_json(out, cfg, results, trajectories_per_scene=cfg.trajectories, seed=cfg.seed)
+    journal.finish(out)
+    return meta
 
 
 def write_dataset_json(out: Path, cfg, rows: list[dict], **extra) -> dict:

@@ -195,3 +195,32 @@ def test_onpolicy_context_prefix_is_the_robots_real_path_after_rewinds_and_resum
         k = r["context_prefix"]
         steps = np.linalg.norm(np.diff(pos[: k + 1], axis=0), axis=1)
         assert steps.max(initial=0) <= 0.25 + 1e-6, f"{r['name']}: a jump of {steps.max():.2f} m in its past"
+
+
+def test_onpolicy_resume_finishes_an_interrupted_run(tmp_path, monkeypatch):
+    import pignav_demo.dagger as dagger
+
+    cfg = dict(model="random", scenes=[0], rollouts=3, handovers=2, max_steps=6, image_size=32)
+    full = generate_onpolicy(DaggerConfig(out=str(tmp_path / "full"), **cfg), progress=False)
+    real, calls = dagger._job, []
+
+    def job(args):  # two rollouts finish, the third is killed half written
+        if len(calls) == 2:
+            (tmp_path / "cut" / "r0000_00002_h0").mkdir()
+            raise KeyboardInterrupt
+        calls.append(args)
+        return real(args)
+
+    monkeypatch.setattr(dagger, "_job", job)
+    with pytest.raises(KeyboardInterrupt):
+        generate_onpolicy(DaggerConfig(out=str(tmp_path / "cut"), **cfg), progress=False)
+    monkeypatch.undo()
+    with pytest.raises(DatagenError, match="--resume to finish"):
+        generate_onpolicy(DaggerConfig(out=str(tmp_path / "cut"), **cfg), progress=False)
+    with pytest.raises(DatagenError, match="other options"):
+        generate_onpolicy(DaggerConfig(out=str(tmp_path / "cut"), **{**cfg, "handovers": 3}), progress=False,
+                          resume=True)
+    cut = generate_onpolicy(DaggerConfig(out=str(tmp_path / "cut"), **cfg), progress=False, resume=True)
+    assert cut == full and full["weights_sha256"] is None  # the random policy has no weights
+    files = {p.relative_to(tmp_path / "full") for p in (tmp_path / "full").rglob("*")}
+    assert files == {p.relative_to(tmp_path / "cut") for p in (tmp_path / "cut").rglob("*")}

@@ -4,6 +4,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -200,3 +201,69 @@ def test_recovery_angle_narrows_the_rotation_of_perturbed_starts(tmp_path):
     for bad in [(30.0, 10.0), (-5.0, 20.0), (5.0, 200.0), (5.0,)]:
         with pytest.raises(DatagenError, match="recovery_angle_deg"):
             DatagenConfig(out=str(tmp_path / "x"), recovery_angle_deg=bad).validate()
+
+
+def _interrupted(monkeypatch, module, finish: int, half: str):
+    """Make ``module._job`` run ``finish`` jobs, then leave the next job's trajectory ``half`` written and stop
+    as a kill would (KeyboardInterrupt, not an exception the writer could handle)."""
+    real, calls = module._job, []
+
+    def job(args):
+        if len(calls) == finish:
+            d = Path(args[0]["out"]) / half
+            d.mkdir()
+            (d / "0.jpg").write_bytes(b"half")
+            raise KeyboardInterrupt
+        calls.append(args)
+        return real(args)
+
+    monkeypatch.setattr(module, "_job", job)
+
+
+def test_resume_finishes_an_interrupted_run(dataset, tmp_path, monkeypatch, capsys):
+    import pignav_demo.datagen as datagen
+
+    full, _ = dataset
+    out = tmp_path / "cut"
+    cfg = DatagenConfig(scenes=[0], trajectories=3, out=str(out), image_size=48, seed=5, max_length_m=6.0)
+    _interrupted(monkeypatch, datagen, 2, "s0000_t00002")
+    with pytest.raises(KeyboardInterrupt):
+        generate_dataset(cfg, progress=False)
+    monkeypatch.undo()
+    assert not (out / "dataset.json").exists() and (out / ".progress").is_dir()
+    with pytest.raises(DatagenError, match="--resume to finish"):
+        generate_dataset(cfg, progress=False)
+    with pytest.raises(DatagenError, match=r"other options \(seed: 5 there, 6 now\)"):
+        generate_dataset(DatagenConfig(**{**cfg.__dict__, "seed": 6}), progress=False, resume=True)
+    capsys.readouterr()
+    meta = generate_dataset(cfg, progress=False, resume=True)
+    assert "2 jobs finished before, 1 half-written trajectories removed" in capsys.readouterr().err
+    assert len(meta["trajectories"]) == 3
+    assert _files(out) == _files(full)  # byte for byte what the uninterrupted run wrote, journal gone
+    again = generate_dataset(cfg, progress=False, resume=True)  # finished: left as it is
+    assert again == meta and "is complete" in capsys.readouterr().err and _files(out) == _files(full)
+    with pytest.raises(DatagenError, match="other options"):
+        generate_dataset(DatagenConfig(**{**cfg.__dict__, "trajectories": 4}), progress=False, resume=True)
+
+
+def test_resume_refuses_a_folder_it_did_not_write(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    with pytest.raises(DatagenError, match="no interrupted run to resume"):
+        generate_dataset(DatagenConfig(scenes=[0], trajectories=1, out=str(out), image_size=32), progress=False,
+                         resume=True)
+    assert (out / "notes.txt").read_text() == "keep me" and sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+    fresh = generate_dataset(DatagenConfig(scenes=[0], trajectories=1, out=str(tmp_path / "new"), image_size=32,
+                                           max_length_m=4.0), progress=False, resume=True)  # nothing to resume: runs
+    assert len(fresh["trajectories"]) == 1
+
+
+def test_cli_resume_of_a_finished_dataset_changes_nothing(dataset):
+    out, _ = dataset
+    before = _files(out)
+    r = subprocess.run([sys.executable, "-m", "pignav_demo.cli", "datagen", "--scene", "0", "--trajectories", "3",
+                        "--out", str(out), "--image-size", "48", "--seed", "5", "--max-length", "6", "--resume"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "is complete" in r.stderr and "wrote 3 trajectories" in r.stdout and _files(out) == before
