@@ -329,8 +329,8 @@ def generate_onpolicy(cfg: DaggerConfig, *, progress: bool = True, resume: bool 
     cfg = replace(cfg, camera_hfov_deg=camera.hfov_deg, camera_forward_m=camera.forward_m,
                   camera_height_m=camera.height_m)  # what the workers render: the model's camera unless overridden
     sha = (getattr(policy, "provenance", None) or {}).get("sha256")  # None for a random policy
-    done = start_journal(cfg, resume=resume, pattern=r"r\d{4}_\d{5}_h\d+",
-                         extra={"weights_sha256": sha})
+    done = start_journal(cfg, resume=resume, pattern=r"r\d{4,}_\d{5,}_h\d+",
+                         generator=GENERATOR_VERSION, extra={"weights_sha256": sha})
     if done is None:
         return json.loads((out / "dataset.json").read_text())
     jobs = [(asdict(cfg), s, k) for s in cfg.scenes for k in range(cfg.rollouts)]
@@ -348,6 +348,6 @@ def generate_onpolicy(cfg: DaggerConfig, *, progress: bool = True, resume: bool 
                     rows += r
                     bar.update(1)
     rows.sort(key=lambda r: r["name"])
-    meta = write_dataset_json(out, cfg, rows, model=cfg.model, weights_sha256=sha)
+    meta = write_dataset_json(out, cfg, rows, GENERATOR_VERSION, model=cfg.model, weights_sha256=sha)
     journal.finish(out)
     return meta

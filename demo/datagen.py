@@ -445,11 +445,13 @@ def journal_options(cfg) -> dict:
     return {k: v for k, v in asdict(cfg).items() if k not in ("out", "workers")}
 
 
-def start_journal(cfg, *, resume: bool, pattern: str, extra: dict | None = None):
-    """`journal.start` for a writer's config (plus ``extra`` options), its errors as :class:`DatagenError`;
-    returns the finished jobs' rows by key, or None when ``cfg.out`` already holds the finished dataset."""
+def start_journal(cfg, *, resume: bool, pattern: str, generator: str = GENERATOR_VERSION,
+                  extra: dict | None = None):
+    """`journal.start` for writer ``generator``'s config (plus ``extra`` options), its errors as
+    :class:`DatagenError`; returns the finished jobs' rows by key, or None when ``cfg.out`` already holds the
+    finished dataset."""
     try:
-        done = journal.start(cfg.out, {**journal_options(cfg), **(extra or {})}, resume=resume)
+        done = journal.start(cfg.out, {**journal_options(cfg), **(extra or {})}, resume=resume, generator=generator)
     except journal.ResumeError as e:
         raise DatagenError(str(e)) from None
     if done is None:
@@ -475,7 +477,7 @@ def generate_dataset(cfg: DatagenConfig, *, progress: bool = True, resume: bool 
     """
     cfg.validate()
     out = Path(cfg.out)
-    done = start_journal(cfg, resume=resume, pattern=r"s\d{4}_t\d{5}")
+    done = start_journal(cfg, resume=resume, pattern=r"s\d{4,}_t\d{5,}")
     if done is None:
         return json.loads((out / "dataset.json").read_text())
     jobs = [(asdict(cfg), s, k) for s in cfg.scenes for k in range(cfg.trajectories)]
@@ -503,15 +505,16 @@ def generate_dataset(cfg: DatagenConfig, *, progress: bool = True, resume: bool 
     return meta
 
 
-def write_dataset_json(out: Path, cfg, rows: list[dict], **extra) -> dict:
+def write_dataset_json(out: Path, cfg, rows: list[dict], generator: str = GENERATOR_VERSION, **extra) -> dict:
     """Writes ``out/dataset.json``, the header every data writer shares, and returns it.
 
     ``cfg`` is the writer's config (a :class:`DatagenConfig` or an on-policy config: ``spacing``, ``image_size``,
     ``camera``, ``scenes``), ``rows`` its per-drive rows (``frames`` counted into ``num_frames``); ``extra`` adds the
-    writer's own fields (the seed, the model it rolled out).
+    writer's own fields (the seed, the model it rolled out). Written through a temporary name: a kill leaves no
+    half-written sidecar.
     """
     meta = {
-        "generator": GENERATOR_VERSION,
+        "generator": generator,
         "metric_waypoint_spacing": cfg.spacing,
         "image_size": cfg.image_size,
         "camera": cfg.camera.to_dict(),
@@ -523,7 +526,7 @@ def write_dataset_json(out: Path, cfg, rows: list[dict], **extra) -> dict:
         "trajectories": rows,
         **extra,
     }
-    (Path(out) / "dataset.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    journal.write_text_atomic(Path(out) / "dataset.json", json.dumps(meta, indent=1, sort_keys=True) + "\n")
     return meta
 
 

@@ -7,10 +7,16 @@ ran it after its trajectory folders are complete (write to a temporary name, the
 (``--resume``) a later run with the same options skips the finished jobs, deletes the trajectory folders of the
 unfinished ones (a kill may have left them half written) and runs the rest; the result is the dataset an
 uninterrupted run writes. When ``dataset.json`` is written, ``.progress/`` is removed.
+
+The saved options include the writer's name and version (``generator``), so a folder another writer, or another
+version of this one, started is refused rather than finished with mixed data. While a run holds a folder it keeps
+an exclusive lock on ``.progress/lock`` (released when its process ends), so a second run on the same folder is
+refused instead of deleting the first run's half-written trajectories.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import re
@@ -18,6 +24,8 @@ import shutil
 from pathlib import Path
 
 PROGRESS = ".progress"
+_MISSING = "<not set>"
+_locks: dict[str, int] = {}  # output folder -> the descriptor of its held lock, in this process
 
 
 class ResumeError(ValueError):
@@ -29,30 +37,33 @@ def normalise(options: dict) -> dict:
     return json.loads(json.dumps(options, sort_keys=True))
 
 
-def start(out: str | os.PathLike, options: dict, *, resume: bool,
+def start(out: str | os.PathLike, options: dict, *, resume: bool, generator: str,
           flag: str = "--resume") -> dict[str, list[dict]] | None:
-    """Prepare ``out`` for a run with ``options``; returns the finished jobs' rows by key.
+    """Prepare ``out`` for a run with ``options`` by writer ``generator``; returns the finished jobs' rows by key.
 
-    Returns None when ``resume`` is set and ``out`` already holds a finished dataset written with the same
-    options (nothing to do). Raises :class:`ResumeError` if ``out`` is not empty and ``resume`` is not set, if it
-    holds something this module did not write, or if its saved options differ from ``options``.
+    Returns None when ``resume`` is set and ``out`` already holds a finished dataset written by ``generator`` with
+    the same options (nothing to do). Raises :class:`ResumeError` if ``out`` is not empty and ``resume`` is not set,
+    if it holds something ``generator`` did not write, if its saved options differ from ``options``, or if another
+    run is writing it now.
     """
     out = Path(out)
-    options = normalise(options)
+    options = normalise({**options, "generator": generator})
     if out.exists() and not out.is_dir():
         raise ResumeError(f"output folder {out} is a file; choose a new --out")
     busy = out.exists() and any(out.iterdir())
-    if busy and not resume:
-        hint = f", or {flag} to finish an interrupted run into it" if (out / PROGRESS).is_dir() else ""
-        raise ResumeError(f"output folder {out} exists and is not empty; choose a new --out{hint}")
     prog = out / PROGRESS
+    if busy and not resume:
+        hint = f", or {flag} to finish an interrupted run into it" if prog.is_dir() else ""
+        raise ResumeError(f"output folder {out} exists and is not empty; choose a new --out{hint}")
+    if prog.is_dir():
+        _lock(out)
     if busy:
         sidecar = out / "dataset.json"
-        if sidecar.exists():
-            saved = json.loads(sidecar.read_text())
-            saved = {**{k: v for k, v in saved.items() if k != "options"}, **saved.get("options", {})}
+        saved = _read_sidecar(sidecar, generator, unfinished=(prog / "options.json").exists()) \
+            if sidecar.exists() else None
+        if saved is not None:
             if prog.is_dir():  # killed between writing dataset.json and removing the journal
-                shutil.rmtree(prog)
+                finish(out)
             common = [k for k in options if k in saved]  # the sidecar has more fields, and older ones fewer
             _check_same(out, {k: options[k] for k in common}, {k: saved[k] for k in common}, flag)
             return None
@@ -60,9 +71,14 @@ def start(out: str | os.PathLike, options: dict, *, resume: bool,
             raise ResumeError(f"{out} holds no interrupted run to resume (no {PROGRESS}/options.json: it was not "
                               f"written by this tool, or by a version without {flag}); choose a new --out")
         _check_same(out, options, json.loads((prog / "options.json").read_text()), flag)
-    prog.mkdir(parents=True, exist_ok=True)
     if not (prog / "options.json").exists():
-        _write_atomic(prog / "options.json", options)
+        shutil.rmtree(prog, ignore_errors=True)  # a kill before options.json was in place left nothing to keep
+        tmp = out / (PROGRESS + ".tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        _write_atomic(tmp / "options.json", options)
+        os.replace(tmp, prog)  # the journal appears with its options, or not at all
+        _lock(out)
     done = {}
     for p in sorted(prog.glob("*.json")):
         if p.name != "options.json":
@@ -70,12 +86,51 @@ def start(out: str | os.PathLike, options: dict, *, resume: bool,
     return done
 
 
+def _read_sidecar(path: Path, generator: str, *, unfinished: bool) -> dict | None:
+    """``path`` (a ``dataset.json``) as one dict of its fields and options; None if it is a half-written one that
+    the journal beside it will replace (``unfinished``). Refuses one ``generator`` did not write."""
+    try:
+        saved = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        saved = None
+    if saved is None and unfinished:  # a kill while it was being written (before it was written atomically)
+        path.unlink()
+        return None
+    if not isinstance(saved, dict) or not isinstance(saved.get("options", {}), dict):
+        raise ResumeError(f"{path} is not a dataset.json this tool wrote (not a JSON object); choose a new --out")
+    if saved.get("generator") != generator:
+        raise ResumeError(f"{path.parent} was written by {saved.get('generator', 'another tool')!s}, not "
+                          f"{generator}; choose a new --out")
+    return {**{k: v for k, v in saved.items() if k != "options"}, **saved.get("options", {})}
+
+
+def _lock(out: Path) -> None:
+    """Hold ``out/.progress/lock`` for the rest of this process (a new lock replaces this process's older one on
+    ``out``, as after an interrupted call); refuses while another process holds it."""
+    key = str(out.resolve())
+    if key in _locks:
+        os.close(_locks.pop(key))
+    fd = os.open(out / PROGRESS / "lock", os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise ResumeError(f"another run is writing {out} now (it holds {out / PROGRESS / 'lock'}); wait for it to "
+                          "finish or stop it, then run again") from None
+    _locks[key] = fd
+
+
 def _check_same(out: Path, given: dict, saved: dict, flag: str) -> None:
-    diff = sorted(k for k in set(given) | set(saved) if given.get(k) != saved.get(k))
+    diff = sorted(k for k in set(given) | set(saved) if given.get(k, _MISSING) != saved.get(k, _MISSING))
     if diff:
-        shown = "; ".join(f"{k}: {saved.get(k)!r} there, {given.get(k)!r} now" for k in diff[:5])
-        raise ResumeError(f"{out} was written with other options ({shown}); {flag} needs the same options as the "
-                          "interrupted run (or choose a new --out)")
+        def show(d, k):
+            return repr(d[k]) if k in d else _MISSING
+        shown = "; ".join(f"{k}: {show(saved, k)} there, {show(given, k)} now" for k in diff[:5])
+        more = f"; and {len(diff) - 5} more" if len(diff) > 5 else ""
+        why = (" (the model's weights changed since the interrupted run)" if "weights_sha256" in diff
+               else " (another version of the writer)" if "generator" in diff else "")
+        raise ResumeError(f"{out} was written with other options{why} ({shown}{more}); {flag} needs the same "
+                          "options as the interrupted run (or choose a new --out)")
 
 
 def clean_unfinished(out: str | os.PathLike, done: dict[str, list[dict]], pattern: str) -> int:
@@ -98,11 +153,20 @@ def record(out: str | os.PathLike, key: str, rows: list[dict]) -> None:
 
 
 def finish(out: str | os.PathLike) -> None:
-    """Remove the journal (after ``dataset.json`` is written)."""
+    """Remove the journal (after ``dataset.json`` is written) and release its lock."""
     shutil.rmtree(Path(out) / PROGRESS, ignore_errors=True)
+    fd = _locks.pop(str(Path(out).resolve()), None)
+    if fd is not None:
+        os.close(fd)
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary name, so a kill leaves the old file or the new, never half."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 def _write_atomic(path: Path, obj) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, sort_keys=True))
-    os.replace(tmp, path)
+    write_text_atomic(path, json.dumps(obj, sort_keys=True))

@@ -199,6 +199,10 @@ def test_onpolicy_context_prefix_is_the_robots_real_path_after_rewinds_and_resum
 
 def test_onpolicy_resume_finishes_an_interrupted_run(tmp_path, monkeypatch):
     import pignav_demo.dagger as dagger
+    from pignav_demo.benchmark import RandomPolicy
+
+    def files(root):
+        return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
 
     cfg = dict(model="random", scenes=[0], rollouts=3, handovers=2, max_steps=6, image_size=32)
     full = generate_onpolicy(DaggerConfig(out=str(tmp_path / "full"), **cfg), progress=False)
@@ -207,6 +211,7 @@ def test_onpolicy_resume_finishes_an_interrupted_run(tmp_path, monkeypatch):
     def job(args):  # two rollouts finish, the third is killed half written
         if len(calls) == 2:
             (tmp_path / "cut" / "r0000_00002_h0").mkdir()
+            (tmp_path / "cut" / "r0000_00002_h0" / "999.jpg").write_bytes(b"stray")
             raise KeyboardInterrupt
         calls.append(args)
         return real(args)
@@ -220,7 +225,13 @@ def test_onpolicy_resume_finishes_an_interrupted_run(tmp_path, monkeypatch):
     with pytest.raises(DatagenError, match="other options"):
         generate_onpolicy(DaggerConfig(out=str(tmp_path / "cut"), **{**cfg, "handovers": 3}), progress=False,
                           resume=True)
+    retrained = RandomPolicy()
+    retrained.provenance = {"sha256": "f" * 64}  # the same model name, other weights
+    monkeypatch.setattr(dagger, "load_policy", lambda name: retrained)
+    with pytest.raises(DatagenError, match="weights changed"):
+        generate_onpolicy(DaggerConfig(out=str(tmp_path / "cut"), **cfg), progress=False, resume=True)
+    monkeypatch.undo()
     cut = generate_onpolicy(DaggerConfig(out=str(tmp_path / "cut"), **cfg), progress=False, resume=True)
     assert cut == full and full["weights_sha256"] is None  # the random policy has no weights
-    files = {p.relative_to(tmp_path / "full") for p in (tmp_path / "full").rglob("*")}
-    assert files == {p.relative_to(tmp_path / "cut") for p in (tmp_path / "cut").rglob("*")}
+    assert full["generator"] == dagger.GENERATOR_VERSION
+    assert files(tmp_path / "cut") == files(tmp_path / "full")  # byte for byte, the journal gone

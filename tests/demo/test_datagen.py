@@ -213,6 +213,7 @@ def _interrupted(monkeypatch, module, finish: int, half: str):
             d = Path(args[0]["out"]) / half
             d.mkdir()
             (d / "0.jpg").write_bytes(b"half")
+            (d / "999.jpg").write_bytes(b"stray")  # a file the rerun does not overwrite: only a clean-up removes it
             raise KeyboardInterrupt
         calls.append(args)
         return real(args)
