@@ -70,7 +70,9 @@ def start(out: str | os.PathLike, options: dict, *, resume: bool, generator: str
         if not (prog / "options.json").exists():
             raise ResumeError(f"{out} holds no interrupted run to resume (no {PROGRESS}/options.json: it was not "
                               f"written by this tool, or by a version without {flag}); choose a new --out")
-        _check_same(out, options, json.loads((prog / "options.json").read_text()), flag)
+        saved = json.loads((prog / "options.json").read_text())
+        saved.setdefault("generator", generator)  # journals of the first version, before the field was saved
+        _check_same(out, options, saved, flag)
     if not (prog / "options.json").exists():
         shutil.rmtree(prog, ignore_errors=True)  # a kill before options.json was in place left nothing to keep
         tmp = out / (PROGRESS + ".tmp")

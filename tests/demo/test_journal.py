@@ -95,3 +95,11 @@ def test_clean_unfinished_removes_only_unrecorded_folders_of_the_writers_pattern
     done = {"k": [{"name": "s0001_t00000"}]}
     assert journal.clean_unfinished(tmp_path, done, r"s\d{4,}_t\d{5,}") == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine", "s0001_t00000"]
+
+
+def test_a_journal_from_before_the_generator_was_saved_is_resumed(tmp_path):
+    out = tmp_path / "ds"
+    (out / PROGRESS).mkdir(parents=True)
+    (out / PROGRESS / "options.json").write_text(json.dumps({"seed": 1}))
+    (out / PROGRESS / "a.json").write_text(json.dumps([{"name": "t"}]))
+    assert journal.start(out, {"seed": 1}, resume=True, generator=GEN) == {"a": [{"name": "t"}]}
