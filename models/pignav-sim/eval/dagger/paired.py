@@ -2,9 +2,11 @@
 episodes gained and lost, a two-sided sign test on those, and blocked moves (and their share of all moves).
 
     E=models/pignav-sim/eval; python $E/dagger/paired.py $E/pair/eval_pw $E/dagger/eval_dag1
-(each argument a prefix: PREFIX_s1000.json, PREFIX_s1001.json, PREFIX_s1002.json)
+(each argument a prefix: PREFIX_s1000.json, PREFIX_s1001.json, PREFIX_s1002.json; `--scenes 0` for other scenes,
+as for the demo apartment's runs: paired.py --scenes 0 A/eval_v6 B/eval_ftv4 reads A/eval_v6_s0.json, ...)
 """
 
+import argparse
 import json
 import math
 import sys
@@ -18,16 +20,25 @@ def sign_test(gained: int, lost: int) -> float:
     return min(1.0, 2 * sum(math.comb(n, i) for i in range(k + 1)) / 2**n)
 
 
-def load(prefix: str) -> dict:
+def load(prefix: str, scenes: list[int]) -> dict:
     eps = {}
-    for s in (1000, 1001, 1002):
+    for s in scenes:
         for e in json.load(open(f"{prefix}_s{s}.json"))["episodes"]:
             eps[(s, e["level"], e["index"])] = e
     return eps
 
 
 def main() -> None:
-    a, b = load(sys.argv[1]), load(sys.argv[2])
+    ap = argparse.ArgumentParser(description="two closed-loop runs on the same episodes, side by side")
+    ap.add_argument("a", help="prefix of run A's files (PREFIX_sSCENE.json)")
+    ap.add_argument("b", help="prefix of run B's files")
+    ap.add_argument("--scenes", type=lambda v: [int(x) for x in v.split(",")], default=[1000, 1001, 1002],
+                    help="comma-separated scene seeds (default 1000,1001,1002)")
+    args = ap.parse_args()
+    try:
+        a, b = load(args.a, args.scenes), load(args.b, args.scenes)
+    except FileNotFoundError as e:
+        sys.exit(f"paired.py: {e.filename} not found (give each run's prefix, without _sSCENE.json)")
     if a.keys() != b.keys() or any(a[k]["start"] != b[k]["start"] or a[k]["goal"] != b[k]["goal"] for k in a):
         sys.exit("the two runs are not the same episodes")
     print("| level | episodes | successes A -> B | gained / lost | sign test p | blocked moves A -> B |")

@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Session 37: the paper's "FT" model as issue #4 defines it: the many-scene pignav-sim (version 4, which has never
+# seen scene 0) fine-tuned on the demo apartment. pignav-sim-apt0 version 6 descends from pignav-sim version 1
+# through six rounds of scene-0 training (hours); this asks what one short fine-tune of version 4 gives. Data, all
+# scene 0 through the rear-mounted 120 degree camera both models use: version 6's expert drives (data/cam_rear, its
+# command) and N contact starts (datagen --contact-prob 1, as data/contact_rear with fewer drives), their first
+# frames weighted as version 4's were. Then 1500 steps from INIT (default models/pignav-sim) with version 4's loss
+# and options (lr 1e-4, pose weights 1,2,25,25, per-waypoint weights), and the card's closed-loop benchmark in
+# scene 0 (50 episodes a level, policy alone) into eval/ftv4/eval_TAG_s0.json. Resumable: finished datasets and
+# runs are kept, a half-made dataset is finished (--resume), training goes on from its last checkpoint.
+# Run from the repository root:   bash models/pignav-sim-apt0/eval/ftv4/run.sh
+set -euo pipefail
+HERE=models/pignav-sim-apt0/eval/ftv4
+INIT=${INIT:-models/pignav-sim}
+TAG=${TAG:-ftv4}
+N=${N:-2500}          # contact starts (version 6's data/contact_rear had 5000)
+FIRST=${FIRST:-8}     # copies of their first frames
+CAM="--camera-hfov 120 --camera-forward -0.35"
+t() { echo "$(date -u +%H:%M:%S) $*"; }
+G="pignav-demo datagen --scene 0 --workers 2 --quiet --resume $CAM"
+[ -f data/cam_rear/dataset.json ] || { t cam_rear; $G --trajectories 400 --seed 171 --clearance-weight 3 \
+  --recovery-prob 0.5 --max-length 8 --max-frames 40 --out data/cam_rear; }
+C=data/contact_rear_$N
+[ -f $C/dataset.json ] || { t $C; $G --trajectories $N --out $C --seed 191 --clearance-weight 3 \
+  --contact-prob 1 --contact-gap 0.05 --recovery-prob 0 --max-length 8 --max-frames 10; }
+[ -f ${C}_first/dataset.json ] || python models/pignav-sim-apt0/eval/first_frames_view.py $C ${C}_first
+rep() { for _ in $(seq "$2"); do printf -- "--data %s " "$1"; done; }
+RUN=runs/$TAG
+RESUME=""
+[ -f $RUN/last/trainer_state.json ] && RESUME="--resume"
+t "train $RUN"
+[ -f $RUN/done ] || { pignav train $(rep data/cam_rear 2) $(rep $C 2) $(rep ${C}_first $FIRST) --init $INIT \
+  --out $RUN --epochs 3 --steps-per-epoch 500 --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
+  --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
+  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --pose-weights 1,2,25,25 \
+  --save-every 250 --seed 191 $RESUME && touch $RUN/done; }
+cp $RUN/log.jsonl $HERE/log_$TAG.jsonl
+t eval
+pignav-demo eval --model $RUN/last --scene 0 --level all --episodes 50 --json $HERE/eval_${TAG}_s0.json
+t DONE
