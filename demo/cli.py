@@ -38,7 +38,7 @@ def _add_datagen(sub) -> None:
                    help="cap on frames per trajectory (default 160); a small cap with --recovery-prob 1 gives "
                         "short recoveries from poses facing away from the route")
     p.add_argument("--recovery-prob", type=float, default=0.3, metavar="P",
-                   help="share of trajectories that start perturbed (off the route, rotated 35-90 deg), and "
+                   help="share of trajectories that start perturbed (off the route, rotated 34-92 deg), and "
                         "independently of drift-and-recover segments (default 0.3)")
     p.add_argument("--recovery-angle", type=float, nargs=2, default=None, metavar=("LO", "HI"),
                    help="a perturbed start is rotated LO-HI degrees away from the route (default: 34-92, mostly "

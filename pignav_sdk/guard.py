@@ -35,7 +35,7 @@ import numpy as np
 from .control import VelocityCommand
 from .errors import ConfigError, InvalidInputError
 
-MODES = ("drive", "slow", "stop", "backup", "rotate", "failed")
+MODES = ("drive", "slow", "stop", "steer", "backup", "rotate", "failed")
 
 
 def _number(value: Any) -> bool:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pignav_sdk import ConfigError, Guard, GuardConfig, InvalidInputError, RangeScan, VelocityCommand
-from pignav_sdk.guard import depth_to_points
+from pignav_sdk.guard import MODES, depth_to_points
 
 DT = 0.1
 
@@ -192,6 +192,7 @@ def test_a_stop_steers_to_the_nearest_clear_heading_when_asked_to():
     steering = Guard(GuardConfig(**zone, steer_angle=math.radians(45), steer_time=0.5))
     out = steering.filter(cmd(0.5), scan=scan, now=0.0)
     assert steering.state.mode == "steer" and "+30 deg" in steering.state.reason
+    assert steering.state.mode in MODES  # the documented list of modes names every one the guard reports
     assert steering.state.steer == pytest.approx(math.radians(30))  # 15 deg is still blocked: the nearest clear
     assert out.linear == pytest.approx(0.25) and out.angular == pytest.approx(math.radians(30) / 0.5)
     assert steering.state.linear_scale == pytest.approx(0.5)

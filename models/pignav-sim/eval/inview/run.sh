@@ -3,7 +3,7 @@
 # `git show 625ff5b^:models/pignav-sim/model.safetensors` and config.json, and point this script at it).
 # Session 28: can the many-scene model learn to steer toward a goal it can see? (pignav-sim, issue #4's zero-shot bar)
 # Sessions 11 and 15 trained on scene seeds 1-199 and the model never steered, not even in its training scenes
-# (open-loop steering error = "straight ahead"). Their turn-around data rotated the start 35-90 deg away from the
+# (open-loop steering error = "straight ahead"). Their turn-around data rotated the start 34-92 deg away from the
 # route, through the 90 deg camera: the way ahead was mostly out of view, so across apartments the right turn could not
 # be read from the images, only memorised (which scene 0's model did). Here every short recovery starts rotated
 # 5-55 deg (datagen --recovery-angle), inside the half field of view of version 6's rear-mounted 120 deg camera, so the
