@@ -9,10 +9,16 @@
 # scene 0 (50 episodes a level, policy alone) into eval/ftv4/eval_TAG_s0.json. Resumable: finished datasets and
 # runs are kept, a half-made dataset is finished (--resume), training goes on from its last checkpoint.
 # Run from the repository root:   bash models/pignav-sim-apt0/eval/ftv4/run.sh
+# Session 38's arms: the default (TAG=ftv4); INIT=runs/pignav-sim-v1 TAG=ftv1 (pignav-sim version 1, the start of
+# apt0 version 6: mkdir -p runs/pignav-sim-v1; for f in config.json model.safetensors; do git show
+# fecba5a:models/pignav-sim/$f > runs/pignav-sim-v1/$f; done); FROM=runs/ftv4 TAG=ftv4x EPOCHS=6 (ftv4 resumed to
+# 3000 steps: the cosine is re-planned from step 1500, so the learning rate rises back to about half its peak).
 set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/ftv4
 INIT=${INIT:-models/pignav-sim}
 TAG=${TAG:-ftv4}
+EPOCHS=${EPOCHS:-3}   # of 500 steps
+FROM=${FROM:-}       # a finished run to go on from (copied to runs/TAG, then resumed)
 N=${N:-2500}          # contact starts (version 6's data/contact_rear had 5000)
 FIRST=${FIRST:-8}     # copies of their first frames
 CAM="--camera-hfov 120 --camera-forward -0.35"
@@ -26,11 +32,12 @@ C=data/contact_rear_$N
 [ -f ${C}_first/dataset.json ] || python models/pignav-sim-apt0/eval/first_frames_view.py $C ${C}_first
 rep() { for _ in $(seq "$2"); do printf -- "--data %s " "$1"; done; }
 RUN=runs/$TAG
+[ -n "$FROM" ] && [ ! -d $RUN ] && { cp -r $FROM $RUN; rm -f $RUN/done; }
 RESUME=""
 [ -f $RUN/last/trainer_state.json ] && RESUME="--resume"
 t "train $RUN"
 [ -f $RUN/done ] || { pignav train $(rep data/cam_rear 2) $(rep $C 2) $(rep ${C}_first $FIRST) --init $INIT \
-  --out $RUN --epochs 3 --steps-per-epoch 500 --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
+  --out $RUN --epochs $EPOCHS --steps-per-epoch 500 --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
   --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
   --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --pose-weights 1,2,25,25 \
   --save-every 250 --seed 191 $RESUME && touch $RUN/done; }
