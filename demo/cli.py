@@ -12,6 +12,16 @@ import os
 import sys
 
 
+def _add_out_resume(p) -> None:
+    """--out and --resume, as datagen and onpolicy share them."""
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder (must not exist or be empty, unless --resume)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish an interrupted run into --out: give the same options; what it finished is kept, "
+                        "the rest is generated, and the result is what an uninterrupted run writes (a finished "
+                        "dataset is left as it is)")
+
+
 def _add_datagen(sub) -> None:
     p = sub.add_parser("datagen", help="generate expert trajectories (GNM layout) in simulated apartments",
                        description="Generate expert trajectories in simulated apartments, written in the GNM "
@@ -19,12 +29,7 @@ def _add_datagen(sub) -> None:
     p.add_argument("--scene", type=int, action="append", required=True, metavar="SEED",
                    help="apartment seed (repeatable: --scene 0 --scene 1); 0 is the demo apartment")
     p.add_argument("--trajectories", type=int, required=True, metavar="N", help="trajectories per scene")
-    p.add_argument("--out", required=True, metavar="DIR",
-                   help="output folder (must not exist or be empty, unless --resume)")
-    p.add_argument("--resume", action="store_true",
-                   help="finish an interrupted run into --out: give the same options; what it finished is kept, "
-                        "the rest is generated, and the result is what an uninterrupted run writes (a finished "
-                        "dataset is left as it is)")
+    _add_out_resume(p)
     p.add_argument("--workers", type=int, default=1, metavar="W",
                    help="parallel processes (default 1; PyBullet holds the GIL, so use processes)")
     p.add_argument("--image-size", type=int, default=96, metavar="PX", help="square camera resolution (default 96)")
@@ -226,12 +231,7 @@ def _add_onpolicy(sub) -> None:
     p.add_argument("--scene", type=int, action="append", required=True, metavar="SEED",
                    help="apartment seed (repeatable)")
     p.add_argument("--rollouts", type=int, required=True, metavar="N", help="rollouts per scene")
-    p.add_argument("--out", required=True, metavar="DIR",
-                   help="output folder (must not exist or be empty, unless --resume)")
-    p.add_argument("--resume", action="store_true",
-                   help="finish an interrupted run into --out: give the same options; what it finished is kept, "
-                        "the rest is generated, and the result is what an uninterrupted run writes (a finished "
-                        "dataset is left as it is)")
+    _add_out_resume(p)
     p.add_argument("--handovers", type=int, default=2, metavar="K", help="expert hand-overs per rollout (default 2)")
     p.add_argument("--min-steps", type=int, default=3, metavar="N",
                    help="earliest policy step of a hand-over (default 3)")

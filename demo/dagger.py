@@ -55,6 +55,7 @@ from .datagen import (
     _validate_clearance,
     drive_expert,
     job_key,
+    split_finished,
     start_journal,
     write_dataset_json,
     write_trajectory,
@@ -334,8 +335,7 @@ def generate_onpolicy(cfg: DaggerConfig, *, progress: bool = True, resume: bool 
     if done is None:
         return json.loads((out / "dataset.json").read_text())
     jobs = [(asdict(cfg), s, k) for s in cfg.scenes for k in range(cfg.rollouts)]
-    rows = [r for j in jobs if (key := job_key(j[1], j[2])) in done for r in done[key]]
-    jobs = [j for j in jobs if job_key(j[1], j[2]) not in done]
+    rows, jobs = split_finished(jobs, done)
     with tqdm(total=len(jobs) + len(done), initial=len(done), desc="on-policy rollouts", unit="rollout",
               disable=not progress) as bar:
         if cfg.workers == 1:

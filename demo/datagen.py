@@ -464,6 +464,13 @@ def start_journal(cfg, *, resume: bool, pattern: str, generator: str = GENERATOR
     return done
 
 
+def split_finished(jobs: list[tuple], done: dict) -> tuple[list[dict], list[tuple]]:
+    """The journal's rows of the jobs finished before (``done``, by :func:`job_key`) and the jobs left to run;
+    a job is ``(config dict, scene, index)``."""
+    rows = [r for j in jobs if (key := job_key(j[1], j[2])) in done for r in done[key]]
+    return rows, [j for j in jobs if job_key(j[1], j[2]) not in done]
+
+
 def generate_dataset(cfg: DatagenConfig, *, progress: bool = True, resume: bool = False) -> dict:
     """Generate and write the whole dataset described by ``cfg``; returns the sidecar dict.
 
@@ -482,8 +489,7 @@ def generate_dataset(cfg: DatagenConfig, *, progress: bool = True, resume: bool 
         return json.loads((out / "dataset.json").read_text())
     jobs = [(asdict(cfg), s, k) for s in cfg.scenes for k in range(cfg.trajectories)]
     bar = tqdm(total=len(jobs), desc="datagen", unit="traj", disable=not progress)
-    results = [r for j in jobs if (key := job_key(j[1], j[2])) in done for r in done[key]]
-    jobs = [j for j in jobs if job_key(j[1], j[2]) not in done]
+    results, jobs = split_finished(jobs, done)
     bar.update(bar.total - len(jobs))
     if cfg.workers == 1:
         for j in jobs:
