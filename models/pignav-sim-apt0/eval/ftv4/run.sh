@@ -13,6 +13,8 @@
 # apt0 version 6: mkdir -p runs/pignav-sim-v1; for f in config.json model.safetensors; do git show
 # fecba5a:models/pignav-sim/$f > runs/pignav-sim-v1/$f; done); FROM=runs/ftv4 TAG=ftv4x EPOCHS=6 (ftv4 resumed to
 # 3000 steps: the cosine is re-planned from step 1500, so the learning rate rises back to about half its peak).
+# Session 39: INIT=none TAG=ftrand, the same run from random weights with version 4's architecture (width 192, 4 blocks, 64 px,
+# patch 8, the pair goal embedding): the control for what pre-training gives.
 set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/ftv4
 INIT=${INIT:-models/pignav-sim}
@@ -30,13 +32,15 @@ C=data/contact_rear_$N
 [ -f $C/dataset.json ] || { t $C; $G --trajectories $N --out $C --seed 191 --clearance-weight 3 \
   --contact-prob 1 --contact-gap 0.05 --recovery-prob 0 --max-length 8 --max-frames 10; }
 [ -f ${C}_first/dataset.json ] || python models/pignav-sim-apt0/eval/first_frames_view.py $C ${C}_first
+if [ "$INIT" = none ]; then START="--size tiny --depth 4 --image-size 64 --patch-size 8 --goal-embed pair"
+else START="--init $INIT"; fi
 rep() { for _ in $(seq "$2"); do printf -- "--data %s " "$1"; done; }
 RUN=runs/$TAG
 [ -n "$FROM" ] && [ ! -d $RUN ] && { cp -r $FROM $RUN; rm -f $RUN/done; }
 RESUME=""
 [ -f $RUN/last/trainer_state.json ] && RESUME="--resume"
 t "train $RUN"
-[ -f $RUN/done ] || { pignav train $(rep data/cam_rear 2) $(rep $C 2) $(rep ${C}_first $FIRST) --init $INIT \
+[ -f $RUN/done ] || { pignav train $(rep data/cam_rear 2) $(rep $C 2) $(rep ${C}_first $FIRST) $START \
   --out $RUN --epochs $EPOCHS --steps-per-epoch 500 --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
   --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
   --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --pose-weights 1,2,25,25 \

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Session 39: one on-policy round (DAgger-style relabelling) of the fine-tuned many-scene model, as version 6's second
+# stage was of its first: MODEL (default runs/ftv4x/last, run.sh's FROM=runs/ftv4 TAG=ftv4x EPOCHS=6) drives in scene
+# 0 through its own camera, and the clearance-keeping expert takes over (at its first 4 blocked moves; at 4 random
+# steps 2-40; near the goal), each drive capped at 16 frames: version 6's round with R percent of its rollouts
+# (default 50: 250 / 150 / 100 of its 500 / 300 / 200; other seeds). Then 1500 steps from MODEL on run.sh's mix plus
+# these (collide and random-step drives x3, near-goal x2, as version 6's round weighted them), run.sh's options, and
+# the card's closed-loop benchmark in scene 0 into eval/ftv4/eval_TAG_s0.json. Resumable as run.sh is.
+# Run from the repository root, after run.sh's data exist:   bash models/pignav-sim-apt0/eval/ftv4/run_onpolicy.sh
+set -euo pipefail
+HERE=models/pignav-sim-apt0/eval/ftv4
+MODEL=${MODEL:-runs/ftv4x/last}
+TAG=${TAG:-ftv4op}
+R=${R:-50}
+N=${N:-2500}
+FIRST=${FIRST:-8}
+C=data/contact_rear_$N
+for d in data/cam_rear $C ${C}_first; do
+  [ -f $d/dataset.json ] || { echo "missing $d: run $HERE/run.sh first" >&2; exit 2; }
+done
+t() { echo "$(date -u +%H:%M:%S) $*"; }
+P=data/op_$TAG
+ON="pignav-demo onpolicy --model $MODEL --scene 0 --max-frames 16 --workers 2 --quiet --resume --clearance-weight 3 \
+  --preferred-clearance 0.3"
+[ -f ${P}_collide/dataset.json ] || { t ${P}_collide; $ON --rollouts $((500 * R / 100)) --handovers 4 \
+  --handover-at collision --resume-after 3 --seed 371 --out ${P}_collide; }
+[ -f ${P}_onpolicy/dataset.json ] || { t ${P}_onpolicy; $ON --rollouts $((300 * R / 100)) --handovers 4 \
+  --min-steps 2 --max-steps 40 --seed 372 --out ${P}_onpolicy; }
+[ -f ${P}_neargoal/dataset.json ] || { t ${P}_neargoal; $ON --rollouts $((200 * R / 100)) --handovers 6 \
+  --handover-at near-goal --min-length 2 --max-length 6 --max-steps 60 --seed 374 --out ${P}_neargoal; }
+rep() { for _ in $(seq "$2"); do printf -- "--data %s " "$1"; done; }
+RUN=runs/$TAG
+RESUME=""
+[ -f $RUN/last/trainer_state.json ] && RESUME="--resume"
+t "train $RUN"
+[ -f $RUN/done ] || { pignav train $(rep data/cam_rear 2) $(rep $C 2) $(rep ${C}_first $FIRST) \
+  $(rep ${P}_collide 3) $(rep ${P}_onpolicy 3) $(rep ${P}_neargoal 2) --init $MODEL \
+  --out $RUN --epochs 3 --steps-per-epoch 500 --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
+  --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
+  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --pose-weights 1,2,25,25 \
+  --save-every 250 --seed 192 $RESUME && touch $RUN/done; }
+cp $RUN/log.jsonl $HERE/log_$TAG.jsonl
+t eval
+pignav-demo eval --model $RUN/last --scene 0 --level all --episodes 50 --json $HERE/eval_${TAG}_s0.json
+t DONE
