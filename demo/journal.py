@@ -7,6 +7,8 @@ ran it after its trajectory folders are complete (write to a temporary name, the
 (``--resume``) a later run with the same options skips the finished jobs, deletes the trajectory folders of the
 unfinished ones (a kill may have left them half written) and runs the rest; the result is the dataset an
 uninterrupted run writes. When ``dataset.json`` is written, ``.progress/`` is removed.
+A journal entry that is not whole, or that names a trajectory folder that is missing or holds an empty file (what
+a crash of the machine can leave), is dropped on resume and its job run again.
 
 The saved options include the writer's name and version (``generator``), so a folder another writer, or another
 version of this one, started is refused rather than finished with mixed data. While a run holds a folder it keeps
@@ -84,8 +86,30 @@ def start(out: str | os.PathLike, options: dict, *, resume: bool, generator: str
     done = {}
     for p in sorted(prog.glob("*.json")):
         if p.name != "options.json":
-            done[p.stem] = json.loads(p.read_text())
+            rows = _read_entry(p, out)
+            if rows is None:  # the job is run again; clean_unfinished deletes what it left
+                p.unlink()
+            else:
+                done[p.stem] = rows
     return done
+
+
+def _read_entry(path: Path, out: Path) -> list[dict] | None:
+    """The rows of journal entry ``path``, or None if the job must run again: the entry is not whole JSON, or a
+    trajectory folder it names is missing, empty or holds an empty file (what a crash of the machine, not just of
+    the process, can leave of files the system had not yet written to disk)."""
+    try:
+        rows = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return None
+    if not isinstance(rows, list) or not all(isinstance(r, dict) and isinstance(r.get("name"), str) for r in rows):
+        return None
+    for r in rows:
+        folder = out / r["name"]
+        files = list(folder.iterdir()) if folder.is_dir() else []
+        if not files or any(f.is_file() and f.stat().st_size == 0 for f in files):
+            return None
+    return rows
 
 
 def _read_sidecar(path: Path, generator: str, *, unfinished: bool) -> dict | None:
@@ -166,7 +190,10 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary name, so a kill leaves the old file or the new, never half."""
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())  # on disk before the rename can be, so a crash of the machine leaves no empty file
     os.replace(tmp, path)
 
 

@@ -11,6 +11,13 @@ from pignav_demo.journal import PROGRESS, ResumeError
 GEN = "pignav_demo.test/1"
 
 
+def traj(out, name="t", files=("0.jpg", "traj_data.pkl")):
+    """A trajectory folder as a writer leaves it (non-empty files), so a journal entry naming it stands."""
+    (out / name).mkdir(parents=True, exist_ok=True)
+    for f in files:
+        (out / name / f).write_bytes(b"x")
+
+
 def test_a_new_folder_gets_its_options_and_a_lock_and_finish_removes_both(tmp_path):
     out = tmp_path / "ds"
     assert journal.start(out, {"seed": 1}, resume=False, generator=GEN) == {}
@@ -38,6 +45,7 @@ def test_a_second_process_is_refused_while_a_run_holds_the_folder(tmp_path):
 def test_the_same_process_may_resume_after_an_interrupted_call(tmp_path):
     out = tmp_path / "ds"
     journal.start(out, {"seed": 1}, resume=False, generator=GEN)
+    traj(out)
     journal.record(out, "a", [{"name": "t"}])
     assert journal.start(out, {"seed": 1}, resume=True, generator=GEN) == {"a": [{"name": "t"}]}
 
@@ -73,6 +81,7 @@ def test_a_foreign_or_broken_dataset_json_is_refused_and_kept(tmp_path, text, wh
 def test_a_half_written_dataset_json_beside_its_journal_is_replaced(tmp_path):
     out = tmp_path / "ds"
     journal.start(out, {"seed": 1}, resume=False, generator=GEN)
+    traj(out)
     journal.record(out, "a", [{"name": "t"}])
     (out / "dataset.json").write_text('{"gener')  # a kill while an older version wrote it in place
     assert journal.start(out, {"seed": 1}, resume=True, generator=GEN) == {"a": [{"name": "t"}]}
@@ -102,4 +111,33 @@ def test_a_journal_from_before_the_generator_was_saved_is_resumed(tmp_path):
     (out / PROGRESS).mkdir(parents=True)
     (out / PROGRESS / "options.json").write_text(json.dumps({"seed": 1}))
     (out / PROGRESS / "a.json").write_text(json.dumps([{"name": "t"}]))
+    traj(out)
     assert journal.start(out, {"seed": 1}, resume=True, generator=GEN) == {"a": [{"name": "t"}]}
+
+
+def test_entries_a_machine_crash_can_leave_are_dropped_and_their_jobs_run_again(tmp_path):
+    out = tmp_path / "ds"
+    journal.start(out, {"seed": 1}, resume=False, generator=GEN)
+    for name in ["ok", "lost", "blank", "empty"]:
+        traj(out, name)
+    (out / "blank" / "0.jpg").write_bytes(b"")  # written to the page cache only, then the machine went down
+    for f in (out / "empty").iterdir():
+        f.unlink()
+    journal.shutil.rmtree(out / "lost")
+    for key, name in [("a", "ok"), ("b", "lost"), ("c", "blank"), ("d", "empty")]:
+        journal.record(out, key, [{"name": name}])
+    journal.record(out, "e", [])  # a rollout that handed over nowhere: finished, with no folders
+    (out / PROGRESS / "f.json").write_text("")  # the entry itself never reached the disk
+    (out / PROGRESS / "g.json").write_text('[{"name": "ok"}, {"na')
+    done = journal.start(out, {"seed": 1}, resume=True, generator=GEN)
+    assert done == {"a": [{"name": "ok"}], "e": []}
+    assert sorted(p.name for p in (out / PROGRESS).glob("*.json")) == ["a.json", "e.json", "options.json"]
+    assert journal.clean_unfinished(out, done, r"[a-z]+") == 2  # blank and empty: their jobs write them again
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["ok"]
+
+
+def test_atomic_writes_leave_no_temporary_file(tmp_path):
+    journal.write_text_atomic(tmp_path / "dataset.json", "{}\n")
+    journal.write_text_atomic(tmp_path / "dataset.json", '{"a": 1}\n')
+    assert [p.name for p in tmp_path.iterdir()] == ["dataset.json"]
+    assert json.loads((tmp_path / "dataset.json").read_text()) == {"a": 1}
