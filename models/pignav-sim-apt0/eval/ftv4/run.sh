@@ -14,7 +14,7 @@
 # fecba5a:models/pignav-sim/$f > runs/pignav-sim-v1/$f; done); FROM=runs/ftv4 TAG=ftv4x EPOCHS=6 (ftv4 resumed to
 # 3000 steps: the cosine is re-planned from step 1500, so the learning rate rises back to about half its peak).
 # Session 39: INIT=none TAG=ftrand, the same run from random weights with version 4's architecture (width 192, 4 blocks, 64 px,
-# patch 8, the pair goal embedding): the control for what pre-training gives.
+# patch 8, the pair goal embedding): the control for what pre-training gives. SEED (default 191) TAG=... for more seeds.
 set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/ftv4
 INIT=${INIT:-models/pignav-sim}
@@ -23,6 +23,7 @@ EPOCHS=${EPOCHS:-3}   # of 500 steps
 FROM=${FROM:-}       # a finished run to go on from (copied to runs/TAG, then resumed)
 N=${N:-2500}          # contact starts (version 6's data/contact_rear had 5000)
 FIRST=${FIRST:-8}     # copies of their first frames
+SEED=${SEED:-191}     # training seed (batches, augmentation, a new model's weights)
 CAM="--camera-hfov 120 --camera-forward -0.35"
 t() { echo "$(date -u +%H:%M:%S) $*"; }
 G="pignav-demo datagen --scene 0 --workers 2 --quiet --resume $CAM"
@@ -44,7 +45,7 @@ t "train $RUN"
   --out $RUN --epochs $EPOCHS --steps-per-epoch 500 --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
   --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
   --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --pose-weights 1,2,25,25 \
-  --save-every 250 --seed 191 $RESUME && touch $RUN/done; }
+  --save-every 250 --seed $SEED $RESUME && touch $RUN/done; }
 cp $RUN/log.jsonl $HERE/log_$TAG.jsonl
 t eval
 pignav-demo eval --model $RUN/last --scene 0 --level all --episodes 50 --json $HERE/eval_${TAG}_s0.json
