@@ -7,6 +7,9 @@
 # these (collide and random-step drives x3, near-goal x2, as version 6's round weighted them), run.sh's options, and
 # the card's closed-loop benchmark in scene 0 into eval/ftv4/eval_TAG_s0.json. Resumable as run.sh is.
 # Run from the repository root, after run.sh's data exist:   bash models/pignav-sim-apt0/eval/ftv4/run_onpolicy.sh
+# A second round (session 39): MODEL=runs/ftv4op/last TAG=ftv4op2 OSEED=381 EXTRA=data/op_ftv4op: that model's
+# rollouts (other task seeds), trained on the mix plus both rounds' drives (EXTRA: earlier rounds' prefixes, each
+# weighted as this round's).
 set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/ftv4
 MODEL=${MODEL:-runs/ftv4x/last}
@@ -14,6 +17,9 @@ TAG=${TAG:-ftv4op}
 R=${R:-50}
 N=${N:-2500}
 FIRST=${FIRST:-8}
+OSEED=${OSEED:-371}   # rollout seeds OSEED, +1, +3 (collisions, random steps, near goal)
+SEED=${SEED:-192}     # training seed
+EXTRA=${EXTRA:-}      # earlier rounds' data prefixes (data/op_TAG), space-separated
 C=data/contact_rear_$N
 for d in data/cam_rear $C ${C}_first; do
   [ -f $d/dataset.json ] || { echo "missing $d: run $HERE/run.sh first" >&2; exit 2; }
@@ -23,22 +29,28 @@ P=data/op_$TAG
 ON="pignav-demo onpolicy --model $MODEL --scene 0 --max-frames 16 --workers 2 --quiet --resume --clearance-weight 3 \
   --preferred-clearance 0.3"
 [ -f ${P}_collide/dataset.json ] || { t ${P}_collide; $ON --rollouts $((500 * R / 100)) --handovers 4 \
-  --handover-at collision --resume-after 3 --seed 371 --out ${P}_collide; }
+  --handover-at collision --resume-after 3 --seed $OSEED --out ${P}_collide; }
 [ -f ${P}_onpolicy/dataset.json ] || { t ${P}_onpolicy; $ON --rollouts $((300 * R / 100)) --handovers 4 \
-  --min-steps 2 --max-steps 40 --seed 372 --out ${P}_onpolicy; }
+  --min-steps 2 --max-steps 40 --seed $((OSEED + 1)) --out ${P}_onpolicy; }
 [ -f ${P}_neargoal/dataset.json ] || { t ${P}_neargoal; $ON --rollouts $((200 * R / 100)) --handovers 6 \
-  --handover-at near-goal --min-length 2 --max-length 6 --max-steps 60 --seed 374 --out ${P}_neargoal; }
+  --handover-at near-goal --min-length 2 --max-length 6 --max-steps 60 --seed $((OSEED + 3)) --out ${P}_neargoal; }
 rep() { for _ in $(seq "$2"); do printf -- "--data %s " "$1"; done; }
+ops() { rep "$1"_collide 3; rep "$1"_onpolicy 3; rep "$1"_neargoal 2; }
+OPS="$(ops $P)"
+for e in $EXTRA; do
+  [ -f ${e}_collide/dataset.json ] || { echo "missing ${e}_collide (EXTRA names data/op_TAG prefixes)" >&2; exit 2; }
+  OPS="$OPS $(ops $e)"
+done
 RUN=runs/$TAG
 RESUME=""
 [ -f $RUN/last/trainer_state.json ] && RESUME="--resume"
 t "train $RUN"
 [ -f $RUN/done ] || { pignav train $(rep data/cam_rear 2) $(rep $C 2) $(rep ${C}_first $FIRST) \
-  $(rep ${P}_collide 3) $(rep ${P}_onpolicy 3) $(rep ${P}_neargoal 2) --init $MODEL \
+  $OPS --init $MODEL \
   --out $RUN --epochs 3 --steps-per-epoch 500 --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
   --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
   --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --pose-weights 1,2,25,25 \
-  --save-every 250 --seed 192 $RESUME && touch $RUN/done; }
+  --save-every 250 --seed $SEED $RESUME && touch $RUN/done; }
 cp $RUN/log.jsonl $HERE/log_$TAG.jsonl
 t eval
 pignav-demo eval --model $RUN/last --scene 0 --level all --episodes 50 --json $HERE/eval_${TAG}_s0.json
