@@ -13,8 +13,9 @@
 # apt0 version 6: mkdir -p runs/pignav-sim-v1; for f in config.json model.safetensors; do git show
 # fecba5a:models/pignav-sim/$f > runs/pignav-sim-v1/$f; done); FROM=runs/ftv4 TAG=ftv4x EPOCHS=6 (ftv4 resumed to
 # 3000 steps: the cosine is re-planned from step 1500, so the learning rate rises back to about half its peak).
-# Session 39: INIT=none TAG=ftrand, the same run from random weights with version 4's architecture (width 192, 4 blocks, 64 px,
-# patch 8, the pair goal embedding): the control for what pre-training gives. SEED (default 191) TAG=... for more seeds.
+# Session 39: INIT=none TAG=ftrand, the same run from random weights with version 4's architecture (width 192,
+# 4 blocks, 64 px, patch 8, the pair goal embedding): the control for what pre-training gives. SEED=... TAG=... for
+# another training seed (default 191).
 set -euo pipefail
 HERE=models/pignav-sim-apt0/eval/ftv4
 INIT=${INIT:-models/pignav-sim}
