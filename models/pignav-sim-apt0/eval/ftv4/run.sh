@@ -17,37 +17,21 @@
 # 4 blocks, 64 px, patch 8, the pair goal embedding): the control for what pre-training gives. SEED=... TAG=... for
 # another training seed (default 191).
 set -euo pipefail
-HERE=models/pignav-sim-apt0/eval/ftv4
+source models/pignav-sim-apt0/eval/ftv4/recipe.sh   # HERE, N, FIRST, C, t, rep, MIX, finetune
 INIT=${INIT:-models/pignav-sim}
 TAG=${TAG:-ftv4}
 EPOCHS=${EPOCHS:-3}   # of 500 steps
 FROM=${FROM:-}       # a finished run to go on from (copied to runs/TAG, then resumed)
-N=${N:-2500}          # contact starts (version 6's data/contact_rear had 5000)
-FIRST=${FIRST:-8}     # copies of their first frames
 SEED=${SEED:-191}     # training seed (batches, augmentation, a new model's weights)
 CAM="--camera-hfov 120 --camera-forward -0.35"
-t() { echo "$(date -u +%H:%M:%S) $*"; }
 G="pignav-demo datagen --scene 0 --workers 2 --quiet --resume $CAM"
 [ -f data/cam_rear/dataset.json ] || { t cam_rear; $G --trajectories 400 --seed 171 --clearance-weight 3 \
   --recovery-prob 0.5 --max-length 8 --max-frames 40 --out data/cam_rear; }
-C=data/contact_rear_$N
 [ -f $C/dataset.json ] || { t $C; $G --trajectories $N --out $C --seed 191 --clearance-weight 3 \
   --contact-prob 1 --contact-gap 0.05 --recovery-prob 0 --max-length 8 --max-frames 10; }
 [ -f ${C}_first/dataset.json ] || python models/pignav-sim-apt0/eval/first_frames_view.py $C ${C}_first
 if [ "$INIT" = none ]; then START="--size tiny --depth 4 --image-size 64 --patch-size 8 --goal-embed pair"
 else START="--init $INIT"; fi
-rep() { for _ in $(seq "$2"); do printf -- "--data %s " "$1"; done; }
 RUN=runs/$TAG
 [ -n "$FROM" ] && [ ! -d $RUN ] && { cp -r $FROM $RUN; rm -f $RUN/done; }
-RESUME=""
-[ -f $RUN/last/trainer_state.json ] && RESUME="--resume"
-t "train $RUN"
-[ -f $RUN/done ] || { pignav train $(rep data/cam_rear 2) $(rep $C 2) $(rep ${C}_first $FIRST) $START \
-  --out $RUN --epochs $EPOCHS --steps-per-epoch 500 --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
-  --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
-  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --pose-weights 1,2,25,25 \
-  --save-every 250 --seed $SEED $RESUME && touch $RUN/done; }
-cp $RUN/log.jsonl $HERE/log_$TAG.jsonl
-t eval
-pignav-demo eval --model $RUN/last --scene 0 --level all --episodes 50 --json $HERE/eval_${TAG}_s0.json
-t DONE
+finetune $TAG $EPOCHS $SEED $MIX $START

@@ -11,20 +11,16 @@
 # rollouts (other task seeds), trained on the mix plus both rounds' drives (EXTRA: earlier rounds' prefixes, each
 # weighted as this round's).
 set -euo pipefail
-HERE=models/pignav-sim-apt0/eval/ftv4
+source models/pignav-sim-apt0/eval/ftv4/recipe.sh   # HERE, N, FIRST, C, t, rep, MIX, finetune
 MODEL=${MODEL:-runs/ftv4x/last}
 TAG=${TAG:-ftv4op}
 R=${R:-50}
-N=${N:-2500}
-FIRST=${FIRST:-8}
 OSEED=${OSEED:-371}   # rollout seeds OSEED, +1, +3 (collisions, random steps, near goal)
 SEED=${SEED:-192}     # training seed
 EXTRA=${EXTRA:-}      # earlier rounds' data prefixes (data/op_TAG), space-separated
-C=data/contact_rear_$N
 for d in data/cam_rear $C ${C}_first; do
   [ -f $d/dataset.json ] || { echo "missing $d: run $HERE/run.sh first" >&2; exit 2; }
 done
-t() { echo "$(date -u +%H:%M:%S) $*"; }
 P=data/op_$TAG
 ON="pignav-demo onpolicy --model $MODEL --scene 0 --max-frames 16 --workers 2 --quiet --resume --clearance-weight 3 \
   --preferred-clearance 0.3"
@@ -34,24 +30,10 @@ ON="pignav-demo onpolicy --model $MODEL --scene 0 --max-frames 16 --workers 2 --
   --min-steps 2 --max-steps 40 --seed $((OSEED + 1)) --out ${P}_onpolicy; }
 [ -f ${P}_neargoal/dataset.json ] || { t ${P}_neargoal; $ON --rollouts $((200 * R / 100)) --handovers 6 \
   --handover-at near-goal --min-length 2 --max-length 6 --max-steps 60 --seed $((OSEED + 3)) --out ${P}_neargoal; }
-rep() { for _ in $(seq "$2"); do printf -- "--data %s " "$1"; done; }
 ops() { rep "$1"_collide 3; rep "$1"_onpolicy 3; rep "$1"_neargoal 2; }
 OPS="$(ops $P)"
 for e in $EXTRA; do
   [ -f ${e}_collide/dataset.json ] || { echo "missing ${e}_collide (EXTRA names data/op_TAG prefixes)" >&2; exit 2; }
   OPS="$OPS $(ops $e)"
 done
-RUN=runs/$TAG
-RESUME=""
-[ -f $RUN/last/trainer_state.json ] && RESUME="--resume"
-t "train $RUN"
-[ -f $RUN/done ] || { pignav train $(rep data/cam_rear 2) $(rep $C 2) $(rep ${C}_first $FIRST) \
-  $OPS --init $MODEL \
-  --out $RUN --epochs 3 --steps-per-epoch 500 --batch-size 64 --lr 1e-4 --warmup-steps 100 --max-goal-frames 16 \
-  --loss-weights '{"distance":0.2,"global_path":0.2,"relative_pose":1.0}' \
-  --waypoint-weights 5.49,1.5,0.767,0.509,0.389,0.325,0.285,0.26,0.243,0.23 --pose-weights 1,2,25,25 \
-  --save-every 250 --seed $SEED $RESUME && touch $RUN/done; }
-cp $RUN/log.jsonl $HERE/log_$TAG.jsonl
-t eval
-pignav-demo eval --model $RUN/last --scene 0 --level all --episodes 50 --json $HERE/eval_${TAG}_s0.json
-t DONE
+finetune $TAG 3 $SEED $MIX $OPS --init $MODEL
