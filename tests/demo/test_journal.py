@@ -1,6 +1,7 @@
 """The resume journal on its own (`pignav_demo.journal`): what it refuses, and what it repairs."""
 
 import json
+import shutil
 import subprocess
 import sys
 
@@ -123,7 +124,7 @@ def test_entries_a_machine_crash_can_leave_are_dropped_and_their_jobs_run_again(
     (out / "blank" / "0.jpg").write_bytes(b"")  # written to the page cache only, then the machine went down
     for f in (out / "empty").iterdir():
         f.unlink()
-    journal.shutil.rmtree(out / "lost")
+    shutil.rmtree(out / "lost")
     for key, name in [("a", "ok"), ("b", "lost"), ("c", "blank"), ("d", "empty")]:
         journal.record(out, key, [{"name": name}])
     journal.record(out, "e", [])  # a rollout that handed over nowhere: finished, with no folders
