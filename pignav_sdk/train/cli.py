@@ -7,6 +7,7 @@ import argparse
 import json
 from pathlib import Path
 
+from ..checkpoint import read_config, resolve
 from ..config import HEAD_NAMES, SIZE_PRESETS, PigNavConfig
 from ..errors import ConfigError
 from .trainer import TrainConfig, train
@@ -31,6 +32,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--init", default=None,
                    help="start from a bundled checkpoint name, a checkpoint directory, or a MAE/timm/DINOv2 "
                         ".pth/.safetensors ViT file (encoder only); default: random initialisation")
+    p.add_argument("--like", default=None, metavar="NAME_OR_DIR",
+                   help="random weights in the shape of this bundled checkpoint or checkpoint directory (its size, "
+                        "depth, image and patch size, heads, preprocessing and spacing: e.g. --like pignav-sim trains "
+                        "the bundled models' 4-block shape from scratch). --image-size, --width, --depth, "
+                        "--num-heads, --patch-size, --fusion, --heads, --context-frames, --goal-embed and --spacing "
+                        "given beside it change that shape; not with --init")
     p.add_argument("--resume", action="store_true",
                    help="continue the run in OUT (requires OUT/last/trainer_state.json)")
     p.add_argument("--spacing", type=float, default=argparse.SUPPRESS, metavar="M",
@@ -39,7 +46,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "own spacing, so this is what turns them into metres at inference (default: the --init "
                         "checkpoint's, 0.25 for a new model)")
     g = p.add_argument_group(
-        "model (ignored with a checkpoint --init or --resume, except --image-size, --context-frames, --goal-embed)"
+        "model (ignored with a checkpoint --init or --resume, except --image-size, --context-frames, --goal-embed; "
+        "--like takes its shape from a checkpoint)"
     )
     _model_args(g)
     g.add_argument("--fusion", default="early", choices=["early", "late"], help="early (paper) or late fusion")
@@ -139,10 +147,44 @@ def _numbers(text: str | None, option: str, expected: str) -> list[float] | None
         raise ConfigError(f"{option}: expected {expected}, got {text!r}") from None
 
 
+def _like_config(args: argparse.Namespace) -> PigNavConfig:
+    """`--like`: the model config of a bundled name or checkpoint directory, changed by the model options given
+    beside it (those left at their defaults keep the checkpoint's)."""
+    if args.init is not None:
+        raise ConfigError(f"--like and --init both choose the start: --like {args.like} trains its shape from random "
+                          f"weights, --init {args.init} starts from those weights; give one of them")  # fmt: skip
+    directory = resolve(args.like)
+    try:
+        config = PigNavConfig.from_dict(read_config(directory)["config"])
+    except (ConfigError, TypeError, ValueError) as exc:
+        raise ConfigError(f"--like {args.like}: {directory / 'config.json'} holds no valid model config "
+                          f"({exc})") from None  # fmt: skip
+    if args.size != "tiny" and args.size != config.size:
+        raise ConfigError(f"--like {args.like} is size {config.size!r} (width {config.width}, depth {config.depth}); "
+                          f"--size {args.size} would replace all of it: leave --size out, or change the shape with "
+                          f"--width / --depth / --num-heads")  # fmt: skip
+    changes = {k: getattr(args, k) for k in ("image_size", "width", "depth", "num_heads") if getattr(args, k)}
+    if args.patch_size != 16:
+        changes["patch_size"] = args.patch_size
+    if args.fusion != "early":
+        changes["fusion"] = args.fusion
+    heads = tuple(h.strip() for h in args.heads.split(",") if h.strip())
+    if heads != HEAD_NAMES:
+        changes["heads"] = heads
+    if hasattr(args, "spacing"):
+        changes["metric_waypoint_spacing"] = args.spacing
+    try:
+        return config.replace(**changes)
+    except ConfigError as exc:
+        raise ConfigError(f"--like {args.like} with {sorted(changes)} changed: {exc}") from None
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     _check_resume(args)
     model_config = None
-    if args.init is None or Path(args.init).suffix in (".pth", ".pt", ".safetensors", ".bin") or args.image_size:
+    if args.like is not None:
+        model_config = _like_config(args)
+    elif args.init is None or Path(args.init).suffix in (".pth", ".pt", ".safetensors", ".bin") or args.image_size:
         model_config = PigNavConfig(
             size=args.size, image_size=args.image_size or 224, patch_size=args.patch_size, width=args.width,
             depth=args.depth, num_heads=args.num_heads, fusion=args.fusion, goal_embed=args.goal_embed or "image",
@@ -172,6 +214,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         steps_per_epoch=args.steps_per_epoch,
         max_steps=args.max_steps, save_every=args.save_every, init=args.init, threads=args.threads,
         context_frames=args.context_frames, spacing=getattr(args, "spacing", None), goal_embed=args.goal_embed,
+        like=args.like,
     )  # fmt: skip
     out = train(cfg, model_config)
     print(f"saved {out}  (load it with Policy.from_pretrained({str(out)!r}))")

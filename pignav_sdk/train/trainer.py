@@ -78,6 +78,7 @@ class TrainConfig:
     threads: int | None = None
     spacing: float | None = None  # the trained model's metric_waypoint_spacing, metres (None: the init's / config's)
     goal_embed: str | None = None  # "pair": give an init checkpoint the pair goal embedding (None: as it is)
+    like: str | None = None  # the checkpoint whose shape a random-weights model took (`pignav train --like`; a record)
 
     def __post_init__(self) -> None:
         if self.spacing is not None and (isinstance(self.spacing, bool) or not isinstance(self.spacing, numbers.Real)

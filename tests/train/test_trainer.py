@@ -299,3 +299,32 @@ def test_val_data_is_a_fixed_validation_set(gnm_dataset, make_gnm_dataset, tmp_p
     saved["provenance"]["train_config"]["val_data"] = [str(other) + "/"]  # the same folder, written otherwise
     config.write_text(json.dumps(saved))
     assert cli_main([*args, "--resume", "--max-steps", "2"]) == 0
+
+
+def test_cli_like_trains_a_checkpoints_shape_from_random_weights(gnm_dataset, tmp_path, capsys):
+    args = _tiny_train_args(gnm_dataset, tmp_path / "a")
+    assert cli_main([*args, "--spacing", "0.5", "--seed", "1"]) == 0
+    src = tmp_path / "a" / "last"
+    src_meta = json.loads((src / "config.json").read_text())
+    like = ["train", "--data", str(gnm_dataset), "--max-steps", "1", "--batch-size", "4", "--bf16", "off",
+            "--like", str(src)]
+    assert cli_main([*like, "--out", str(tmp_path / "b")]) == 0  # no shape option: the checkpoint's whole shape
+    meta = json.loads((tmp_path / "b" / "last" / "config.json").read_text())
+    assert meta["config"] == src_meta["config"]  # width 32, depth 1, 32 px, patch 8, spacing 0.5
+    assert meta["provenance"]["init"] == "random" and meta["provenance"]["train_config"]["like"] == str(src)
+    assert meta["weights"]["sha256"] != src_meta["weights"]["sha256"]  # its weights were not loaded...
+    assert cli_main([*args[:4], str(tmp_path / "s"), *args[5:], "--spacing", "0.5"]) == 0
+    same = json.loads((tmp_path / "s" / "last" / "config.json").read_text())  # ...it is that shape given by hand
+    assert meta["weights"]["sha256"] == same["weights"]["sha256"]
+    assert cli_main([*like, "--out", str(tmp_path / "c"), "--depth", "2", "--heads", "waypoints"]) == 0
+    changed = json.loads((tmp_path / "c" / "last" / "config.json").read_text())["config"]
+    assert changed == {**src_meta["config"], "depth": 2, "heads": ["waypoints"]}
+    capsys.readouterr()
+    assert cli_main([*like, "--out", str(tmp_path / "d"), "--init", str(src)]) == 2
+    assert "--like and --init" in capsys.readouterr().err
+    assert cli_main([*like, "--out", str(tmp_path / "e"), "--size", "small"]) == 2
+    assert "leave --size out" in capsys.readouterr().err
+    assert cli_main([*like, "--out", str(tmp_path / "f"), "--num-heads", "3"]) == 2  # 32 wide: not divisible by 3
+    assert "divisible" in capsys.readouterr().err
+    assert cli_main([*like[:-1], str(tmp_path / "nope"), "--out", str(tmp_path / "g")]) == 2
+    assert not any((tmp_path / n).exists() for n in "defg")  # refused before a folder was made
