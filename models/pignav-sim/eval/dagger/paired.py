@@ -4,6 +4,8 @@ episodes gained and lost, a two-sided sign test on those, and blocked moves (and
     E=models/pignav-sim/eval; python $E/dagger/paired.py $E/pair/eval_pw $E/dagger/eval_dag1
 (each argument a prefix: PREFIX_s1000.json, PREFIX_s1001.json, PREFIX_s1002.json; `--scenes 0` for other scenes,
 as for the demo apartment's runs: paired.py --scenes 0 A/eval_v6 B/eval_ftv4 reads A/eval_v6_s0.json, ...)
+Session 40: an argument may instead be a comma-separated list of `pignav-demo eval --json` files, pooled (e.g. two
+episode seeds: paired.py A_s0.json,A_s0_seed1.json B_s0.json,B_s0_seed1.json); the two lists pair file by file.
 """
 
 import argparse
@@ -21,10 +23,11 @@ def sign_test(gained: int, lost: int) -> float:
 
 
 def load(prefix: str, scenes: list[int]) -> dict:
+    files = prefix.split(",") if prefix.endswith(".json") else [f"{prefix}_s{s}.json" for s in scenes]
     eps = {}
-    for s in scenes:
-        for e in json.load(open(f"{prefix}_s{s}.json"))["episodes"]:
-            eps[(s, e["level"], e["index"])] = e
+    for i, f in enumerate(files):
+        for e in json.load(open(f))["episodes"]:
+            eps[(i, e["scene"], e["level"], e["index"])] = e
     return eps
 
 
@@ -44,13 +47,16 @@ def main() -> None:
     print("| level | episodes | successes A -> B | gained / lost | sign test p | blocked moves A -> B |")
     print("|---|---|---|---|---|---|")
     for level in ("easy", "medium", "hard"):
-        keys = [k for k in a if k[1] == level]
+        keys = [k for k in a if k[2] == level]
         sa, sb = (sum(r[k]["success"] for k in keys) for r in (a, b))
         gained = sum(b[k]["success"] and not a[k]["success"] for k in keys)
         lost = sum(a[k]["success"] and not b[k]["success"] for k in keys)
         ca, cb = (sum(r[k]["collisions"] for k in keys) for r in (a, b))
         print(f"| {level} | {len(keys)} | {sa} -> {sb} | {gained} / {lost} | {sign_test(gained, lost):.3f} | "
               f"{ca} -> {cb} |")
+    g, l = (sum(x[k]["success"] and not y[k]["success"] for k in a) for x, y in ((b, a), (a, b)))
+    print(f"| all | {len(a)} | {sum(a[k]['success'] for k in a)} -> {sum(b[k]['success'] for k in b)} | {g} / {l} | "
+          f"{sign_test(g, l):.3f} | {sum(a[k]['collisions'] for k in a)} -> {sum(b[k]['collisions'] for k in b)} |")
     share = [sum(r[k]["collisions"] for k in r) / sum(r[k]["steps"] for k in r) for r in (a, b)]
     print(f"\nshare of all moves blocked: A {share[0]:.3f}, B {share[1]:.3f}")
 
