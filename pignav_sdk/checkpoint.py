@@ -204,14 +204,25 @@ def read_config(directory: Path) -> dict[str, Any]:
     return meta
 
 
+def _model_config(directory: Path, meta: dict[str, Any]) -> PigNavConfig:
+    try:
+        return PigNavConfig.from_dict(meta["config"])
+    except (ConfigError, TypeError, ValueError) as exc:
+        raise CheckpointFormatError(f"{directory / CONFIG_FILE}: invalid model config: {exc}") from None
+
+
+def load_config(name_or_path: str | os.PathLike) -> PigNavConfig:
+    """A checkpoint's model config (bundled name or directory), checked as `load_checkpoint` checks it, without
+    reading its weights."""
+    directory = resolve(name_or_path)
+    return _model_config(directory, read_config(directory))
+
+
 def load_checkpoint(name_or_path: str | os.PathLike) -> Checkpoint:
     """Resolve, read and verify a checkpoint (hash, safetensors header). Does not build a model."""
     directory = resolve(name_or_path)
     meta = read_config(directory)
-    try:
-        config = PigNavConfig.from_dict(meta["config"])
-    except (ConfigError, TypeError, ValueError) as exc:
-        raise CheckpointFormatError(f"{directory / CONFIG_FILE}: invalid model config: {exc}") from None
+    config = _model_config(directory, meta)
     weights = directory / meta["weights"].get("file", WEIGHTS_FILE)
     if weights.suffix != ".safetensors":
         raise CheckpointFormatError(

@@ -7,10 +7,13 @@ import argparse
 import json
 from pathlib import Path
 
-from ..checkpoint import read_config, resolve
+from ..checkpoint import load_config
 from ..config import HEAD_NAMES, SIZE_PRESETS, PigNavConfig
 from ..errors import ConfigError
 from .trainer import TrainConfig, train
+
+#: Model-shape option defaults that are not None (`--like` keeps the checkpoint's value where one is left at these).
+DEFAULTS = {"size": "tiny", "patch_size": 16, "fusion": "early", "heads": ",".join(HEAD_NAMES)}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -34,7 +37,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         ".pth/.safetensors ViT file (encoder only); default: random initialisation")
     p.add_argument("--like", default=None, metavar="NAME_OR_DIR",
                    help="random weights in the shape of this bundled checkpoint or checkpoint directory (its size, "
-                        "depth, image and patch size, heads, preprocessing and spacing: e.g. --like pignav-sim trains "
+                        "depth, image and patch size, heads, goal embedding, context frames, preprocessing and "
+                        "spacing: e.g. --like pignav-sim trains "
                         "the bundled models' 4-block shape from scratch). --image-size, --width, --depth, "
                         "--num-heads, --patch-size, --fusion, --heads, --context-frames, --goal-embed and --spacing "
                         "given beside it change that shape; not with --init")
@@ -50,14 +54,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--like takes its shape from a checkpoint)"
     )
     _model_args(g)
-    g.add_argument("--fusion", default="early", choices=["early", "late"], help="early (paper) or late fusion")
+    g.add_argument("--fusion", default=DEFAULTS["fusion"], choices=["early", "late"],
+                   help="early (paper) or late fusion")
     g.add_argument("--goal-embed", default=None, choices=["image", "pair"],
                    help="image (paper, default for a new model): the goal's tokens from the goal image alone; pair: "
                         "from the goal and the observation stacked, through a convolutional stem (learns to "
                         "compare the two views from scratch; docs/training.md). Also works with a checkpoint --init "
                         "that has the image embedding: the stem is added, at its initialisation (default: the "
                         "--init checkpoint's own)")  # fmt: skip
-    g.add_argument("--heads", default=",".join(HEAD_NAMES),
+    g.add_argument("--heads", default=DEFAULTS["heads"],
                    help="comma-separated output heads; 'waypoints' alone is the waypoint-only ablation")
     g.add_argument("--context-frames", type=int, default=None, metavar="K",
                    help="the robot's last K frames as context beside the observation (ViNT / NoMaD style; "
@@ -121,9 +126,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def _model_args(g: argparse._ArgumentGroup) -> None:
     """The model-shape options `pignav train` and `pignav pretrain` share."""
-    g.add_argument("--size", default="tiny", choices=[*SIZE_PRESETS, "custom"], help="size preset")
+    g.add_argument("--size", default=DEFAULTS["size"], choices=[*SIZE_PRESETS, "custom"], help="size preset")
     g.add_argument("--image-size", type=int, default=None, help="input side in pixels (default 224, or the init's)")
-    g.add_argument("--patch-size", type=int, default=16, help="patch side in pixels")
+    g.add_argument("--patch-size", type=int, default=DEFAULTS["patch_size"], help="patch side in pixels")
     g.add_argument("--width", type=int, default=None, help="override the preset's width")
     g.add_argument("--depth", type=int, default=None, help="override the preset's depth (number of blocks)")
     g.add_argument("--num-heads", type=int, default=None, help="override the preset's attention heads")
@@ -153,24 +158,17 @@ def _like_config(args: argparse.Namespace) -> PigNavConfig:
     if args.init is not None:
         raise ConfigError(f"--like and --init both choose the start: --like {args.like} trains its shape from random "
                           f"weights, --init {args.init} starts from those weights; give one of them")  # fmt: skip
-    directory = resolve(args.like)
-    try:
-        config = PigNavConfig.from_dict(read_config(directory)["config"])
-    except (ConfigError, TypeError, ValueError) as exc:
-        raise ConfigError(f"--like {args.like}: {directory / 'config.json'} holds no valid model config "
-                          f"({exc})") from None  # fmt: skip
-    if args.size != "tiny" and args.size != config.size:
+    config = load_config(args.like)
+    if args.size != DEFAULTS["size"] and args.size != config.size:
         raise ConfigError(f"--like {args.like} is size {config.size!r} (width {config.width}, depth {config.depth}); "
                           f"--size {args.size} would replace all of it: leave --size out, or change the shape with "
                           f"--width / --depth / --num-heads")  # fmt: skip
     changes = {k: getattr(args, k) for k in ("image_size", "width", "depth", "num_heads") if getattr(args, k)}
-    if args.patch_size != 16:
-        changes["patch_size"] = args.patch_size
-    if args.fusion != "early":
-        changes["fusion"] = args.fusion
-    heads = tuple(h.strip() for h in args.heads.split(",") if h.strip())
-    if heads != HEAD_NAMES:
-        changes["heads"] = heads
+    for name in ("patch_size", "fusion"):
+        if getattr(args, name) != DEFAULTS[name]:
+            changes[name] = getattr(args, name)
+    if args.heads != DEFAULTS["heads"]:
+        changes["heads"] = tuple(h.strip() for h in args.heads.split(",") if h.strip())
     if hasattr(args, "spacing"):
         changes["metric_waypoint_spacing"] = args.spacing
     try:

@@ -46,17 +46,14 @@ def main() -> None:
         sys.exit("the two runs are not the same episodes")
     print("| level | episodes | successes A -> B | gained / lost | sign test p | blocked moves A -> B |")
     print("|---|---|---|---|---|---|")
-    for level in ("easy", "medium", "hard"):
-        keys = [k for k in a if k[2] == level]
+    for level in ("easy", "medium", "hard", "all"):
+        keys = [k for k in a if level in (k[2], "all")]
         sa, sb = (sum(r[k]["success"] for k in keys) for r in (a, b))
         gained = sum(b[k]["success"] and not a[k]["success"] for k in keys)
         lost = sum(a[k]["success"] and not b[k]["success"] for k in keys)
         ca, cb = (sum(r[k]["collisions"] for k in keys) for r in (a, b))
         print(f"| {level} | {len(keys)} | {sa} -> {sb} | {gained} / {lost} | {sign_test(gained, lost):.3f} | "
               f"{ca} -> {cb} |")
-    g, l = (sum(x[k]["success"] and not y[k]["success"] for k in a) for x, y in ((b, a), (a, b)))
-    print(f"| all | {len(a)} | {sum(a[k]['success'] for k in a)} -> {sum(b[k]['success'] for k in b)} | {g} / {l} | "
-          f"{sign_test(g, l):.3f} | {sum(a[k]['collisions'] for k in a)} -> {sum(b[k]['collisions'] for k in b)} |")
     share = [sum(r[k]["collisions"] for k in r) / sum(r[k]["steps"] for k in r) for r in (a, b)]
     print(f"\nshare of all moves blocked: A {share[0]:.3f}, B {share[1]:.3f}")
 
