@@ -12,8 +12,23 @@ from ..config import HEAD_NAMES, SIZE_PRESETS, PigNavConfig
 from ..errors import ConfigError
 from .trainer import TrainConfig, train
 
-#: Model-shape option defaults that are not None (`--like` keeps the checkpoint's value where one is left at these).
-DEFAULTS = {"size": "tiny", "patch_size": 16, "fusion": "early", "heads": ",".join(HEAD_NAMES)}
+class _DefaultStr(str):
+    """A default argparse left in place (it keeps a default's type): a value typed on the command line is a plain
+    str even where it equals the default, so `--like` can tell `--size tiny` from no --size at all."""
+
+
+class _DefaultInt(int):
+    """As `_DefaultStr`, for an int option."""
+
+
+#: Model-shape option defaults that are not None (`--like` keeps the checkpoint's value where one is not given).
+DEFAULTS = {"size": _DefaultStr("tiny"), "patch_size": _DefaultInt(16), "fusion": _DefaultStr("early"),
+            "heads": _DefaultStr(",".join(HEAD_NAMES))}  # fmt: skip
+
+
+def _given(args: argparse.Namespace, name: str) -> bool:
+    """Whether option `name` (one of DEFAULTS) was given on the command line, even at its default's value."""
+    return not isinstance(getattr(args, name), (_DefaultStr, _DefaultInt))
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -154,20 +169,20 @@ def _numbers(text: str | None, option: str, expected: str) -> list[float] | None
 
 def _like_config(args: argparse.Namespace) -> PigNavConfig:
     """`--like`: the model config of a bundled name or checkpoint directory, changed by the model options given
-    beside it (those left at their defaults keep the checkpoint's)."""
+    beside it (those not given keep the checkpoint's; one given at its default's value changes it all the same)."""
     if args.init is not None:
         raise ConfigError(f"--like and --init both choose the start: --like {args.like} trains its shape from random "
                           f"weights, --init {args.init} starts from those weights; give one of them")  # fmt: skip
     config = load_config(args.like)
-    if args.size != DEFAULTS["size"] and args.size != config.size:
+    if _given(args, "size") and args.size != config.size:
         raise ConfigError(f"--like {args.like} is size {config.size!r} (width {config.width}, depth {config.depth}); "
                           f"--size {args.size} would replace all of it: leave --size out, or change the shape with "
                           f"--width / --depth / --num-heads")  # fmt: skip
     changes = {k: getattr(args, k) for k in ("image_size", "width", "depth", "num_heads") if getattr(args, k)}
     for name in ("patch_size", "fusion"):
-        if getattr(args, name) != DEFAULTS[name]:
+        if _given(args, name):
             changes[name] = getattr(args, name)
-    if args.heads != DEFAULTS["heads"]:
+    if _given(args, "heads"):
         changes["heads"] = tuple(h.strip() for h in args.heads.split(",") if h.strip())
     if hasattr(args, "spacing"):
         changes["metric_waypoint_spacing"] = args.spacing

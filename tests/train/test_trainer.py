@@ -319,7 +319,14 @@ def test_cli_like_trains_a_checkpoints_shape_from_random_weights(gnm_dataset, tm
     assert cli_main([*like, "--out", str(tmp_path / "c"), "--depth", "2", "--heads", "waypoints"]) == 0
     changed = json.loads((tmp_path / "c" / "last" / "config.json").read_text())["config"]
     assert changed == {**src_meta["config"], "depth": 2, "heads": ["waypoints"]}
+    # an option given at its default's value (patch 16, all heads) changes the shape too; not given, it does not
+    assert cli_main([*like, "--out", str(tmp_path / "p"), "--patch-size", "16", "--heads",
+                     "waypoints,relative_pose,distance,global_path"]) == 0  # fmt: skip
+    patched = json.loads((tmp_path / "p" / "last" / "config.json").read_text())["config"]
+    assert patched == {**src_meta["config"], "patch_size": 16}
     capsys.readouterr()
+    assert cli_main([*like, "--out", str(tmp_path / "t"), "--size", "tiny"]) == 2  # the default's value, given
+    assert "leave --size out" in capsys.readouterr().err
     assert cli_main([*like, "--out", str(tmp_path / "d"), "--init", str(src)]) == 2
     assert "--like and --init" in capsys.readouterr().err
     assert cli_main([*like, "--out", str(tmp_path / "e"), "--size", "small"]) == 2
@@ -327,4 +334,4 @@ def test_cli_like_trains_a_checkpoints_shape_from_random_weights(gnm_dataset, tm
     assert cli_main([*like, "--out", str(tmp_path / "f"), "--num-heads", "3"]) == 2  # 32 wide: not divisible by 3
     assert "divisible" in capsys.readouterr().err
     assert cli_main([*like[:-1], str(tmp_path / "nope"), "--out", str(tmp_path / "g")]) == 2
-    assert not any((tmp_path / n).exists() for n in "defg")  # refused before a folder was made
+    assert not any((tmp_path / n).exists() for n in "defgt")  # refused before a folder was made
