@@ -63,6 +63,8 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from pignav_sdk.checkpoint import code_version
+
 from . import journal
 from .expert import Expert, Planner, PlanningError, check_clearance_options, path_length, resample
 from .robot import CameraConfig, World, WorldError, wrap_angle
@@ -516,7 +518,8 @@ def write_dataset_json(out: Path, cfg, rows: list[dict], generator: str = GENERA
 
     ``cfg`` is the writer's config (a :class:`DatagenConfig` or an on-policy config: ``spacing``, ``image_size``,
     ``camera``, ``scenes``), ``rows`` its per-drive rows (``frames`` counted into ``num_frames``); ``extra`` adds the
-    writer's own fields (the seed, the model it rolled out). Written through a temporary name: a kill leaves no
+    writer's own fields (the seed, the model it rolled out). ``code`` records the code that wrote it
+    (`pignav_sdk.checkpoint.code_version`). Written through a temporary name: a kill leaves no
     half-written sidecar.
     """
     meta = {
@@ -530,6 +533,7 @@ def write_dataset_json(out: Path, cfg, rows: list[dict], generator: str = GENERA
         "options": {k: v for k, v in asdict(cfg).items() if k not in ("out", "workers", "scenes")},
         "num_frames": int(sum(r["frames"] for r in rows)),
         "trajectories": rows,
+        "code": code_version(),
         **extra,
     }
     journal.write_text_atomic(Path(out) / "dataset.json", json.dumps(meta, indent=1, sort_keys=True) + "\n")

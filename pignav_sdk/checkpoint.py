@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import subprocess
 import tempfile
 from dataclasses import dataclass, field
 from importlib import resources
@@ -122,6 +123,31 @@ def describe_camera(camera: object, *, other_records: bool = False) -> str | Non
         return None
     where = f"{fwd:g} m ahead of the robot's centre" if fwd >= 0 else f"{-fwd:g} m behind the robot's centre"
     return f"{hfov:g} deg field of view, {where}, {height:g} m up, level"
+
+
+def code_version() -> dict[str, Any]:
+    """The code that is running, for the provenance of what it writes (checkpoints, datasets): the package version,
+    and where the package is a git checkout of this project (an editable install), its commit and whether its code
+    (``pignav_sdk/``, ``demo/``, ``pyproject.toml``) differs from that commit. Never raises: without git, or from a
+    wheel, only the version."""
+    from . import __version__
+
+    info: dict[str, Any] = {"pignav_sdk": __version__}
+    root = Path(__file__).resolve().parents[1]
+    if not (root / ".git").exists() or not (root / "pyproject.toml").is_file():
+        return info
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10,
+                              check=True).stdout.strip()  # fmt: skip
+
+    try:
+        commit = git("rev-parse", "HEAD")
+        dirty = git("status", "--porcelain", "--untracked-files=no", "--", "pignav_sdk", "demo", "pyproject.toml")
+    except (OSError, subprocess.SubprocessError):
+        return info
+    info.update(git_commit=commit, git_dirty=bool(dirty))
+    return info
 
 
 def sha256_bytes(data: bytes) -> str:

@@ -12,6 +12,7 @@ from ..config import HEAD_NAMES, SIZE_PRESETS, PigNavConfig
 from ..errors import ConfigError
 from .trainer import TrainConfig, train
 
+
 class _DefaultStr(str):
     """A default argparse left in place (it keeps a default's type): a value typed on the command line is a plain
     str even where it equals the default, so `--like` can tell `--size tiny` from no --size at all."""

@@ -65,6 +65,7 @@ from .trainer import (
     check_run_kind,
     held_out,
     record_camera,
+    record_code,
     replace_dir,
     restore_run_state,
 )
@@ -260,6 +261,7 @@ class Pretrainer:
                                   "pre-training: give it to `pignav train --init`)")  # fmt: skip
             encoder, self.provenance = build_model(model_config, config.init)
             record_camera(self.provenance, config.data)
+        record_code(self.provenance, resuming=self.resuming)
         c = encoder.config
         if c.num_patches < 2:
             raise ConfigError(

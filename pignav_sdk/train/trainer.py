@@ -32,7 +32,7 @@ import numpy as np
 import torch
 from torch.nn.attention import SDPBackend, sdpa_kernel
 
-from ..checkpoint import load_checkpoint, match_state_dict, save_checkpoint
+from ..checkpoint import code_version, load_checkpoint, match_state_dict, save_checkpoint
 from ..config import GOAL_EMBEDS, MAX_CONTEXT_FRAMES, PigNavConfig
 from ..errors import ConfigError
 from ..modeling.pignav import PigNavModel
@@ -245,6 +245,16 @@ def record_camera(provenance: dict[str, Any], data: list[str]) -> None:
         provenance["camera"] = camera
 
 
+def record_code(provenance: dict[str, Any], *, resuming: bool) -> None:
+    """Set ``provenance["code"]``, the code that starts a run (`code_version`: package version, git commit, whether
+    the checkout differed from it); a resume under other code adds that to ``provenance["code_resumed"]``."""
+    code = code_version()
+    if not resuming:
+        provenance["code"] = code
+    elif code != provenance.get("code") and code not in provenance.get("code_resumed", []):
+        provenance.setdefault("code_resumed", []).append(code)
+
+
 def check_val_camera(val_data: list[str], data: list[str]) -> None:
     """Warn when the validation folders were recorded through another camera than the training data."""
     val_camera, val_cameras = data_camera(val_data)
@@ -440,6 +450,7 @@ class Trainer:
             if config.spacing is not None:
                 self.model.config = self.model.config.replace(metric_waypoint_spacing=float(config.spacing))
             record_camera(self.provenance, config.data)
+        record_code(self.provenance, resuming=self.resuming)
         self.model.to(self.device)
         mc = self.model.config
         check_waypoint_weights(config.waypoint_weights, mc.num_waypoints)  # before minutes of decoding

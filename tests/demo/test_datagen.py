@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from pignav_demo.datagen import DatagenConfig, DatagenError, generate_dataset, read_gnm_trajectory
 
+from pignav_sdk.checkpoint import code_version
+
 
 def _files(root):
     return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
@@ -29,6 +31,7 @@ def test_gnm_layout_round_trip(dataset):
     assert side["metric_waypoint_spacing"] == 0.25 and side["scenes"] == [0] and side["image_size"] == 48
     assert side["camera"]["hfov_deg"] == 90.0
     assert len(side["trajectories"]) == 3
+    assert side["code"] == code_version()  # the code that wrote it (package version, git commit)
     for t in side["trajectories"]:
         pos, yaw, frames = read_gnm_trajectory(out / t["name"])
         assert pos.shape == (t["frames"], 2) and yaw.shape == (t["frames"],)

@@ -285,3 +285,23 @@ def test_describe_camera_in_the_robot_frame():
         'recorded, but not as hfov_deg / forward_m / height_m: {"fov": 90}')
     assert describe_camera(None, other_records=True) is None
     assert describe_camera({"hfov_deg": 90.0, "forward_m": 0.2, "height_m": 0.55}, other_records=True).startswith("90")
+
+
+def test_code_version_names_the_package_and_the_checkout_it_runs_from(monkeypatch):
+    import subprocess
+    from pathlib import Path
+
+    from pignav_sdk import __version__
+
+    v = ckpt_mod.code_version()
+    assert v["pignav_sdk"] == __version__
+    root = Path(ckpt_mod.__file__).resolve().parents[1]
+    if (root / ".git").exists():  # an editable install from a clone (as CI runs): its commit, read by git itself
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
+        assert v["git_commit"] == head.strip() and len(v["git_commit"]) == 40 and isinstance(v["git_dirty"], bool)
+
+    def no_git(*args, **kwargs):
+        raise FileNotFoundError("git")
+
+    monkeypatch.setattr(ckpt_mod.subprocess, "run", no_git)
+    assert ckpt_mod.code_version() == {"pignav_sdk": __version__}  # without git: the version alone, no error

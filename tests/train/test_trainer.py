@@ -43,6 +43,27 @@ def test_resume_gives_identical_state(gnm_dataset, tmp_path):
     assert out.waypoints.shape == (10, 3)
 
 
+def test_checkpoints_record_the_code_that_started_and_resumed_them(gnm_dataset, tmp_path, monkeypatch):
+    import pignav_sdk.train.trainer as trainer_mod
+
+    def code(commit):
+        monkeypatch.setattr(trainer_mod, "code_version", lambda: {"pignav_sdk": "0.1.0", "git_commit": commit})
+
+    def provenance():
+        return json.loads((tmp_path / "r" / "last" / "config.json").read_text())["provenance"]
+
+    code("a" * 40)
+    train(cfg(gnm_dataset, tmp_path / "r", max_steps=1), TINY, progress=False)
+    assert provenance()["code"]["git_commit"] == "a" * 40 and "code_resumed" not in provenance()
+    train(cfg(gnm_dataset, tmp_path / "r", max_steps=2), TINY, progress=False)  # resumed under the same code
+    assert "code_resumed" not in provenance()
+    code("b" * 40)
+    for steps in (3, 4):  # resumed twice under other code: recorded once, the start kept
+        train(cfg(gnm_dataset, tmp_path / "r", max_steps=steps), TINY, progress=False)
+    assert provenance()["code"]["git_commit"] == "a" * 40
+    assert provenance()["code_resumed"] == [{"pignav_sdk": "0.1.0", "git_commit": "b" * 40}]
+
+
 def test_epoch_checkpoints_log_and_validation(gnm_dataset, tmp_path):
     out = tmp_path / "run"
     train(cfg(gnm_dataset, out, epochs=2, steps_per_epoch=3, val_fraction=0.5), TINY, progress=False)
