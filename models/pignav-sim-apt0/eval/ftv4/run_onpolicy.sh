@@ -10,6 +10,8 @@
 # A second round (session 39): MODEL=runs/ftv4op/last TAG=ftv4op2 OSEED=381 EXTRA=data/op_ftv4op: that model's
 # rollouts (other task seeds), trained on the mix plus both rounds' drives (EXTRA: earlier rounds' prefixes, each
 # weighted as this round's).
+# Session 41: TRAIN="--negative-prob 0.2 --negative-min-distance 3 --negative-max-distance 8" trains with version
+# 4's look-alike negatives for the distance head (the map's measuring stick).
 set -euo pipefail
 source models/pignav-sim-apt0/eval/ftv4/recipe.sh   # HERE, N, FIRST, C, t, rep, MIX, finetune
 MODEL=${MODEL:-runs/ftv4x/last}
@@ -18,6 +20,7 @@ R=${R:-50}
 OSEED=${OSEED:-371}   # rollout seeds OSEED, +1, +3 (collisions, random steps, near goal)
 SEED=${SEED:-192}     # training seed
 EXTRA=${EXTRA:-}      # earlier rounds' data prefixes (data/op_TAG), space-separated
+TRAIN=${TRAIN:-}      # more pignav train options, e.g. the look-alike negatives (session 41)
 for d in data/cam_rear $C ${C}_first; do
   [ -f $d/dataset.json ] || { echo "missing $d: run $HERE/run.sh first" >&2; exit 2; }
 done
@@ -36,4 +39,4 @@ for e in $EXTRA; do
   [ -f ${e}_collide/dataset.json ] || { echo "missing ${e}_collide (EXTRA names data/op_TAG prefixes)" >&2; exit 2; }
   OPS="$OPS $(ops $e)"
 done
-finetune $TAG 3 $SEED $MIX $OPS --init $MODEL
+finetune $TAG 3 $SEED $MIX $OPS --init $MODEL $TRAIN
