@@ -81,6 +81,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .train.cli import add_parser as add_train_parser
 
     add_train_parser(sub)
+    from .train.calibrate import add_parser as add_calibrate_parser
+
+    add_calibrate_parser(sub)
     from .bench_cli import add_parser as add_bench_parsers
 
     add_bench_parsers(sub)  # bench, export

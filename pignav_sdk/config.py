@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from .calibration import DistanceCalibration
 from .errors import ConfigError
 
 #: Size presets: (width, depth, num_heads). `base` is ViT-B/16, the paper's model.
@@ -122,6 +123,8 @@ class PigNavConfig:
             added to the observation's tokens, and through two numbers per frame (how much it differs from
             the observation and from black) that tell a blocked move (a real frame, no change) from no
             history yet (a black frame). 0 (default) is the paper's model: one observation.
+        distance_calibration: a `DistanceCalibration` (or its dict) that `Policy` applies to every predicted
+            distance, fitted by `pignav calibrate`; ``None`` (default): the distance head's own metres.
     """
 
     size: str = "tiny"
@@ -140,6 +143,7 @@ class PigNavConfig:
     metric_waypoint_spacing: float = 0.25
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
     context_frames: int = 0
+    distance_calibration: DistanceCalibration | None = None
 
     def __post_init__(self) -> None:
         _require(
@@ -219,6 +223,12 @@ class PigNavConfig:
             isinstance(self.preprocess, PreprocessConfig),
             f"preprocess must be a PreprocessConfig, got {type(self.preprocess).__name__}",
         )
+        if self.distance_calibration is not None:
+            object.__setattr__(self, "distance_calibration", DistanceCalibration.from_dict(self.distance_calibration))
+            _require(
+                "distance" in self.heads,
+                "distance_calibration is set but the distance head is off; drop the calibration or enable the head",
+            )
 
     @property
     def grid_size(self) -> int:
@@ -242,6 +252,10 @@ class PigNavConfig:
             del data["context_frames"]
         if self.goal_embed == "image":  # likewise before the pair embedding
             del data["goal_embed"]
+        if self.distance_calibration is None:  # likewise before calibrations
+            del data["distance_calibration"]
+        else:
+            data["distance_calibration"] = self.distance_calibration.to_dict()
         return data
 
     @classmethod

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from .calibration import DistanceCalibration
 from .checkpoint import load_checkpoint, match_state_dict, save_checkpoint
 from .config import PigNavConfig
 from .errors import ConfigError, InvalidInputError
@@ -36,7 +37,8 @@ class StepOutput:
         waypoints: (10, 3) float32 (B x 10 x 3 batched); the next N poses to drive through, one
             `metric_waypoint_spacing` of travel apart in the training data.
         relative_pose: (3,) float32; the goal camera's pose.
-        distance: float (B-array batched); metres still to drive along the path to the goal (>= 0).
+        distance: float (B-array batched); metres still to drive along the path to the goal (>= 0); through
+            the checkpoint's `distance_calibration` when it has one (`Policy.distance_calibration`).
         global_path: (10, 3) float32; N poses equally spaced in time from now to the goal.
         metric_waypoint_spacing: metres per normalised unit of the checkpoint that made this output.
         stamp: ``time.monotonic()`` when the prediction was made (for `control.CommandWatchdog`).
@@ -229,6 +231,18 @@ class Policy:
     def metric_waypoint_spacing(self) -> float:
         """Metres per normalised unit of the model's outputs."""
         return self.config.metric_waypoint_spacing
+
+    @property
+    def distance_calibration(self) -> DistanceCalibration | None:
+        """The calibration applied to every predicted ``distance`` (from the checkpoint's config; see
+        `pignav_sdk.calibration`), or None: the distance head's own metres. Set it to None for the raw head, or
+        to a `DistanceCalibration` (`save_pretrained` then writes it into the checkpoint)."""
+        return self.config.distance_calibration
+
+    @distance_calibration.setter
+    def distance_calibration(self, value: DistanceCalibration | dict | None) -> None:
+        config = self.config.replace(distance_calibration=value)  # validated (a dict is parsed)
+        self.config = self.model.config = config
 
     @property
     def image_size(self) -> int:
@@ -451,13 +465,18 @@ class Policy:
                 )
         return self._to_output(self.predict_normalized(obs_t, goal_t, context_t))
 
+    def _distance(self, normalized: np.ndarray, spacing: float) -> np.ndarray:
+        metres = distance_to_metric(normalized, spacing)
+        cal = self.config.distance_calibration
+        return metres if cal is None else cal(metres)
+
     def _to_output(self, out: dict[str, torch.Tensor]) -> StepOutput:
         s = self.metric_waypoint_spacing
         np_out = {k: v.cpu().numpy() for k, v in out.items()}
         return StepOutput(
             waypoints=pose4_to_metric(np_out["waypoints"], s),
             relative_pose=pose4_to_metric(np_out["relative_pose"], s) if "relative_pose" in np_out else None,
-            distance=distance_to_metric(np_out["distance"], s) if "distance" in np_out else None,
+            distance=self._distance(np_out["distance"], s) if "distance" in np_out else None,
             global_path=pose4_to_metric(np_out["global_path"], s) if "global_path" in np_out else None,
             metric_waypoint_spacing=s,
             stamp=time.monotonic(),

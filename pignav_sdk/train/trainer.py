@@ -187,6 +187,9 @@ def build_model(
     if init:
         ckpt = load_checkpoint(init)
         config = ckpt.config
+        dropped = config.distance_calibration is not None
+        if dropped:  # fitted to the init's distance head, which training changes: refit with `pignav calibrate`
+            config = config.replace(distance_calibration=None)
         if model_config is not None and model_config.image_size != config.image_size:
             config = config.replace(image_size=model_config.image_size)
         state = dict(ckpt.state_dict)
@@ -223,6 +226,8 @@ def build_model(
             prov["context_frames_added"] = context_frames
         if stem_added:
             prov["goal_embed_added"] = goal_embed
+        if dropped:
+            prov["distance_calibration_dropped"] = True
         return model, prov
     if model_config is None:
         raise ConfigError("give a model config or an init checkpoint")

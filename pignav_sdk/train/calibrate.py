@@ -1,0 +1,179 @@
+"""`pignav calibrate`: fit a checkpoint's distance calibration on trajectories it has not trained on.
+
+The checkpoint's frames go through its own preprocessing; each pair is an observation and a goal up to
+``max_goal_frames`` ahead on the same trajectory, whose true distance is the path length between them (the
+distance head's training target, in metres). The fitted `DistanceCalibration` goes into a copy of the checkpoint
+(weights unchanged, byte for byte); `Policy` applies it to every distance it predicts (`pignav_sdk.calibration`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from ..calibration import DistanceCalibration, distance_errors, fit_distance_calibration
+from ..checkpoint import read_config, resolve
+from ..errors import ConfigError, InvalidInputError
+from ..units import distance_to_metric
+from .dataset import NavDataset
+
+
+def distance_pairs(
+    policy, data: list[str], *, samples: int = 4000, split: str = "val", val_fraction: float = 0.05,
+    max_goal_frames: int = 40, batch_size: int = 128, seed: int = 0, progress: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(the head's metres, the true path metres) for `samples` observation / goal pairs of `data`'s `split`.
+
+    The head's reading is raw: the policy's current calibration, if any, is not applied."""
+    if "distance" not in policy.config.heads:
+        raise ConfigError("this checkpoint has no distance head (heads.distance off): there is nothing to calibrate")
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise ConfigError(f"samples must be a positive integer, got {samples!r}")
+    try:
+        ds = NavDataset(data, image_size=policy.image_size, preprocess=policy.config.preprocess,
+                        num_waypoints=policy.config.num_waypoints, max_goal_frames=max_goal_frames, split=split,
+                        val_fraction=val_fraction, progress=progress, context_frames=policy.config.context_frames)
+    except InvalidInputError as exc:
+        if split == "val" and "no trajectories" in str(exc):
+            raise InvalidInputError(f"{exc}; for data the checkpoint never trained on, use --split all") from None
+        raise
+    rng = np.random.default_rng(seed)
+    index = rng.choice(len(ds), size=samples, replace=len(ds) < samples)
+    pred, true = [], []
+    bar = tqdm(total=samples, desc="calibrating", unit="pair", disable=not progress, file=sys.stderr)
+    spacing = policy.metric_waypoint_spacing
+    for start in range(0, samples, batch_size):
+        batch = ds.batch(index[start : start + batch_size], rng, augment=False)
+        out = policy.predict_normalized(batch.obs.to(policy.device), batch.goal.to(policy.device),
+                                        None if batch.context is None else batch.context.to(policy.device))
+        pred.append(distance_to_metric(out["distance"].cpu().numpy(), spacing))
+        true.append((batch.targets["distance"] * batch.spacing).numpy())
+        bar.update(len(batch.obs))
+    bar.close()
+    return np.concatenate(pred).astype(np.float64), np.concatenate(true).astype(np.float64)
+
+
+def calibrate(
+    policy, data: list[str], *, samples: int = 4000, knots: int = 12, split: str = "val", val_fraction: float = 0.05,
+    max_goal_frames: int = 40, seed: int = 0, progress: bool = True,
+) -> tuple[DistanceCalibration, dict[str, Any]]:
+    """Fit `policy`'s distance calibration on `data`; returns it and a report (errors per true-distance bin:
+    the raw head, the calibration on the pairs it was fitted on, and a calibration fitted on half the pairs
+    measured on the other half, the honest estimate)."""
+    pred, true = distance_pairs(policy, data, samples=samples, split=split, val_fraction=val_fraction,
+                                max_goal_frames=max_goal_frames, seed=seed, progress=progress)  # fmt: skip
+    fit = {"data": [str(d) for d in data], "split": split, "pairs": int(pred.size), "max_goal_frames": max_goal_frames,
+           "seed": seed}  # fmt: skip
+    cal = fit_distance_calibration(pred, true, knots=knots, fit=fit)
+    half = np.random.default_rng(seed + 1).permutation(pred.size)
+    a, b = half[: pred.size // 2], half[pred.size // 2 :]
+    held = fit_distance_calibration(pred[a], true[a], knots=knots, min_pairs=min(50, a.size))
+    report = {
+        "raw": distance_errors(pred, true),
+        "calibrated": distance_errors(cal(pred), true),
+        "calibrated_held_out": distance_errors(held(pred[b]), true[b]),
+        "median_abs_error_m": {"raw": round(float(np.median(np.abs(pred - true))), 3),
+                               "calibrated": round(float(np.median(np.abs(cal(pred) - true))), 3),
+                               "calibrated_held_out": round(float(np.median(np.abs(held(pred[b]) - true[b]))), 3)},
+    }  # fmt: skip
+    cal = DistanceCalibration(cal.predicted, cal.true, {**fit, "median_abs_error_m": report["median_abs_error_m"]})
+    return cal, report
+
+
+def write_calibrated(source: Path, out: Path, calibration: DistanceCalibration) -> Path:
+    """A copy of checkpoint `source` in `out` whose config carries `calibration` (weights copied unchanged)."""
+    meta = read_config(source)
+    if out.resolve() == source.resolve():
+        raise ConfigError(f"--out {out} is the checkpoint itself; write the calibrated copy to a new folder")
+    if out.exists() and any(out.iterdir()):
+        raise ConfigError(f"--out {out} exists and is not empty; choose a new folder (nothing was written)")
+    weights = source / meta.get("weights", {}).get("file", "model.safetensors")
+    out.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(weights, out / weights.name)
+    meta = dict(meta)
+    meta["config"] = {**meta["config"], "distance_calibration": calibration.to_dict()}
+    prov = dict(meta.get("provenance") or {})
+    prov["calibrated_from"] = str(source)
+    meta["provenance"] = prov
+    (out / "config.json").write_text(json.dumps(meta, indent=2) + "\n")
+    return out
+
+
+def _table(report: dict[str, Any]) -> str:
+    head = "true distance   pairs   median error (predicted - true), m: raw / calibrated / held-out half"
+    lines = [head]
+    for raw, cal, held in zip(report["raw"], report["calibrated"], report["calibrated_held_out"], strict=True):
+        hi = "  inf" if raw["true_to_m"] is None else f"{raw['true_to_m']:5.1f}"
+        span = f"{raw['true_from_m']:4.1f} -{hi} m"
+        if not raw["pairs"]:
+            lines.append(f"{span}   {0:5d}   -")
+            continue
+        h = f"{held['median_error_m']:+.2f}" if held["pairs"] else "-"
+        lines.append(f"{span}   {raw['pairs']:5d}   {raw['median_error_m']:+.2f} / {cal['median_error_m']:+.2f} / {h}")
+    m = report["median_abs_error_m"]
+    lines.append(f"median absolute error, m: raw {m['raw']:.3f}, calibrated {m['calibrated']:.3f}, "
+                 f"held-out half {m['calibrated_held_out']:.3f}")  # fmt: skip
+    return "\n".join(lines)
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from ..policy import Policy
+
+    source = resolve(args.checkpoint)
+    policy = Policy.from_pretrained(source)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    cal, report = calibrate(policy, args.data, samples=args.samples, knots=args.knots, split=args.split,
+                            val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames, seed=args.seed,
+                            progress=not args.quiet)  # fmt: skip
+    print(_table(report))
+    knots = ", ".join(f"{p:.2f}->{t:.2f}" for p, t in zip(cal.predicted, cal.true, strict=True))
+    print(f"calibration (head's m -> true m): {knots}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"calibration": cal.to_dict(), **report}, indent=2) + "\n")
+    if args.out:
+        out = write_calibrated(source, Path(args.out), cal)
+        print(f"wrote {out} (weights unchanged; Policy.from_pretrained({str(out)!r}) applies the calibration)")
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "calibrate",
+        help="fit a checkpoint's distance calibration on held-out trajectories",
+        description=(
+            "Fit a monotone map from the distance head's metres to the true path metres on observation / goal "
+            "pairs of GNM-layout trajectories, print the errors before and after (per true-distance bin; the "
+            "held-out column fits on half the pairs and measures the other half), and write a copy of the "
+            "checkpoint that carries it: Policy then applies it to every predicted distance, so stopping, "
+            "topological maps and the navigator read calibrated metres. Example: pignav calibrate "
+            "runs/ft/last --data data/my_robot --split all --out runs/ft/calibrated"
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("checkpoint", help="a bundled checkpoint name or a checkpoint directory")
+    p.add_argument("--data", action="append", required=True, metavar="DIR[:SPACING]",
+                   help="a GNM-layout dataset folder (repeatable), as for pignav train")
+    p.add_argument("--out", default=None,
+                   help="write the calibrated checkpoint here (a new or empty folder); without it, only report")
+    p.add_argument("--split", default="val", choices=["train", "val", "all"],
+                   help="which trajectories: 'val' are those pignav train held out with the same --val-fraction; "
+                        "'all' for data the checkpoint never trained on")
+    p.add_argument("--val-fraction", type=float, default=0.05, help="as pignav train's (which trajectories are val)")
+    p.add_argument("--samples", type=int, default=4000, help="observation / goal pairs to draw")
+    p.add_argument("--knots", type=int, default=12, help="knots of the piecewise-linear map (quantiles of the head)")
+    p.add_argument("--max-goal-frames", type=int, default=40,
+                   help="goals are drawn up to this many frames ahead (the distances the calibration covers)")
+    p.add_argument("--seed", type=int, default=0, help="which pairs are drawn")
+    p.add_argument("--json", default=None, metavar="FILE", help="also write the calibration and report as JSON")
+    p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_calibrate)

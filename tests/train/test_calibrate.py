@@ -1,0 +1,90 @@
+"""`pignav calibrate`: the pairs it measures, the checkpoint it writes, and what it refuses."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from pignav_sdk import PigNavConfig, Policy
+from pignav_sdk.calibration import DistanceCalibration
+from pignav_sdk.cli import main as cli_main
+from pignav_sdk.train.calibrate import distance_pairs
+from pignav_sdk.train.dataset import NavDataset, load_trajectories
+from pignav_sdk.train.trainer import build_model
+
+TINY = dict(size="custom", width=32, depth=2, num_heads=2, image_size=32, patch_size=8, head_hidden=32)
+
+
+@pytest.fixture
+def checkpoint(tmp_path):
+    """A tiny checkpoint whose distance head reads a spread of distances (a fresh one reads ~0 everywhere)."""
+    policy = Policy.from_config(PigNavConfig(**TINY), seed=0)
+    gen = torch.Generator().manual_seed(0)
+    with torch.no_grad():
+        for p in policy.model.parameters():
+            p.add_(torch.randn(p.shape, generator=gen) * 0.3)
+        policy.model.heads.distance.mlp[-1].bias.add_(9.0)  # readings about 1-2 m instead of below 0
+    return policy.save_pretrained(tmp_path / "ckpt")
+
+
+def test_true_distances_are_the_path_lengths_between_the_frames(gnm_dataset, checkpoint):
+    policy = Policy.from_pretrained(checkpoint)
+    pred, true = distance_pairs(policy, [str(gnm_dataset)], samples=64, split="all", max_goal_frames=8,
+                                progress=False)  # fmt: skip
+    assert pred.shape == true.shape == (64,)
+    assert np.all(pred >= 0)
+    # the fixture's frames are 0.25 m apart on every trajectory: path lengths are multiples of it, up to 8 frames
+    steps = true / 0.25
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-4)
+    assert true.max() <= 8 * 0.25 + 1e-6 and len(np.unique(np.round(steps))) > 3
+    # and they agree with the trajectories' own positions (a straight segment of each is 0.25 m a frame)
+    traj = load_trajectories(gnm_dataset)[0]
+    seg = np.linalg.norm(np.diff(traj.positions, axis=0), axis=1)
+    np.testing.assert_allclose(seg, 0.25, atol=1e-6)
+    ds = NavDataset([str(gnm_dataset)], image_size=32, split="all", max_goal_frames=8, progress=False)
+    assert len(ds) > 0
+
+
+def test_cli_writes_a_calibrated_copy_with_the_same_weights(tmp_path, gnm_dataset, checkpoint, capsys):
+    out, report = tmp_path / "calibrated", tmp_path / "report.json"
+    args = ["calibrate", str(checkpoint), "--data", str(gnm_dataset), "--split", "all", "--samples", "200",
+            "--knots", "4", "--max-goal-frames", "10", "--quiet", "--out", str(out), "--json", str(report)]
+    assert cli_main(args) == 0
+    printed = capsys.readouterr().out
+    assert "median absolute error" in printed and "calibration (head's m -> true m)" in printed
+    assert (out / "model.safetensors").read_bytes() == (checkpoint / "model.safetensors").read_bytes()
+    meta = json.loads((out / "config.json").read_text())
+    assert meta["provenance"]["calibrated_from"] == str(checkpoint)
+    cal = DistanceCalibration.from_dict(meta["config"]["distance_calibration"])
+    assert cal.fit["pairs"] == 200 and cal.fit["split"] == "all"
+    loaded = Policy.from_pretrained(out)
+    assert loaded.distance_calibration == cal
+    data = json.loads(report.read_text())
+    assert {"calibration", "raw", "calibrated", "calibrated_held_out", "median_abs_error_m"} <= set(data)
+    assert sum(r["pairs"] for r in data["raw"]) == 200
+    # a second run into the same folder refuses, and leaves the first one as it was
+    before = (out / "config.json").read_text()
+    assert cli_main(args) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (out / "config.json").read_text() == before
+
+
+def test_cli_refuses_what_it_cannot_calibrate(tmp_path, gnm_dataset, capsys):
+    no_head = Policy.from_config(PigNavConfig(**TINY, heads=("waypoints",)), seed=0).save_pretrained(tmp_path / "w")
+    assert cli_main(["calibrate", str(no_head), "--data", str(gnm_dataset), "--split", "all", "--quiet"]) == 2
+    assert "no distance head" in capsys.readouterr().err
+    full = Policy.from_config(PigNavConfig(**TINY), seed=0).save_pretrained(tmp_path / "full")
+    # the fixture's six trajectories: none falls in a 1 % validation split
+    assert cli_main(["calibrate", str(full), "--data", str(gnm_dataset), "--val-fraction", "0.01", "--quiet"]) == 2
+    assert "--split all" in capsys.readouterr().err
+    assert cli_main(["calibrate", str(tmp_path / "missing"), "--data", str(gnm_dataset), "--quiet"]) == 2
+
+
+def test_training_from_a_calibrated_checkpoint_drops_its_calibration(tmp_path, checkpoint):
+    policy = Policy.from_pretrained(checkpoint)
+    policy.distance_calibration = DistanceCalibration((0.0, 1.0), (0.0, 2.0))
+    path = policy.save_pretrained(tmp_path / "cal")
+    model, prov = build_model(None, str(path))
+    assert model.config.distance_calibration is None  # it was fitted to a head that training changes
+    assert prov["distance_calibration_dropped"] is True
