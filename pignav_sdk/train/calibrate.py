@@ -25,16 +25,31 @@ from ..errors import ConfigError, InvalidInputError
 from ..units import distance_to_metric
 from .dataset import NavDataset
 
+#: Which way the pairs are read (`distance_pairs`' `direction`).
+DIRECTIONS = ("forward", "backward", "both")
+
 
 def distance_pairs(
     policy, data: list[str], *, samples: int = 4000, split: str = "val", val_fraction: float = 0.05,
     max_goal_frames: int = 40, batch_size: int = 128, seed: int = 0, progress: bool = True,
+    direction: str = "forward",
 ) -> tuple[np.ndarray, np.ndarray]:
     """(the head's metres, the true path metres) for `samples` observation / goal pairs of `data`'s `split`.
 
-    The head's reading is raw: the policy's current calibration, if any, is not applied."""
+    `direction`: ``"forward"`` reads each pair as the training data shows it (the goal ahead on the drive);
+    ``"backward"`` swaps the two images (the goal is where the robot came from, as a map scores a place from one
+    seen later); ``"both"``: the mean of the two readings, the way topological maps and the navigator score a
+    place (`pignav_sdk.topomap`). The head's reading is raw: the policy's current calibration is not applied."""
     if "distance" not in policy.config.heads:
         raise ConfigError("this checkpoint has no distance head (heads.distance off): there is nothing to calibrate")
+    if direction not in DIRECTIONS:
+        raise ConfigError(f"direction must be one of {DIRECTIONS}, got {direction!r}")
+    if direction != "forward" and policy.config.context_frames:
+        raise ConfigError(
+            f"direction {direction!r} swaps observation and goal, and this checkpoint takes "
+            f"{policy.config.context_frames} context frames of the observation, which a goal frame has none of; "
+            "use direction 'forward'"
+        )
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise ConfigError(f"samples must be a positive integer, got {samples!r}")
     try:
@@ -52,9 +67,15 @@ def distance_pairs(
     spacing = policy.metric_waypoint_spacing
     for start in range(0, samples, batch_size):
         batch = ds.batch(index[start : start + batch_size], rng, augment=False)
-        out = policy.predict_normalized(batch.obs.to(policy.device), batch.goal.to(policy.device),
-                                        None if batch.context is None else batch.context.to(policy.device))
-        pred.append(distance_to_metric(out["distance"].cpu().numpy(), spacing))
+        obs, goal = batch.obs.to(policy.device), batch.goal.to(policy.device)
+        readings = []
+        if direction in ("forward", "both"):
+            context = None if batch.context is None else batch.context.to(policy.device)
+            readings.append(distance_to_metric(policy.predict_normalized(obs, goal, context)["distance"].cpu().numpy(),
+                                               spacing))  # fmt: skip
+        if direction in ("backward", "both"):
+            readings.append(distance_to_metric(policy.predict_normalized(goal, obs)["distance"].cpu().numpy(), spacing))
+        pred.append(np.mean(readings, axis=0))
         true.append((batch.targets["distance"] * batch.spacing).numpy())
         bar.update(len(batch.obs))
     bar.close()
@@ -63,15 +84,16 @@ def distance_pairs(
 
 def calibrate(
     policy, data: list[str], *, samples: int = 4000, knots: int = 12, split: str = "val", val_fraction: float = 0.05,
-    max_goal_frames: int = 40, seed: int = 0, progress: bool = True,
+    max_goal_frames: int = 40, seed: int = 0, progress: bool = True, direction: str = "forward",
 ) -> tuple[DistanceCalibration, dict[str, Any]]:
     """Fit `policy`'s distance calibration on `data`; returns it and a report (errors per true-distance bin:
     the raw head, the calibration on the pairs it was fitted on, and a calibration fitted on half the pairs
     measured on the other half, the honest estimate)."""
     pred, true = distance_pairs(policy, data, samples=samples, split=split, val_fraction=val_fraction,
-                                max_goal_frames=max_goal_frames, seed=seed, progress=progress)  # fmt: skip
+                                max_goal_frames=max_goal_frames, seed=seed, progress=progress,
+                                direction=direction)  # fmt: skip
     fit = {"data": [str(d) for d in data], "split": split, "pairs": int(pred.size), "max_goal_frames": max_goal_frames,
-           "seed": seed}  # fmt: skip
+           "seed": seed, "direction": direction}  # fmt: skip
     cal = fit_distance_calibration(pred, true, knots=knots, fit=fit)
     half = np.random.default_rng(seed + 1).permutation(pred.size)
     a, b = half[: pred.size // 2], half[pred.size // 2 :]
@@ -133,7 +155,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     cal, report = calibrate(policy, args.data, samples=args.samples, knots=args.knots, split=args.split,
                             val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames, seed=args.seed,
-                            progress=not args.quiet)  # fmt: skip
+                            progress=not args.quiet, direction=args.direction)  # fmt: skip
     print(_table(report))
     knots = ", ".join(f"{p:.2f}->{t:.2f}" for p, t in zip(cal.predicted, cal.true, strict=True))
     print(f"calibration (head's m -> true m): {knots}")
@@ -172,6 +194,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--knots", type=int, default=12, help="knots of the piecewise-linear map (quantiles of the head)")
     p.add_argument("--max-goal-frames", type=int, default=40,
                    help="goals are drawn up to this many frames ahead (the distances the calibration covers)")
+    p.add_argument("--direction", default="forward", choices=list(DIRECTIONS),
+                   help="forward: the goal ahead, as in training; backward: observation and goal swapped (the goal "
+                        "behind); both: the mean of the two, as topological maps and the navigator score places")
     p.add_argument("--seed", type=int, default=0, help="which pairs are drawn")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the calibration and report as JSON")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")

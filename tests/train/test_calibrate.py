@@ -9,6 +9,7 @@ import torch
 from pignav_sdk import PigNavConfig, Policy
 from pignav_sdk.calibration import DistanceCalibration
 from pignav_sdk.cli import main as cli_main
+from pignav_sdk.errors import ConfigError
 from pignav_sdk.train.calibrate import distance_pairs
 from pignav_sdk.train.dataset import NavDataset, load_trajectories
 from pignav_sdk.train.trainer import build_model
@@ -88,3 +89,17 @@ def test_training_from_a_calibrated_checkpoint_drops_its_calibration(tmp_path, c
     model, prov = build_model(None, str(path))
     assert model.config.distance_calibration is None  # it was fitted to a head that training changes
     assert prov["distance_calibration_dropped"] is True
+
+
+def test_directions_read_the_same_pairs_swapped_and_averaged(gnm_dataset, checkpoint):
+    policy = Policy.from_pretrained(checkpoint)
+    kw = dict(samples=48, split="all", max_goal_frames=8, progress=False, seed=3)
+    fwd, t1 = distance_pairs(policy, [str(gnm_dataset)], **kw)
+    bwd, t2 = distance_pairs(policy, [str(gnm_dataset)], direction="backward", **kw)
+    both, t3 = distance_pairs(policy, [str(gnm_dataset)], direction="both", **kw)
+    np.testing.assert_array_equal(t1, t2)  # the same pairs, by the same seed
+    np.testing.assert_array_equal(t1, t3)
+    assert not np.allclose(fwd, bwd)  # swapping the images changes the reading
+    np.testing.assert_allclose(both, (fwd + bwd) / 2, atol=1e-5)
+    with pytest.raises(ConfigError, match="direction must be one of"):
+        distance_pairs(policy, [str(gnm_dataset)], direction="sideways", **kw)
