@@ -23,6 +23,7 @@ sideways along the waypoints, and the guard's zones lie ahead of (or behind) the
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import time
 from collections import Counter
@@ -291,19 +292,25 @@ def episode_stats(policy: Any, motion: GuardedMotion | None) -> dict:
 
 def policy_fingerprint(policy: Any) -> str:
     """sha256 of the checkpoint's weights (from the policy's provenance), or of its parameters for a policy
-    made in memory (a random init): the key under which its maps are cached."""
+    made in memory (a random init): the key under which its maps are cached. A policy whose distances go through a
+    calibration (`Policy.distance_calibration`) builds other maps from the same weights: its key hashes the
+    calibration's knots in too."""
     sha = getattr(policy, "provenance", {}).get("sha256") if isinstance(getattr(policy, "provenance", None),
                                                                        dict) else None
-    if isinstance(sha, str) and sha:
+    if not (isinstance(sha, str) and sha):
+        model = getattr(policy, "model", None)
+        if model is None or not hasattr(model, "state_dict"):
+            raise BenchmarkError(f"cannot fingerprint a {type(policy).__name__}: topomap mode needs a PIG-Nav Policy")
+        h = hashlib.sha256()
+        for name, t in sorted(model.state_dict().items()):
+            h.update(name.encode())
+            h.update(t.detach().cpu().contiguous().float().numpy().tobytes())
+        sha = h.hexdigest()
+    cal = getattr(policy, "distance_calibration", None)
+    if cal is None:
         return sha
-    model = getattr(policy, "model", None)
-    if model is None or not hasattr(model, "state_dict"):
-        raise BenchmarkError(f"cannot fingerprint a {type(policy).__name__}: topomap mode needs a PIG-Nav Policy")
-    h = hashlib.sha256()
-    for name, t in sorted(model.state_dict().items()):
-        h.update(name.encode())
-        h.update(t.detach().cpu().contiguous().float().numpy().tobytes())
-    return h.hexdigest()
+    knots = json.dumps({"predicted": list(cal.predicted), "true": list(cal.true)})
+    return hashlib.sha256(f"{sha}:{knots}".encode()).hexdigest()
 
 
 def map_policy(policy: Any, world: World, planner: Planner | None = None, name: str = "") -> Any:

@@ -82,6 +82,12 @@ def test_map_cache_is_keyed_by_scene_and_checkpoint(world, tour, tiny_ckpt, tmp_
     assert fp == policy.provenance["sha256"]
     other = Policy.from_config(PigNavConfig(size="tiny", image_size=32, patch_size=8, depth=1), seed=1)
     assert policy_fingerprint(other) != fp and len(policy_fingerprint(other)) == 64
+    # the same weights with a distance calibration build other maps: another key, back again without it
+    calibrated = Policy.from_pretrained(tiny_ckpt)
+    calibrated.distance_calibration = {"predicted": [0, 1], "true": [0, 0.5]}
+    assert policy_fingerprint(calibrated) != fp and len(policy_fingerprint(calibrated)) == 64
+    calibrated.distance_calibration = None
+    assert policy_fingerprint(calibrated) == fp
     path = explore.map_cache_path(world, fp, tmp_path)
     assert path.parent == tmp_path and "scene0-" in path.name and fp[:16] in path.name
     small = _small_map(world, tour, policy)
