@@ -12,6 +12,7 @@ import argparse
 import json
 import shutil
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -85,10 +86,10 @@ def distance_pairs(
 def calibrate(
     policy, data: list[str], *, samples: int = 4000, knots: int = 12, split: str = "val", val_fraction: float = 0.05,
     max_goal_frames: int = 40, seed: int = 0, progress: bool = True, direction: str = "forward",
-) -> tuple[DistanceCalibration, dict[str, Any]]:
-    """Fit `policy`'s distance calibration on `data`; returns it and a report (errors per true-distance bin:
+) -> CalibrationResult:
+    """Fit `policy`'s distance calibration on `data`: the calibration, a report (errors per true-distance bin:
     the raw head, the calibration on the pairs it was fitted on, and a calibration fitted on half the pairs
-    measured on the other half, the honest estimate)."""
+    measured on the other half, the honest estimate) and the pairs themselves."""
     pred, true = distance_pairs(policy, data, samples=samples, split=split, val_fraction=val_fraction,
                                 max_goal_frames=max_goal_frames, seed=seed, progress=progress,
                                 direction=direction)  # fmt: skip
@@ -107,7 +108,47 @@ def calibrate(
                                "calibrated_held_out": round(float(np.median(np.abs(held(pred[b]) - true[b]))), 3)},
     }  # fmt: skip
     cal = DistanceCalibration(cal.predicted, cal.true, {**fit, "median_abs_error_m": report["median_abs_error_m"]})
-    return cal, report
+    return CalibrationResult(cal, report, pred, true)
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationResult:
+    """What `calibrate` found: the fitted calibration, its report, and the (head's m, true m) pairs it used."""
+
+    calibration: DistanceCalibration
+    report: dict[str, Any]
+    predicted: np.ndarray
+    true: np.ndarray
+
+
+def plot_calibration(result: CalibrationResult, path: str | Path, title: str = "") -> Path:
+    """A PNG: the pairs (true metres against the head's), the fitted curve and the identity. Needs matplotlib."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise ConfigError("--plot needs matplotlib: pip install matplotlib (or pignav-sdk[demo])") from None
+    pred, true, cal = result.predicted, result.true, result.calibration
+    top = float(max(np.percentile(pred, 99), np.percentile(true, 99), 1.0))
+    fig, ax = plt.subplots(figsize=(5.2, 4.6), dpi=110)
+    ax.scatter(pred, true, s=4, alpha=0.25, color="tab:blue", label=f"pairs ({pred.size})")
+    xs = np.linspace(0, top, 200)
+    ax.plot(xs, cal(xs), color="tab:red", lw=2, label="calibration")
+    ax.plot(cal.predicted, cal.true, "o", color="tab:red", ms=4)
+    ax.plot([0, top], [0, top], "--", color="0.4", lw=1, label="identity (no calibration)")
+    ax.set(xlim=(0, top), ylim=(0, top), xlabel="distance head reads (m)", ylabel="true path distance (m)",
+           title=title or "distance calibration")  # fmt: skip
+    m = result.report["median_abs_error_m"]
+    ax.text(0.98, 0.03, f"median |error|: raw {m['raw']:.2f} m,\nheld-out calibrated {m['calibrated_held_out']:.2f} m",
+            transform=ax.transAxes, ha="right", va="bottom", fontsize=8)  # fmt: skip
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
 
 
 def write_calibrated(source: Path, out: Path, calibration: DistanceCalibration) -> Path:
@@ -150,17 +191,23 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from ..policy import Policy
 
     source = resolve(args.checkpoint)
+    if args.out and Path(args.out).exists() and (not Path(args.out).is_dir() or any(Path(args.out).iterdir())):
+        raise ConfigError(f"--out {args.out} exists and is not an empty folder; choose a new folder (nothing was "
+                          "measured or written)")
     policy = Policy.from_pretrained(source)
     if args.threads:
         torch.set_num_threads(args.threads)
-    cal, report = calibrate(policy, args.data, samples=args.samples, knots=args.knots, split=args.split,
+    result = calibrate(policy, args.data, samples=args.samples, knots=args.knots, split=args.split,
                             val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames, seed=args.seed,
                             progress=not args.quiet, direction=args.direction)  # fmt: skip
+    cal, report = result.calibration, result.report
     print(_table(report))
     knots = ", ".join(f"{p:.2f}->{t:.2f}" for p, t in zip(cal.predicted, cal.true, strict=True))
     print(f"calibration (head's m -> true m): {knots}")
     if args.json:
         Path(args.json).write_text(json.dumps({"calibration": cal.to_dict(), **report}, indent=2) + "\n")
+    if args.plot:
+        print(f"wrote {plot_calibration(result, args.plot, f'{args.checkpoint} ({args.direction})')}")
     if args.out:
         out = write_calibrated(source, Path(args.out), cal)
         print(f"wrote {out} (weights unchanged; Policy.from_pretrained({str(out)!r}) applies the calibration)")
@@ -199,6 +246,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "behind); both: the mean of the two, as topological maps and the navigator score places")
     p.add_argument("--seed", type=int, default=0, help="which pairs are drawn")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the calibration and report as JSON")
+    p.add_argument("--plot", default=None, metavar="PNG",
+                   help="also draw the pairs and the fitted curve (needs matplotlib, part of pignav-sdk[demo])")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's choice)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_calibrate)

@@ -50,10 +50,12 @@ def test_true_distances_are_the_path_lengths_between_the_frames(gnm_dataset, che
 def test_cli_writes_a_calibrated_copy_with_the_same_weights(tmp_path, gnm_dataset, checkpoint, capsys):
     out, report = tmp_path / "calibrated", tmp_path / "report.json"
     args = ["calibrate", str(checkpoint), "--data", str(gnm_dataset), "--split", "all", "--samples", "200",
-            "--knots", "4", "--max-goal-frames", "10", "--quiet", "--out", str(out), "--json", str(report)]
+            "--knots", "4", "--max-goal-frames", "10", "--quiet", "--out", str(out), "--json", str(report),
+            "--plot", str(tmp_path / "cal.png")]
     assert cli_main(args) == 0
     printed = capsys.readouterr().out
     assert "median absolute error" in printed and "calibration (head's m -> true m)" in printed
+    assert (tmp_path / "cal.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (out / "model.safetensors").read_bytes() == (checkpoint / "model.safetensors").read_bytes()
     meta = json.loads((out / "config.json").read_text())
     assert meta["provenance"]["calibrated_from"] == str(checkpoint)
@@ -67,7 +69,7 @@ def test_cli_writes_a_calibrated_copy_with_the_same_weights(tmp_path, gnm_datase
     # a second run into the same folder refuses, and leaves the first one as it was
     before = (out / "config.json").read_text()
     assert cli_main(args) == 2
-    assert "not empty" in capsys.readouterr().err
+    assert "not an empty folder" in capsys.readouterr().err
     assert (out / "config.json").read_text() == before
 
 
