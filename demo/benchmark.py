@@ -524,6 +524,9 @@ def run_eval_cli(args) -> int:
     except PlanningError as exc:
         raise BenchmarkError(str(exc)) from None
     res["config"]["model"] = args.model or DEFAULT_MODEL
+    cal = getattr(policy, "distance_calibration", None)
+    if cal is not None:  # the same weights score other maps with it: say so in the record
+        res["config"]["distance_calibration"] = {"predicted": list(cal.predicted), "true": list(cal.true)}
     from .navstack import describe
 
     print(describe(res["config"]))

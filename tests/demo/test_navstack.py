@@ -282,3 +282,14 @@ def test_guarded_move_goes_straight_to_the_step_end(world, planner):
     assert motion.last.heading == pytest.approx(math.atan2(end[1], end[0]))
     assert move.relative is not None
     np.testing.assert_allclose(move.relative, end, atol=1e-6)
+
+
+def test_eval_records_a_distance_calibration(tiny_ckpt, tmp_path):
+    policy = Policy.from_pretrained(tiny_ckpt)
+    policy.distance_calibration = {"predicted": [0, 1], "true": [0, 0.5]}
+    calibrated = policy.save_pretrained(tmp_path / "calibrated")
+    for ckpt, expected in ((tiny_ckpt, None), (calibrated, {"predicted": [0.0, 1.0], "true": [0.0, 0.5]})):
+        out = tmp_path / f"{ckpt.name}.json"
+        assert cli_main(["eval", "--model", str(ckpt), "--level", "easy", "--episodes", "1", "--max-steps", "2",
+                         "--image-size", "32", "--json", str(out), "--quiet"]) == 0
+        assert json.loads(out.read_text())["config"].get("distance_calibration") == expected
