@@ -5,7 +5,9 @@ The exported graph is the float32 `PigNavModel` itself: inputs ``obs`` and ``goa
 dynamic; outputs one per enabled head in *normalised* units, as `PigNavModel.forward` names them:
 ``waypoints`` (B, N, 4), ``relative_pose`` (B, 4), ``distance`` (B,), ``global_path`` (B, N, 4).
 Metres are ``position * metric_waypoint_spacing``; the graph's metadata carries the spacing and the whole
-checkpoint config (``pignav_config``, JSON), so a runtime without this SDK can preprocess and convert.
+checkpoint config (``pignav_config``, JSON), so a runtime without this SDK can preprocess and convert. A
+checkpoint's ``distance_calibration`` (in that config) is not part of the graph: map the metric distance through
+its knots yourself (piecewise linear, `pignav_sdk.calibration`), as `Policy` does.
 
 onnx and onnxruntime are optional: ``pip install 'pignav-sdk[onnx]'``.
 """

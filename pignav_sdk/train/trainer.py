@@ -190,6 +190,8 @@ def build_model(
         dropped = config.distance_calibration is not None
         if dropped:  # fitted to the init's distance head, which training changes: refit with `pignav calibrate`
             config = config.replace(distance_calibration=None)
+            print(f"note: {init} carries a distance calibration; it is dropped (training changes the head it was "
+                  "fitted to): fit a new one with `pignav calibrate` after training", file=sys.stderr)
         if model_config is not None and model_config.image_size != config.image_size:
             config = config.replace(image_size=model_config.image_size)
         state = dict(ckpt.state_dict)
