@@ -126,6 +126,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--negative-max-distance", type=float, default=None, metavar="M",
                    help="metres at which a negative's lower bound is capped (default: --max-goal-frames spacings, "
                         "the farthest goal a plain sample shows)")
+    o.add_argument("--backward-prob", type=float, default=0.0,
+                   help="share of the other samples read backward: observation and goal swapped (the goal behind "
+                        "the robot), the path distance the only target. Topological maps and the navigator read "
+                        "pairs both ways, training never shows the second (docs/training.md, 'Session 42')")
     o.add_argument("--val-fraction", type=float, default=argparse.SUPPRESS,
                    help="share of the --data trajectories held out for validation (default: 0.05; not with "
                         "--val-data)")
@@ -224,7 +228,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         augment=not args.no_augment, max_crop=args.max_crop, flip_prob=args.flip_prob, loss_weights=weights,
         waypoint_weights=wp_weights, pose_weights=pose_weights,
         negative_prob=args.negative_prob, negative_min_distance=args.negative_min_distance,
-        negative_max_distance=args.negative_max_distance,
+        negative_max_distance=args.negative_max_distance, backward_prob=args.backward_prob,
         steps_per_epoch=args.steps_per_epoch,
         max_steps=args.max_steps, save_every=args.save_every, init=args.init, threads=args.threads,
         context_frames=args.context_frames, spacing=getattr(args, "spacing", None), goal_embed=args.goal_embed,

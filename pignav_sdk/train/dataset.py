@@ -28,6 +28,10 @@ robot at t, all in units of the dataset's spacing:
   ``dataset.json`` whose ``"frame"`` starts with ``"world"`` and whose ``"trajectories"`` rows give each one's
   ``"scene"`` says that trajectories of the same scene do (across folders too). The simulator's datasets say
   so; public ones (each trajectory in its own odometry frame) get no negatives.
+* ``backward`` (): only with ``backward_prob`` > 0, that share of the plain samples (with g > t) swapped: the
+  observation is frame g and the goal frame t, *behind* the robot, as a topological map and the navigator also read
+  pairs (both ways, `pignav_sdk.topomap`) while training never shows them. Its only target is the distance, the same
+  path length; ``backward`` is 1 and the pose targets are zeros (the losses skip them).
 
 With ``context_frames`` = K > 0 (a model with `PigNavConfig.context_frames`), a sample also holds the frames at
 t-1 .. t-K; those before the segment's first frame are black, "no such frame" (as `Policy.step` pads an
@@ -368,6 +372,8 @@ class NavDataset:
         negative_min_distance: metres (straight line) a negative goal is at least from the observation.
         negative_max_distance: metres at which a negative's lower bound is capped (None: ``max_goal_frames``
             spacings).
+        backward_prob: share of the other samples read backward: observation and goal swapped, the distance the
+            only target (module docstring).
         context_frames: K past frames per sample (frames t-1 .. t-K; module docstring); 0: none.
     """
 
@@ -387,6 +393,7 @@ class NavDataset:
         negative_min_distance: float = 3.0,
         negative_max_distance: float | None = None,
         context_frames: int = 0,
+        backward_prob: float = 0.0,
     ) -> None:
         if (isinstance(context_frames, bool) or not isinstance(context_frames, int)
                 or not 0 <= context_frames <= MAX_CONTEXT_FRAMES):  # fmt: skip
@@ -402,6 +409,9 @@ class NavDataset:
                 f"{negative_min_distance}"
             )
         self.negative_prob = negative_prob
+        if not 0 <= backward_prob <= 1:
+            raise InvalidInputError(f"backward_prob must be in [0, 1], got {backward_prob}")
+        self.backward_prob = backward_prob
         if negative_max_distance is not None and not negative_max_distance > 0:
             raise InvalidInputError(f"negative_max_distance must be > 0 metres, got {negative_max_distance}")
         self.negative_min_distance = negative_min_distance
@@ -472,22 +482,30 @@ class NavDataset:
         """
         obs, goal, targets, context, missing, spacings = [], [], [], [], [], []
         K = self.context_frames
+        back_key = {"backward": np.float32(0)} if self.backward_prob > 0 else {}
         for i in indices:
             traj_id, t, g = self.pick_goal(int(i), rng)
             off = self.offsets[traj_id]
             spacings.append(self.trajectories[traj_id].spacing)
-            obs.append(self.frames[off + t])
+            negative = self._pick_negative(traj_id, off + t, rng) if self.negative_prob > 0 else None
+            swap = negative is None and self.backward_prob > 0 and g > t and rng.uniform() < self.backward_prob
+            o = g if swap else t  # the observation's frame
+            obs.append(self.frames[off + o])
             if K:
                 # after n more blocked tries (a row's "blocked_tries"), the newest n frames are the observation
-                n = self.trajectories[traj_id].blocked_tries
-                before = np.concatenate([np.full(min(n, K), t), t - np.arange(1, K - min(n, K) + 1)])
+                n = self.trajectories[traj_id].blocked_tries if not swap else 0
+                before = np.concatenate([np.full(min(n, K), o), o - np.arange(1, K - min(n, K) + 1)])
                 context.append(self.frames[off + np.maximum(before, 0)])
                 missing.append(before < 0)  # before the segment: no such frame (black)
-            negative = self._pick_negative(traj_id, off + t, rng) if self.negative_prob > 0 else None
-            if negative is None:
+            if swap:  # the goal behind: its path distance is the only target
+                goal.append(self.frames[off + t])
+                forward = sample_targets(self.trajectories[traj_id], t, g, self.num_waypoints)
+                targets.append({**self._negative_targets(0.0), "distance": forward["distance"],
+                                "negative": np.float32(0), "backward": np.float32(1)})  # fmt: skip
+            elif negative is None:
                 goal.append(self.frames[off + g])
                 targets.append({**sample_targets(self.trajectories[traj_id], t, g, self.num_waypoints),
-                                "negative": np.float32(0)})  # fmt: skip
+                                "negative": np.float32(0), **back_key})  # fmt: skip
             else:
                 j, bound = negative
                 goal.append(self.frames[j])
@@ -495,7 +513,7 @@ class NavDataset:
                 cap = self.max_goal_frames
                 if self.negative_max_distance is not None:
                     cap = self.negative_max_distance / spacing
-                targets.append(self._negative_targets(min(bound / spacing, cap)))
+                targets.append({**self._negative_targets(min(bound / spacing, cap)), **back_key})
         # the observation and its context as one (B, 1 + K, S, S, 3) stack: flipped and augmented alike
         obs_arr = np.stack(obs)[:, None] if not K else np.concatenate([np.stack(obs)[:, None], np.stack(context)], 1)
         goal_arr = np.stack(goal)

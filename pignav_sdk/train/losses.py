@@ -83,11 +83,14 @@ def loss_terms(
     `pose_weights` (x, y, cos, sin; None: all 1) weights D's components in every pose term.
 
     Samples with ``target["negative"] == 1`` (a look-alike goal elsewhere; see `pignav_sdk.train.dataset`) count
-    only in the distance term, as a one-sided penalty ``max(0, bound - pred)^2`` below their lower bound; the
+    only in the distance term, as a one-sided penalty ``max(0, bound - pred)^2`` below their lower bound; samples
+    with ``target["backward"] == 1`` (observation and goal swapped) count only in the distance term, exactly; the
     pose terms average over the other samples.
     """
     neg = target.get("negative")
     neg = None if neg is None else neg > 0.5  # all False: the same terms as without the mask
+    back = target.get("backward")  # read backward (the goal behind): the distance only, an exact target
+    skip = neg if back is None else (back > 0.5 if neg is None else neg | (back > 0.5))
     terms = {}
     pw = check_pose_weights(pose_weights)
     for name, p in pred.items():
@@ -106,10 +109,10 @@ def loss_terms(
             per_sample = pose_distance(p, t, cw)
         else:
             raise ConfigError(f"no loss is defined for head {name!r}; known heads: {HEAD_NAMES}")
-        if neg is None:
+        if skip is None:
             terms[name] = per_sample.mean()
         else:
-            keep = (~neg).to(per_sample.dtype)
+            keep = (~skip).to(per_sample.dtype)
             terms[name] = (per_sample * keep).sum() / keep.sum().clamp(min=1)
     return terms
 

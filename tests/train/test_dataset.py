@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from pignav_sdk import InvalidInputError
+from pignav_sdk.preprocess import preprocess_images
 from pignav_sdk.train.dataset import (
     NavDataset,
     Trajectory,
@@ -241,3 +242,33 @@ def test_negatives_need_a_shared_frame(gnm_dataset):
         NavDataset([gnm_dataset], image_size=32, split="all", progress=False, negative_prob=0.5)
     with pytest.raises(InvalidInputError, match="negative_prob"):
         NavDataset([gnm_dataset], image_size=32, split="all", progress=False, negative_prob=1.5)
+
+
+def test_backward_samples_swap_the_images_and_keep_the_path_distance(gnm_dataset):
+    ds = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, backward_prob=1.0, max_goal_frames=8)
+    idx = np.arange(0, len(ds), 5)
+    # the same goals as the batch draws: pick_goal first, then (g > t) the swap's one uniform draw
+    rng = np.random.default_rng(4)
+    picks = []
+    for i in idx:
+        picks.append(ds.pick_goal(int(i), rng))
+        if picks[-1][2] > picks[-1][1]:
+            rng.uniform()
+    b = ds.batch(idx, np.random.default_rng(4))
+    back = b.targets["backward"].numpy() == 1
+    assert back.any() and (~back).any()  # g == t samples stay forward (nothing to swap)
+    for k, (traj_id, t, g) in enumerate(picks):
+        off = ds.offsets[traj_id]
+        o, gl = (g, t) if g > t else (t, g)
+        assert back[k] == (g > t)
+        ref_obs, _ = preprocess_images(ds.frames[off + o][None], 32, ds.preprocess)
+        ref_goal, _ = preprocess_images(ds.frames[off + gl][None], 32, ds.preprocess)
+        torch.testing.assert_close(b.obs[k], ref_obs[0])
+        torch.testing.assert_close(b.goal[k], ref_goal[0])
+        path = np.linalg.norm(np.diff(ds.trajectories[traj_id].positions[t : g + 1], axis=0), axis=1).sum()
+        assert float(b.targets["distance"][k]) * 0.25 == pytest.approx(path, abs=1e-5)
+    assert (b.targets["waypoints"][back] == 0).all() and (b.targets["negative"] == 0).all()
+    plain = NavDataset([gnm_dataset], image_size=32, split="all", progress=False)
+    assert "backward" not in plain.batch(idx, np.random.default_rng(4)).targets  # off: batches as before
+    with pytest.raises(InvalidInputError, match="backward_prob"):
+        NavDataset([gnm_dataset], image_size=32, split="all", progress=False, backward_prob=2.0)

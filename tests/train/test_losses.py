@@ -135,3 +135,23 @@ def test_loss_weights_that_switch_off_every_term_of_the_model():
 
     assert check_loss_weights({"distance": np.float32(0.5), "waypoints": torch.tensor(2)}) == {"distance": 0.5,
                                                                                               "waypoints": 2.0}
+
+
+def test_backward_samples_count_only_in_the_distance_term_exactly():
+    pred = {"waypoints": torch.zeros(3, 2, 4), "relative_pose": torch.zeros(3, 4),
+            "distance": torch.tensor([1.0, 5.0, 2.0])}
+    target = {
+        "waypoints": torch.stack([torch.ones(2, 4), torch.full((2, 4), 9.0), torch.full((2, 4), 9.0)]),
+        "relative_pose": torch.stack([torch.full((4,), 2.0), torch.full((4,), 9.0), torch.full((4,), 9.0)]),
+        "distance": torch.tensor([3.0, 3.0, 3.0]),
+        "negative": torch.tensor([0.0, 0.0, 1.0]),
+        "backward": torch.tensor([0.0, 1.0, 0.0]),
+    }
+    terms = loss_terms(pred, target)
+    # plain (1 - 3)^2 = 4; backward exact, above the target too: (5 - 3)^2 = 4; negative below its bound: 1
+    assert float(terms["distance"]) == pytest.approx(9 / 3)
+    # pose terms over the plain sample only
+    assert float(terms["waypoints"]) == pytest.approx(8)
+    assert float(terms["relative_pose"]) == pytest.approx(16)
+    del target["negative"]  # a backward mask alone
+    assert float(loss_terms(pred, target)["waypoints"]) == pytest.approx((8 + 2 * 4 * 81) / 2)

@@ -181,6 +181,18 @@ def test_pose_weights_train_are_recorded_and_checked(gnm_dataset, tmp_path, caps
     assert "4 comma-separated numbers" in capsys.readouterr().err
 
 
+def test_backward_prob_trains_is_recorded_and_checked(gnm_dataset, tmp_path, capsys):
+    out = train(cfg(gnm_dataset, tmp_path / "b", max_steps=2, backward_prob=0.5), TINY, progress=False)
+    prov = json.loads((out / "config.json").read_text())["provenance"]
+    assert prov["train_config"]["backward_prob"] == 0.5
+    with pytest.raises(Exception, match="backward_prob must be in"):
+        cfg(gnm_dataset, tmp_path / "x", backward_prob=1.5)
+    args = _tiny_train_args(gnm_dataset, tmp_path / "c")
+    assert cli_main([*args, "--backward-prob", "0.3"]) == 0
+    assert cli_main([*args, "--resume", "--max-steps", "3", "--backward-prob", "0.6"]) == 2  # a resumed run keeps it
+    assert "backward_prob" in capsys.readouterr().err
+
+
 def test_validation_metres_use_each_datasets_spacing(gnm_dataset, tmp_path):
     """wp1_err_m / dist_err_m convert each sample by its own dataset's spacing: a model that predicts zeros is as
     many metres off whatever spacing the data are normalised by."""
