@@ -194,6 +194,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if args.out and Path(args.out).exists() and (not Path(args.out).is_dir() or any(Path(args.out).iterdir())):
         raise ConfigError(f"--out {args.out} exists and is not an empty folder; choose a new folder (nothing was "
                           "measured or written)")
+    if args.plot:
+        try:
+            import matplotlib  # noqa: F401  (checked before minutes of measuring)
+        except ImportError:
+            raise ConfigError("--plot needs matplotlib: pip install matplotlib (or pignav-sdk[demo])") from None
     policy = Policy.from_pretrained(source)
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -206,11 +211,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     print(f"calibration (head's m -> true m): {knots}")
     if args.json:
         Path(args.json).write_text(json.dumps({"calibration": cal.to_dict(), **report}, indent=2) + "\n")
-    if args.plot:
-        print(f"wrote {plot_calibration(result, args.plot, f'{args.checkpoint} ({args.direction})')}")
     if args.out:
         out = write_calibrated(source, Path(args.out), cal)
         print(f"wrote {out} (weights unchanged; Policy.from_pretrained({str(out)!r}) applies the calibration)")
+    if args.plot:
+        print(f"wrote {plot_calibration(result, args.plot, f'{args.checkpoint} ({args.direction})')}")
     return 0
 
 
