@@ -167,11 +167,12 @@ def fit_distance_calibration(
     # knots must be strictly increasing in the head's metres: merge ties (a head that saturates)
     px, py = [0.0], [0.0]
     for x, y in zip(xs, ys, strict=True):
-        if x <= px[-1] + 1e-3:  # (knots are stored to 4 decimals)
-            py[-1] = max(py[-1], float(y)) if px[-1] > 0 else py[-1]
-            continue
-        px.append(x)
-        py.append(max(float(y), py[-1]))
+        if x > px[-1] + 1e-3:  # a new knot (knots are stored to 4 decimals)
+            px.append(x)
+            py.append(float(y))
+        elif len(px) > 1:  # a tie with the last knot (a head that saturates): keep the larger truth
+            py[-1] = max(py[-1], float(y))
+        # a tie with the origin: the first knot stays (0, 0)
     if len(px) < 2:
         raise ConfigError(
             f"the distance head reads about the same ({float(np.median(pred)):.3f} m) for every pair: there is no "

@@ -121,8 +121,8 @@ class CalibrationResult:
     true: np.ndarray
 
 
-def plot_calibration(result: CalibrationResult, path: str | Path, title: str = "") -> Path:
-    """A PNG: the pairs (true metres against the head's), the fitted curve and the identity. Needs matplotlib."""
+def _pyplot():
+    """matplotlib's pyplot on the Agg backend, or a ConfigError saying how to install it."""
     try:
         import matplotlib
 
@@ -130,6 +130,12 @@ def plot_calibration(result: CalibrationResult, path: str | Path, title: str = "
         import matplotlib.pyplot as plt
     except ImportError:
         raise ConfigError("--plot needs matplotlib: pip install matplotlib (or pignav-sdk[demo])") from None
+    return plt
+
+
+def plot_calibration(result: CalibrationResult, path: str | Path, title: str = "") -> Path:
+    """A PNG: the pairs (true metres against the head's), the fitted curve and the identity. Needs matplotlib."""
+    plt = _pyplot()
     pred, true, cal = result.predicted, result.true, result.calibration
     top = float(max(np.percentile(pred, 99), np.percentile(true, 99), 1.0))
     fig, ax = plt.subplots(figsize=(5.2, 4.6), dpi=110)
@@ -195,10 +201,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out {args.out} exists and is not an empty folder; choose a new folder (nothing was "
                           "measured or written)")
     if args.plot:
-        try:
-            import matplotlib  # noqa: F401  (checked before minutes of measuring)
-        except ImportError:
-            raise ConfigError("--plot needs matplotlib: pip install matplotlib (or pignav-sdk[demo])") from None
+        _pyplot()  # before minutes of measuring
     policy = Policy.from_pretrained(source)
     if args.threads:
         torch.set_num_threads(args.threads)

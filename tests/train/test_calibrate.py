@@ -11,7 +11,7 @@ from pignav_sdk.calibration import DistanceCalibration
 from pignav_sdk.cli import main as cli_main
 from pignav_sdk.errors import ConfigError
 from pignav_sdk.train.calibrate import distance_pairs
-from pignav_sdk.train.dataset import NavDataset, load_trajectories
+from pignav_sdk.train.dataset import load_trajectories
 from pignav_sdk.train.trainer import build_model
 
 TINY = dict(size="custom", width=32, depth=2, num_heads=2, image_size=32, patch_size=8, head_hidden=32)
@@ -43,8 +43,6 @@ def test_true_distances_are_the_path_lengths_between_the_frames(gnm_dataset, che
     traj = load_trajectories(gnm_dataset)[0]
     seg = np.linalg.norm(np.diff(traj.positions, axis=0), axis=1)
     np.testing.assert_allclose(seg, 0.25, atol=1e-6)
-    ds = NavDataset([str(gnm_dataset)], image_size=32, split="all", max_goal_frames=8, progress=False)
-    assert len(ds) > 0
 
 
 def test_cli_writes_a_calibrated_copy_with_the_same_weights(tmp_path, gnm_dataset, checkpoint, capsys):

@@ -43,15 +43,22 @@ def test_only_present_heads_and_unknown_weight():
         pignav_loss(pred, target, {"speed": 1.0})
 
 
-def test_negatives_count_only_below_their_distance_bound():
+def _three_samples(**flags):
+    """Predictions and targets of three samples: pose errors D = 4 per pose (sample 0) and 4 * 81 (samples 1, 2),
+    predicted distances 1, 5, 2 against 3; `flags` add per-sample masks (negative=, backward=)."""
     pred = {"waypoints": torch.zeros(3, 2, 4), "relative_pose": torch.zeros(3, 4),
             "distance": torch.tensor([1.0, 5.0, 2.0])}
     target = {
         "waypoints": torch.stack([torch.ones(2, 4), torch.full((2, 4), 9.0), torch.full((2, 4), 9.0)]),
         "relative_pose": torch.stack([torch.full((4,), 2.0), torch.full((4,), 9.0), torch.full((4,), 9.0)]),
         "distance": torch.tensor([3.0, 3.0, 3.0]),
-        "negative": torch.tensor([0.0, 1.0, 1.0]),
+        **{k: torch.tensor(v) for k, v in flags.items()},
     }
+    return pred, target
+
+
+def test_negatives_count_only_below_their_distance_bound():
+    pred, target = _three_samples(negative=[0.0, 1.0, 1.0])
     terms = loss_terms(pred, target)
     # positive: (1 - 3)^2 = 4; negative above its bound (5 >= 3): 0; negative below it (2 < 3): 1 -> mean 5/3
     assert float(terms["distance"]) == pytest.approx(5 / 3)
@@ -138,15 +145,7 @@ def test_loss_weights_that_switch_off_every_term_of_the_model():
 
 
 def test_backward_samples_count_only_in_the_distance_term_exactly():
-    pred = {"waypoints": torch.zeros(3, 2, 4), "relative_pose": torch.zeros(3, 4),
-            "distance": torch.tensor([1.0, 5.0, 2.0])}
-    target = {
-        "waypoints": torch.stack([torch.ones(2, 4), torch.full((2, 4), 9.0), torch.full((2, 4), 9.0)]),
-        "relative_pose": torch.stack([torch.full((4,), 2.0), torch.full((4,), 9.0), torch.full((4,), 9.0)]),
-        "distance": torch.tensor([3.0, 3.0, 3.0]),
-        "negative": torch.tensor([0.0, 0.0, 1.0]),
-        "backward": torch.tensor([0.0, 1.0, 0.0]),
-    }
+    pred, target = _three_samples(negative=[0.0, 0.0, 1.0], backward=[0.0, 1.0, 0.0])
     terms = loss_terms(pred, target)
     # plain (1 - 3)^2 = 4; backward exact, above the target too: (5 - 3)^2 = 4; negative below its bound: 1
     assert float(terms["distance"]) == pytest.approx(9 / 3)
