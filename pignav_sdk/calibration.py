@@ -185,22 +185,53 @@ def fit_distance_calibration(
     return DistanceCalibration(tuple(px), tuple(py), fit)
 
 
-def distance_errors(predicted: Any, true: Any, bins: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0, 3.0, 4.0, math.inf)
-                    ) -> list[dict[str, Any]]:  # fmt: skip
+def compose_onto_reference(
+    calibration: DistanceCalibration, reference: DistanceCalibration, fit: dict[str, Any] | None = None
+) -> DistanceCalibration:
+    """A calibration from one head's metres onto another head's metres: each reading ``d`` goes to the reading
+    whose `reference` calibration gives the same true distance, ``reference.inverse(calibration(d))``.
+
+    Both calibrations must map onto the same truth (fitted on the same pairs). Thresholds tuned with the
+    reference head (a topological map's, a stopping rule's) then mean for this head what they meant for it. The
+    knots are those of `calibration` and the places where `reference` has its own, so the composition is exact
+    between them. Where `reference`'s curve is flat (readings that do not tell those distances apart) its inverse
+    answers the run's first reading, so a flat stretch of either curve becomes a flat stretch of the result."""
+    own = np.asarray(calibration.predicted)
+    theirs = calibration.inverse(np.asarray(reference.true)).astype(np.float64)
+    xs = np.unique(np.concatenate([own, theirs]))
+    keep = np.concatenate([[True], np.diff(xs) > 1e-3])  # knots are stored to 4 decimals: no near-duplicates
+    xs = xs[keep]
+    if xs.size > MAX_KNOTS:  # two long curves: an even subset, the first and last kept
+        xs = xs[np.unique(np.linspace(0, xs.size - 1, MAX_KNOTS).round().astype(int))]
+    ys = np.maximum.accumulate(reference.inverse(calibration(xs)).astype(np.float64))  # flat runs of either curve
+    return DistanceCalibration(tuple(float(x) for x in xs), tuple(float(y) for y in ys), fit)
+
+
+def distance_errors(predicted: Any, true: Any, bins: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0, 3.0, 4.0, math.inf),
+                    *, against: Any = None) -> list[dict[str, Any]]:  # fmt: skip
     """Per bin of true distance: pair count, median predicted, median absolute error and median signed error
-    (predicted - true), metres. For reports (`pignav calibrate` prints them before and after)."""
+    (predicted - true), metres. For reports (`pignav calibrate` prints them before and after).
+
+    `against`: measure the errors against these values (another head's readings of the same pairs) instead of
+    `true`, still binned by the true distance."""
     pred = np.asarray(predicted, dtype=np.float64).reshape(-1)
     tru = np.asarray(true, dtype=np.float64).reshape(-1)
+    ref = tru if against is None else np.asarray(against, dtype=np.float64).reshape(-1)
+    if not pred.shape == tru.shape == ref.shape:
+        raise ConfigError(f"predicted, true and against must have the same length, got {pred.size}, {tru.size}, "
+                          f"{ref.size}")  # fmt: skip
     rows = []
     for lo, hi in zip(bins[:-1], bins[1:], strict=True):
         m = (tru >= lo) & (tru < hi)
         n = int(m.sum())
         row: dict[str, Any] = {"true_from_m": lo, "true_to_m": None if math.isinf(hi) else hi, "pairs": n}
         if n:
-            err = pred[m] - tru[m]
+            err = pred[m] - ref[m]
             row.update(median_true_m=round(float(np.median(tru[m])), 3),
                        median_predicted_m=round(float(np.median(pred[m])), 3),
                        median_abs_error_m=round(float(np.median(np.abs(err))), 3),
                        median_error_m=round(float(np.median(err)), 3))  # fmt: skip
+            if against is not None:
+                row["median_against_m"] = round(float(np.median(ref[m])), 3)
         rows.append(row)
     return rows

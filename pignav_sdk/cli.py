@@ -51,7 +51,8 @@ def cmd_info(args: argparse.Namespace) -> int:
     cal = c.distance_calibration
     if cal is not None:
         knots = ", ".join(f"{a:.2f}->{b:.2f}" for a, b in zip(cal.predicted, cal.true, strict=True))
-        print(f"distance     calibrated (head's m -> true m): {knots}")
+        onto = (cal.fit or {}).get("onto_reference")
+        print(f"distance     calibrated (head's m -> {f'{onto} reads, m' if onto else 'true m'}): {knots}")
     print(f"GFLOP/step   {model.flops_per_step() / 1e9:.3f}")
     if "data_cameras" in ckpt.provenance:
         print("camera       several: its --data folders disagree (provenance.data_cameras)")

@@ -20,7 +20,12 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..calibration import DistanceCalibration, distance_errors, fit_distance_calibration
+from ..calibration import (
+    DistanceCalibration,
+    compose_onto_reference,
+    distance_errors,
+    fit_distance_calibration,
+)
 from ..checkpoint import read_config, resolve
 from ..errors import ConfigError, InvalidInputError
 from ..units import distance_to_metric
@@ -86,39 +91,75 @@ def distance_pairs(
 def calibrate(
     policy, data: list[str], *, samples: int = 4000, knots: int = 12, split: str = "val", val_fraction: float = 0.05,
     max_goal_frames: int = 40, seed: int = 0, progress: bool = True, direction: str = "forward",
+    reference=None, reference_name: str | None = None,
 ) -> CalibrationResult:
     """Fit `policy`'s distance calibration on `data`: the calibration, a report (errors per true-distance bin:
     the raw head, the calibration on the pairs it was fitted on, and a calibration fitted on half the pairs
-    measured on the other half, the honest estimate) and the pairs themselves."""
-    pred, true = distance_pairs(policy, data, samples=samples, split=split, val_fraction=val_fraction,
-                                max_goal_frames=max_goal_frames, seed=seed, progress=progress,
-                                direction=direction)  # fmt: skip
+    measured on the other half, the honest estimate) and the pairs themselves.
+
+    `reference`: another `Policy` (with a distance head). The calibration then maps this head's reading onto the
+    distance `reference` reports for the same true distance (through its own calibration, if it carries one), not
+    onto the truth, so thresholds tuned with the reference mean the same for this checkpoint; the report's errors
+    are against the reference's readings of the same pairs. `reference_name` is recorded in the fit."""
+    kw = dict(samples=samples, split=split, val_fraction=val_fraction, max_goal_frames=max_goal_frames, seed=seed,
+              progress=progress, direction=direction)  # fmt: skip
+    pred, true = distance_pairs(policy, data, **kw)
+    target = None  # the truth
+    if reference is not None:
+        if "distance" not in reference.config.heads:
+            raise ConfigError("the reference has no distance head (heads.distance off): there is nothing to read")
+        if reference.config.context_frames != policy.config.context_frames:
+            raise ConfigError(
+                f"the reference takes {reference.config.context_frames} context frames and this checkpoint "
+                f"{policy.config.context_frames}: the two would read different pairs; choose a reference like it"
+            )
+        ref_raw, ref_true = distance_pairs(reference, data, **kw)
+        if not np.array_equal(ref_true, true):
+            raise ConfigError("the reference drew other pairs than the checkpoint (a different max_goal_frames or "
+                              "data?); both must read the same pairs")  # fmt: skip
+        cal = reference.config.distance_calibration
+        target = ref_raw if cal is None else cal(ref_raw).astype(np.float64)  # what the reference reports
     fit = {"data": [str(d) for d in data], "split": split, "pairs": int(pred.size), "max_goal_frames": max_goal_frames,
            "seed": seed, "direction": direction}  # fmt: skip
-    cal = fit_distance_calibration(pred, true, knots=knots, fit=fit)
+    if reference is not None:
+        fit["onto_reference"] = reference_name or "a Policy"
+
+    def fit_on(index: np.ndarray, min_pairs: int = 50, record: dict | None = None) -> DistanceCalibration:
+        own = fit_distance_calibration(pred[index], true[index], knots=knots, min_pairs=min_pairs, fit=record)
+        if target is None:
+            return own
+        ref = fit_distance_calibration(target[index], true[index], knots=knots, min_pairs=min_pairs)
+        return compose_onto_reference(own, ref, record)
+
+    cal = fit_on(np.arange(pred.size), record=fit)
     half = np.random.default_rng(seed + 1).permutation(pred.size)
     a, b = half[: pred.size // 2], half[pred.size // 2 :]
-    held = fit_distance_calibration(pred[a], true[a], knots=knots, min_pairs=min(50, a.size))
+    held = fit_on(a, min_pairs=min(50, a.size))
+    goal = true if target is None else target
     report = {
-        "raw": distance_errors(pred, true),
-        "calibrated": distance_errors(cal(pred), true),
-        "calibrated_held_out": distance_errors(held(pred[b]), true[b]),
-        "median_abs_error_m": {"raw": round(float(np.median(np.abs(pred - true))), 3),
-                               "calibrated": round(float(np.median(np.abs(cal(pred) - true))), 3),
-                               "calibrated_held_out": round(float(np.median(np.abs(held(pred[b]) - true[b]))), 3)},
+        "raw": distance_errors(pred, true, against=target),
+        "calibrated": distance_errors(cal(pred), true, against=target),
+        "calibrated_held_out": distance_errors(held(pred[b]), true[b], against=None if target is None else target[b]),
+        "median_abs_error_m": {"raw": round(float(np.median(np.abs(pred - goal))), 3),
+                               "calibrated": round(float(np.median(np.abs(cal(pred) - goal))), 3),
+                               "calibrated_held_out": round(float(np.median(np.abs(held(pred[b]) - goal[b]))), 3)},
     }  # fmt: skip
+    if target is not None:
+        report["errors_against"] = "reference"
     cal = DistanceCalibration(cal.predicted, cal.true, {**fit, "median_abs_error_m": report["median_abs_error_m"]})
-    return CalibrationResult(cal, report, pred, true)
+    return CalibrationResult(cal, report, pred, true, target)
 
 
 @dataclass(frozen=True, eq=False)
 class CalibrationResult:
-    """What `calibrate` found: the fitted calibration, its report, and the (head's m, true m) pairs it used."""
+    """What `calibrate` found: the fitted calibration, its report, and the pairs it used: the head's metres, the
+    true metres and, calibrated onto a reference, the reference's metres (else None)."""
 
     calibration: DistanceCalibration
     report: dict[str, Any]
     predicted: np.ndarray
     true: np.ndarray
+    reference: np.ndarray | None = None
 
 
 def _pyplot():
@@ -134,9 +175,12 @@ def _pyplot():
 
 
 def plot_calibration(result: CalibrationResult, path: str | Path, title: str = "") -> Path:
-    """A PNG: the pairs (true metres against the head's), the fitted curve and the identity. Needs matplotlib."""
+    """A PNG: the pairs (true metres, or the reference's, against the head's), the fitted curve and the identity.
+    Needs matplotlib."""
     plt = _pyplot()
-    pred, true, cal = result.predicted, result.true, result.calibration
+    onto = result.reference is not None
+    pred, cal = result.predicted, result.calibration
+    true = result.reference if onto else result.true
     top = float(max(np.percentile(pred, 99), np.percentile(true, 99), 1.0))
     fig, ax = plt.subplots(figsize=(5.2, 4.6), dpi=110)
     ax.scatter(pred, true, s=4, alpha=0.25, color="tab:blue", label=f"pairs ({pred.size})")
@@ -144,7 +188,8 @@ def plot_calibration(result: CalibrationResult, path: str | Path, title: str = "
     ax.plot(xs, cal(xs), color="tab:red", lw=2, label="calibration")
     ax.plot(cal.predicted, cal.true, "o", color="tab:red", ms=4)
     ax.plot([0, top], [0, top], "--", color="0.4", lw=1, label="identity (no calibration)")
-    ax.set(xlim=(0, top), ylim=(0, top), xlabel="distance head reads (m)", ylabel="true path distance (m)",
+    ylabel = "the reference reads (m)" if onto else "true path distance (m)"
+    ax.set(xlim=(0, top), ylim=(0, top), xlabel="distance head reads (m)", ylabel=ylabel,
            title=title or "distance calibration")  # fmt: skip
     m = result.report["median_abs_error_m"]
     ax.text(0.98, 0.03, f"median |error|: raw {m['raw']:.2f} m,\nheld-out calibrated {m['calibrated_held_out']:.2f} m",
@@ -177,7 +222,8 @@ def write_calibrated(source: Path, out: Path, calibration: DistanceCalibration) 
 
 
 def _table(report: dict[str, Any]) -> str:
-    head = "true distance   pairs   median error (predicted - true), m: raw / calibrated / held-out half"
+    against = "the reference's reading" if report.get("errors_against") == "reference" else "true"
+    head = f"true distance   pairs   median error (predicted - {against}), m: raw / calibrated / held-out half"
     lines = [head]
     for raw, cal, held in zip(report["raw"], report["calibrated"], report["calibrated_held_out"], strict=True):
         hi = "  inf" if raw["true_to_m"] is None else f"{raw['true_to_m']:5.1f}"
@@ -202,16 +248,19 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                           "measured or written)")
     if args.plot:
         _pyplot()  # before minutes of measuring
+    reference = Policy.from_pretrained(resolve(args.reference)) if args.reference else None
     policy = Policy.from_pretrained(source)
     if args.threads:
         torch.set_num_threads(args.threads)
     result = calibrate(policy, args.data, samples=args.samples, knots=args.knots, split=args.split,
-                            val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames, seed=args.seed,
-                            progress=not args.quiet, direction=args.direction)  # fmt: skip
+                       val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames, seed=args.seed,
+                       progress=not args.quiet, direction=args.direction, reference=reference,
+                       reference_name=args.reference)  # fmt: skip
     cal, report = result.calibration, result.report
     print(_table(report))
     knots = ", ".join(f"{p:.2f}->{t:.2f}" for p, t in zip(cal.predicted, cal.true, strict=True))
-    print(f"calibration (head's m -> true m): {knots}")
+    onto = f"{args.reference}'s m" if reference is not None else "true m"
+    print(f"calibration (head's m -> {onto}): {knots}")
     if args.json:
         Path(args.json).write_text(json.dumps({"calibration": cal.to_dict(), **report}, indent=2) + "\n")
     if args.out:
@@ -252,6 +301,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--direction", default="forward", choices=list(DIRECTIONS),
                    help="forward: the goal ahead, as in training; backward: observation and goal swapped (the goal "
                         "behind); both: the mean of the two, as topological maps and the navigator score places")
+    p.add_argument("--reference", default=None, metavar="CKPT",
+                   help="calibrate onto this checkpoint's readings instead of true metres: each reading maps to "
+                        "what CKPT reports for the same true distance, so thresholds tuned with it (the bundled "
+                        "stack's map and navigator defaults, tuned with pignav-sim-apt0) mean the same for this "
+                        "checkpoint; both read the same pairs")
     p.add_argument("--seed", type=int, default=0, help="which pairs are drawn")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the calibration and report as JSON")
     p.add_argument("--plot", default=None, metavar="PNG",

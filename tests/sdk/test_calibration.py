@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from pignav_sdk import PigNavConfig, Policy
-from pignav_sdk.calibration import DistanceCalibration, distance_errors, fit_distance_calibration
+from pignav_sdk.calibration import (
+    DistanceCalibration,
+    compose_onto_reference,
+    distance_errors,
+    fit_distance_calibration,
+)
 from pignav_sdk.errors import ConfigError
 
 CAL = DistanceCalibration((0.0, 1.0, 2.0), (0.0, 0.5, 2.0))
@@ -86,6 +91,33 @@ def test_fit_refuses_too_few_or_bad_pairs():
         fit_distance_calibration(np.linspace(0, 2, 100), np.zeros(100))
     with pytest.raises(ConfigError, match="about the same"):
         fit_distance_calibration(np.full(100, 1e-4), np.linspace(0, 2, 100))
+
+
+def test_onto_reference_is_the_reference_inverse_of_the_calibration_by_hand():
+    # this head reads double everywhere (4 m for a true 2 m); the reference (CAL) reads double up to a true 0.5 m
+    # (1 m), so up to a reading of 1 m the two agree: d -> true d / 2 -> the reference's reading 2 * d / 2 = d
+    double = DistanceCalibration((0.0, 4.0), (0.0, 2.0))
+    onto = compose_onto_reference(double, CAL, fit={"note": "by hand"})
+    np.testing.assert_allclose(onto([0.0, 0.5, 1.0]), [0.0, 0.5, 1.0], atol=1e-5)
+    # beyond: a reading of 3 m is a true 1.5 m, which the reference reads 1 + (1.5 - 0.5) / 1.5 = 1.667 m
+    np.testing.assert_allclose(onto(3.0), 1.0 + 1.0 / 1.5, atol=1e-5)
+    np.testing.assert_allclose(onto([2.0, 3.0, 4.0]), CAL.inverse(double([2.0, 3.0, 4.0])), atol=1e-5)
+    # the reference's knot (true 0.5 m, this head's 1 m) is a knot of the composition: exact between the knots
+    assert onto.predicted == (0.0, 1.0, 4.0)
+    assert onto.fit == {"note": "by hand"}
+    # onto itself: the identity
+    same = compose_onto_reference(CAL, CAL)
+    np.testing.assert_allclose(same(np.linspace(0, 5, 11)), np.linspace(0, 5, 11), atol=1e-5)
+
+
+def test_errors_against_another_reading_are_binned_by_the_truth():
+    true = np.array([0.2, 0.3, 1.5, 1.6])
+    rows = distance_errors([0.5, 0.5, 2.0, 2.0], true, against=[0.4, 0.6, 1.0, 1.0])
+    assert [r["pairs"] for r in rows[:3]] == [2, 0, 2]
+    assert rows[0]["median_error_m"] == pytest.approx(0.0) and rows[2]["median_error_m"] == pytest.approx(1.0)
+    assert rows[2]["median_against_m"] == pytest.approx(1.0) and rows[2]["median_true_m"] == pytest.approx(1.55)
+    with pytest.raises(ConfigError, match="same length"):
+        distance_errors([0.5], [0.2], against=[0.1, 0.2])
 
 
 def test_config_carries_it_and_old_configs_are_unchanged(tiny_config):

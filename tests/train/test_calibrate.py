@@ -7,10 +7,10 @@ import pytest
 import torch
 
 from pignav_sdk import PigNavConfig, Policy
-from pignav_sdk.calibration import DistanceCalibration
+from pignav_sdk.calibration import DistanceCalibration, fit_distance_calibration
 from pignav_sdk.cli import main as cli_main
 from pignav_sdk.errors import ConfigError
-from pignav_sdk.train.calibrate import distance_pairs
+from pignav_sdk.train.calibrate import calibrate, distance_pairs
 from pignav_sdk.train.dataset import load_trajectories
 from pignav_sdk.train.trainer import build_model
 
@@ -61,6 +61,8 @@ def test_cli_writes_a_calibrated_copy_with_the_same_weights(tmp_path, gnm_datase
     assert cal.fit["pairs"] == 200 and cal.fit["split"] == "all"
     loaded = Policy.from_pretrained(out)
     assert loaded.distance_calibration == cal
+    assert cli_main(["info", str(out)]) == 0
+    assert "distance     calibrated (head's m -> true m): 0.00->0.00" in capsys.readouterr().out
     data = json.loads(report.read_text())
     assert {"calibration", "raw", "calibrated", "calibrated_held_out", "median_abs_error_m"} <= set(data)
     assert sum(r["pairs"] for r in data["raw"]) == 200
@@ -103,3 +105,39 @@ def test_directions_read_the_same_pairs_swapped_and_averaged(gnm_dataset, checkp
     np.testing.assert_allclose(both, (fwd + bwd) / 2, atol=1e-5)
     with pytest.raises(ConfigError, match="direction must be one of"):
         distance_pairs(policy, [str(gnm_dataset)], direction="sideways", **kw)
+
+
+def test_onto_a_reference_maps_readings_to_what_the_reference_reports(tmp_path, gnm_dataset, checkpoint, capsys):
+    policy = Policy.from_pretrained(checkpoint)
+    kw = dict(samples=200, knots=4, split="all", max_goal_frames=10, progress=False)
+    # onto itself: each knot where its truth curve rises maps to itself (a flat run of the curve, readings that
+    # do not tell distances apart, maps to the run's start), and the report measures against its own readings
+    same = calibrate(policy, [str(gnm_dataset)], reference=Policy.from_pretrained(checkpoint), **kw)
+    np.testing.assert_allclose(same.reference, same.predicted, atol=1e-6)
+    assert same.report["errors_against"] == "reference"
+    own = fit_distance_calibration(same.predicted, same.true, knots=4)
+    rising = [x for x, t0, t1 in zip(own.predicted[1:], own.true, own.true[1:], strict=False) if t1 > t0]
+    assert rising
+    np.testing.assert_allclose(same.calibration(rising), rising, atol=2e-3)
+    # onto a copy that reports double (its calibration is what it reports): the same curve, doubled
+    doubled = Policy.from_pretrained(checkpoint)
+    doubled.distance_calibration = DistanceCalibration((0.0, 1.0), (0.0, 2.0))
+    onto = calibrate(policy, [str(gnm_dataset)], reference=doubled, reference_name="doubled", **kw)
+    np.testing.assert_allclose(onto.reference, 2 * onto.predicted, rtol=1e-4, atol=1e-4)
+    d = np.linspace(0, 3, 31)
+    np.testing.assert_allclose(onto.calibration(d), 2 * same.calibration(d), rtol=1e-3, atol=2e-3)
+    assert onto.calibration.fit["onto_reference"] == "doubled"
+    # the CLI writes it, says what it maps onto, and refuses a reference with no distance head
+    out = tmp_path / "onto"
+    ref = doubled.save_pretrained(tmp_path / "doubled")
+    base = ["calibrate", str(checkpoint), "--data", str(gnm_dataset), "--split", "all", "--samples", "200",
+            "--knots", "4", "--max-goal-frames", "10", "--quiet"]  # fmt: skip
+    assert cli_main([*base, "--reference", str(ref), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "predicted - the reference's reading" in printed and f"-> {ref}'s m" in printed
+    assert Policy.from_pretrained(out).distance_calibration.fit["onto_reference"] == str(ref)
+    assert cli_main(["info", str(out)]) == 0
+    assert f"calibrated (head's m -> {ref} reads, m)" in capsys.readouterr().out
+    no_head = Policy.from_config(PigNavConfig(**TINY, heads=("waypoints",)), seed=0).save_pretrained(tmp_path / "w")
+    assert cli_main([*base, "--reference", str(no_head)]) == 2
+    assert "reference has no distance head" in capsys.readouterr().err
