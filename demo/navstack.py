@@ -25,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import sys
 import time
 from collections import Counter
 from dataclasses import dataclass
@@ -313,6 +314,40 @@ def policy_fingerprint(policy: Any) -> str:
     return hashlib.sha256(f"{sha}:{knots}".encode()).hexdigest()
 
 
+#: The checkpoint the map's and navigator's thresholds were tuned with (docs/navigation.md).
+THRESHOLD_MODEL = "pignav-sim-apt0"
+_NOTED: set[str] = set()
+
+
+def distance_scale(policy: Any) -> tuple[str, str | None]:
+    """Which metres ``policy``'s distances are in, and a note when the map's thresholds may not fit them.
+
+    Returns ``(scale, note)``: scale ``"tuned"`` (the checkpoint the thresholds were tuned with), ``"onto NAME"``
+    (calibrated onto a checkpoint's scale, `pignav calibrate --reference`), ``"calibrated"`` (onto true metres) or
+    ``"raw"`` (another checkpoint's own head); the note (None for the first two) says how to put it on the tuned
+    scale. The oracle's distances are exact: ``("exact", None)``."""
+    if isinstance(policy, MapOracle):
+        return "exact", None
+    cal = getattr(policy, "distance_calibration", None)
+    onto = (cal.fit or {}).get("onto_reference") if cal is not None else None
+    if onto:
+        return f"onto {onto}", None
+    from pignav_sdk.checkpoint import read_config, resolve
+
+    prov = getattr(policy, "provenance", None)
+    sha = prov.get("sha256") if isinstance(prov, dict) else None
+    if cal is None and sha and sha == read_config(resolve(THRESHOLD_MODEL))["weights"]["sha256"]:
+        return "tuned", None
+    fix = (f"`pignav calibrate CKPT --data DIR --direction both --reference {THRESHOLD_MODEL} --out NEW` puts it on "
+           "that scale (docs/training.md, \"Onto a reference checkpoint's scale\")")  # fmt: skip
+    if cal is not None:
+        return "calibrated", (f"this checkpoint's distances are calibrated to true metres, but the map's thresholds "
+                              f"are in {THRESHOLD_MODEL}'s metres (its raw 0.75 m closure bar is a true 1.21 m); "
+                              f"{fix}")  # fmt: skip
+    return "raw", (f"the map's thresholds were tuned with {THRESHOLD_MODEL}'s distance head, and this checkpoint's "
+                   f"head may read longer or shorter; {fix}")  # fmt: skip
+
+
 def map_policy(policy: Any, world: World, planner: Planner | None = None, name: str = "") -> Any:
     """The policy that builds and navigates maps in place of ``policy``: a checkpoint itself, the oracle as
     :class:`MapOracle`; raises `BenchmarkError` for anything without batched steps (the random policy)."""
@@ -360,6 +395,10 @@ def build_navstack(policy: Any, world: World, *, mode: str = "direct", guard: bo
         if isinstance(policy, OraclePolicy):
             info["oracle"] = "privileged map oracle: exact distances and poses, A* waypoints"
         policy = map_policy(policy, world, planner, model_name)
+        info["distance_scale"], note = distance_scale(policy)
+        if note and note not in _NOTED:  # once a run, not once a scene
+            _NOTED.add(note)
+            print(f"note: {note}", file=sys.stderr)
         topomap, path, built = load_or_build_map(world, policy, map_dir=map_dir, planner=planner, progress=progress)
         wrapped = NavigatorPolicy(TopoNavigator(policy, topomap, navigator_config()))
         kinds = [e.kind for e in topomap.edges]
@@ -377,8 +416,11 @@ def describe(info: dict) -> str:
     if m:
         line += (f"; map: {m['nodes']} nodes, {m['consecutive']} consecutive + {m['closures']} closure edges, "
                  f"{m['components']} component(s){' (built now)' if m['built'] else ' (cached)'}")
+    scale = info.get("distance_scale")
+    if scale not in (None, "tuned", "exact"):
+        line += f"; distances: {scale}"
     return f"mode: {info['mode']} ({line})"
 
 
 __all__ = ["GuardedMotion", "GuardStep", "MODES", "MapOracle", "NavigatorPolicy", "STEP_M", "build_navstack",
-           "describe", "map_policy", "policy_fingerprint", "sim_guard_config", "sim_scan"]
+           "describe", "distance_scale", "map_policy", "policy_fingerprint", "sim_guard_config", "sim_scan"]

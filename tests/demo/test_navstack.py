@@ -23,7 +23,14 @@ from pignav_demo.benchmark import (
 )
 from pignav_demo.cli import main as cli_main
 from pignav_demo.expert import Planner
-from pignav_demo.navstack import GuardedMotion, MapOracle, build_navstack, policy_fingerprint
+from pignav_demo.navstack import (
+    STEP_M,
+    GuardedMotion,
+    MapOracle,
+    build_navstack,
+    distance_scale,
+    policy_fingerprint,
+)
 
 from pignav_sdk import PigNavConfig, Policy, TopoMap, TopoNavigator
 
@@ -104,10 +111,13 @@ def test_eval_topomap_end_to_end_writes_mode_and_guard(world, tour, tiny_ckpt, t
                    "--mode", "topomap", "--map-dir", str(tmp_path), "--image-size", "32", "--json", str(out),
                    "--quiet"])
     assert rc == 0
-    printed = capsys.readouterr().out
-    assert "mode: topomap (topological map + guard" in printed and "(cached)" in printed
+    captured = capsys.readouterr()
+    assert "mode: topomap (topological map + guard" in captured.out and "(cached)" in captured.out
+    # a checkpoint other than the one the map's thresholds were tuned with: a note says how to put it on that scale
+    assert "--reference pignav-sim-apt0" in captured.err and "; distances: raw)" in captured.out
     res = json.loads(out.read_text())
     assert res["config"]["mode"] == "topomap" and res["config"]["guard"] is True
+    assert res["config"]["distance_scale"] == "raw"
     assert res["config"]["map"]["built"] is False and res["config"]["map"]["nodes"] > 10
     assert res["episodes"][0]["steps"] == 3
     assert sum(res["episodes"][0]["guard"].values()) == 3 and "replans" in res["episodes"][0]["navigator"]
@@ -293,3 +303,20 @@ def test_eval_records_a_distance_calibration(tiny_ckpt, tmp_path):
         assert cli_main(["eval", "--model", str(ckpt), "--level", "easy", "--episodes", "1", "--max-steps", "2",
                          "--image-size", "32", "--json", str(out), "--quiet"]) == 0
         assert json.loads(out.read_text())["config"].get("distance_calibration") == expected
+
+
+def test_distance_scale_says_which_metres_the_map_reads(tiny_ckpt):
+    assert distance_scale(Policy.from_pretrained("pignav-sim-apt0")) == ("tuned", None)
+    assert distance_scale(MapOracle(STEP_M)) == ("exact", None)
+    policy = Policy.from_pretrained(tiny_ckpt)
+    scale, note = distance_scale(policy)
+    assert scale == "raw" and "--reference pignav-sim-apt0" in note
+    policy.distance_calibration = {"predicted": [0, 1], "true": [0, 0.5]}
+    scale, note = distance_scale(policy)
+    assert scale == "calibrated" and "true metres" in note
+    policy.distance_calibration = {"predicted": [0, 1], "true": [0, 0.5], "fit": {"onto_reference": "pignav-sim-apt0"}}
+    assert distance_scale(policy) == ("onto pignav-sim-apt0", None)
+    # the bundled weights with a calibration of their own are no longer the tuned scale
+    tuned = Policy.from_pretrained("pignav-sim-apt0")
+    tuned.distance_calibration = {"predicted": [0, 1], "true": [0, 2]}
+    assert distance_scale(tuned)[0] == "calibrated"
