@@ -132,7 +132,8 @@ def test_onto_a_reference_maps_readings_to_what_the_reference_reports(tmp_path, 
     ref = doubled.save_pretrained(tmp_path / "doubled")
     base = ["calibrate", str(checkpoint), "--data", str(gnm_dataset), "--split", "all", "--samples", "200",
             "--knots", "4", "--max-goal-frames", "10", "--quiet"]  # fmt: skip
-    assert cli_main([*base, "--reference", str(ref), "--out", str(out)]) == 0
+    assert cli_main([*base, "--reference", str(ref), "--out", str(out), "--plot", str(tmp_path / "onto.png")]) == 0
+    assert (tmp_path / "onto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     printed = capsys.readouterr().out
     assert "predicted - the reference's reading" in printed and f"-> {ref}'s m" in printed
     assert Policy.from_pretrained(out).distance_calibration.fit["onto_reference"] == str(ref)
