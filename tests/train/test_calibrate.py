@@ -142,3 +142,6 @@ def test_onto_a_reference_maps_readings_to_what_the_reference_reports(tmp_path, 
     no_head = Policy.from_config(PigNavConfig(**TINY, heads=("waypoints",)), seed=0).save_pretrained(tmp_path / "w")
     assert cli_main([*base, "--reference", str(no_head)]) == 2
     assert "reference has no distance head" in capsys.readouterr().err
+    context = Policy.from_config(PigNavConfig(**TINY, context_frames=1), seed=0).save_pretrained(tmp_path / "ctx")
+    assert cli_main([*base, "--reference", str(context)]) == 2
+    assert "context frames" in capsys.readouterr().err
