@@ -103,9 +103,7 @@ def calibrate(
     are against the reference's readings of the same pairs. `reference_name` is recorded in the fit."""
     kw = dict(samples=samples, split=split, val_fraction=val_fraction, max_goal_frames=max_goal_frames, seed=seed,
               progress=progress, direction=direction)  # fmt: skip
-    pred, true = distance_pairs(policy, data, **kw)
-    target = None  # the truth
-    if reference is not None:
+    if reference is not None:  # before minutes of measuring
         if "distance" not in reference.config.heads:
             raise ConfigError("the reference has no distance head (heads.distance off): there is nothing to read")
         if reference.config.context_frames != policy.config.context_frames:
@@ -113,6 +111,9 @@ def calibrate(
                 f"the reference takes {reference.config.context_frames} context frames and this checkpoint "
                 f"{policy.config.context_frames}: the two would read different pairs; choose a reference like it"
             )
+    pred, true = distance_pairs(policy, data, **kw)
+    target = None  # the truth
+    if reference is not None:
         ref_raw, ref_true = distance_pairs(reference, data, **kw)
         if not np.array_equal(ref_true, true):
             raise ConfigError("the reference drew other pairs than the checkpoint (a different max_goal_frames or "
