@@ -8,6 +8,8 @@
 # Also session 42: TAG=ftv4op5b DW=0.2 LR=1e-4 TRAIN="--backward-prob 0.25": the line's loss, with a quarter of the
 # plain samples read backward (observation and goal swapped, the distance the only target), as maps and the
 # navigator read pairs; then also `pignav calibrate --direction both` on its data (the backward reading).
+# Session 43: TAG=ftv4op5b3 DW=0.2 LR=1e-4 STEPS=3000 TRAIN="--backward-prob 0.35" (the same over 3000 steps), and
+# run_nearneg.sh (from ftv4op5b3, negatives from 1 m). Later options in TRAIN override the ones above.
 set -euo pipefail
 source models/pignav-sim-apt0/eval/ftv4/recipe.sh   # HERE, C, t, rep, MIX
 MODEL=${MODEL:-runs/ftv4op5n/last}
