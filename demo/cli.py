@@ -288,9 +288,42 @@ def _cmd_onpolicy(args) -> int:
     return 0
 
 
+def _add_pairs(sub) -> None:
+    p = sub.add_parser("pairs", help="frame pairs across a dataset's drives, with the path length between them "
+                                     "(for pignav train --cross-prob)",
+                       description="For each frame of a simulated dataset, draw frames of other trajectories near it "
+                                   "(straight line) and measure the path the robot drives between them (the straight "
+                                   "line where it fits, else the planner's shortest path around walls). Writes "
+                                   "DATA/pairs.json, which `pignav train --cross-prob P` reads to train the distance "
+                                   "head on nearby places of other passes, as a topological map compares them.")
+    p.add_argument("data", metavar="DATA", help="dataset folder written by `pignav-demo datagen` or `onpolicy`")
+    p.add_argument("--max-distance", type=float, default=3.0, metavar="M",
+                   help="straight-line metres a partner frame is at most away (default 3)")
+    p.add_argument("--per-frame", type=int, default=4, metavar="K",
+                   help="partners drawn per frame, nearer ones more often (default 4)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the draw (default 0)")
+    p.add_argument("--out", default=None, metavar="FILE",
+                   help="where to write (default DATA/pairs.json, where pignav train looks)")
+    p.add_argument("--force", action="store_true", help="replace an existing pairs file")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _cmd_pairs(args) -> int:
+    from .pairs import PairsConfig, write_pairs
+
+    cfg = PairsConfig(data=args.data, max_distance=args.max_distance, per_frame=args.per_frame, seed=args.seed)
+    path, meta = write_pairs(cfg, out=args.out, force=args.force, progress=not args.quiet)
+    s = meta["summary"]
+    print(f"wrote {s['pairs']} pairs of {meta['frames']} frames to {path}: median {s['median_m']} m along the path, "
+          f"{100 * s['straight_share']:.0f} % in a straight line, {s['longer_than_max_distance']} longer than "
+          f"{cfg.max_distance:g} m around walls, {s['unreachable_dropped']} unreachable dropped")
+    return 0
+
+
 SUBCOMMANDS = {"datagen": (_add_datagen, _cmd_datagen), "eval": (_add_eval, _cmd_eval),
                "serve": (_add_serve, _cmd_serve), "record": (_add_record, _cmd_record),
-               "onpolicy": (_add_onpolicy, _cmd_onpolicy), "explore": (_add_explore, _cmd_explore)}
+               "onpolicy": (_add_onpolicy, _cmd_onpolicy), "explore": (_add_explore, _cmd_explore),
+               "pairs": (_add_pairs, _cmd_pairs)}
 
 
 def build_parser() -> argparse.ArgumentParser:

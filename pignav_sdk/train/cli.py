@@ -130,6 +130,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="share of the other samples read backward: observation and goal swapped (the goal behind "
                         "the robot), the path distance the only target. Topological maps and the navigator read "
                         "pairs both ways, training never shows the second (docs/training.md, 'Session 42')")
+    o.add_argument("--cross-prob", type=float, default=0.0,
+                   help="share of the other samples whose goal is another drive's frame near the observation, the "
+                        "path length between them the only target: what a topological map asks (which of its nearby "
+                        "places am I at?). Needs a pairs.json in the data folders: `pignav-demo pairs DIR` writes one "
+                        "(docs/training.md, 'Cross-drive pairs'; default 0: none)")
     o.add_argument("--val-fraction", type=float, default=argparse.SUPPRESS,
                    help="share of the --data trajectories held out for validation (default: 0.05; not with "
                         "--val-data)")
@@ -229,6 +234,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         waypoint_weights=wp_weights, pose_weights=pose_weights,
         negative_prob=args.negative_prob, negative_min_distance=args.negative_min_distance,
         negative_max_distance=args.negative_max_distance, backward_prob=args.backward_prob,
+        cross_prob=args.cross_prob,
         steps_per_epoch=args.steps_per_epoch,
         max_steps=args.max_steps, save_every=args.save_every, init=args.init, threads=args.threads,
         context_frames=args.context_frames, spacing=getattr(args, "spacing", None), goal_embed=args.goal_embed,

@@ -32,6 +32,12 @@ robot at t, all in units of the dataset's spacing:
   observation is frame g and the goal frame t, *behind* the robot, as a topological map and the navigator also read
   pairs (both ways, `pignav_sdk.topomap`) while training never shows them. Its only target is the distance, the same
   path length; ``backward`` is 1 and the pose targets are zeros (the losses skip them).
+* ``cross`` (): only with ``cross_prob`` > 0, that share of the plain samples takes its goal from *another drive's*
+  frame near the observation, from a ``pairs.json`` beside ``dataset.json`` that gives such pairs with the path
+  length between them (`read_pairs`; `pignav-demo pairs` writes one from the simulator's planner). A map asks which
+  of its nearby places the robot is at, across the passes that made it, while the other samples show near pairs only
+  along one drive. Its only target is that distance, exactly; ``cross`` is 1 and the pose targets are zeros (the
+  losses skip them). A pair is read both ways (either frame the observation).
 
 With ``context_frames`` = K > 0 (a model with `PigNavConfig.context_frames`), a sample also holds the frames at
 t-1 .. t-K; those before the segment's first frame are black, "no such frame" (as `Policy.step` pads an
@@ -201,6 +207,35 @@ def frame_groups(root: Path) -> dict[str, str]:
         return {}
     rows = meta.get("trajectories", [])
     return {str(r["name"]): f"world:{r['scene']}" for r in rows if isinstance(r, dict) and "name" in r and "scene" in r}
+
+
+PAIRS_FILE = "pairs.json"
+
+
+def read_pairs(root: str | Path) -> list[tuple[str, int, str, int, float]] | None:
+    """The cross-drive frame pairs of a dataset folder's ``pairs.json``, or None when it has none.
+
+    The file (as `pignav-demo pairs` writes it) holds ``"trajectories"``, a list of trajectory folder names, and
+    ``"pairs"``, rows ``[a, i, b, j, metres]``: frame i of trajectory ``trajectories[a]`` and frame j of
+    ``trajectories[b]`` (indices into their ``traj_data.pkl``) are ``metres`` apart along the shortest path the
+    robot can drive (at least their straight-line distance). Returns rows ``(name_a, i, name_b, j, metres)``.
+    """
+    path = Path(root) / PAIRS_FILE
+    if not path.is_file():
+        return None
+    try:
+        meta = json.loads(path.read_text())
+        names = [str(n) for n in meta["trajectories"]]
+        rows = [(names[int(a)], int(i), names[int(b)], int(j), float(d)) for a, i, b, j, d in meta["pairs"]]
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError, IndexError) as exc:
+        raise InvalidInputError(f"{path}: not a pairs file ({type(exc).__name__}: {exc}); expected "
+                                "{'trajectories': [names], 'pairs': [[a, i, b, j, metres], ...]}, as "
+                                "`pignav-demo pairs` writes it") from None  # fmt: skip
+    bad = [r for r in rows if not (r[1] >= 0 and r[3] >= 0 and np.isfinite(r[4]) and r[4] >= 0)]
+    if bad:
+        raise InvalidInputError(f"{path}: {len(bad)} pairs have a negative frame index or a distance that is not a "
+                                f"finite number of metres >= 0, e.g. {list(bad[0])}")  # fmt: skip
+    return rows
 
 
 def sample_ranges(root: Path) -> dict[str, tuple[int, int | None, int, bool]]:
@@ -375,6 +410,8 @@ class NavDataset:
         backward_prob: share of the other samples read backward: observation and goal swapped, the distance the
             only target (module docstring).
         context_frames: K past frames per sample (frames t-1 .. t-K; module docstring); 0: none.
+        cross_prob: share of the other samples whose goal is another drive's frame near the observation, the path
+            distance between them the only target (from the folders' ``pairs.json``; module docstring).
     """
 
     def __init__(
@@ -394,6 +431,7 @@ class NavDataset:
         negative_max_distance: float | None = None,
         context_frames: int = 0,
         backward_prob: float = 0.0,
+        cross_prob: float = 0.0,
     ) -> None:
         if (isinstance(context_frames, bool) or not isinstance(context_frames, int)
                 or not 0 <= context_frames <= MAX_CONTEXT_FRAMES):  # fmt: skip
@@ -412,6 +450,9 @@ class NavDataset:
         if not 0 <= backward_prob <= 1:
             raise InvalidInputError(f"backward_prob must be in [0, 1], got {backward_prob}")
         self.backward_prob = backward_prob
+        if not 0 <= cross_prob <= 1:
+            raise InvalidInputError(f"cross_prob must be in [0, 1], got {cross_prob}")
+        self.cross_prob = cross_prob
         if negative_max_distance is not None and not negative_max_distance > 0:
             raise InvalidInputError(f"negative_max_distance must be > 0 metres, got {negative_max_distance}")
         self.negative_min_distance = negative_min_distance
@@ -459,9 +500,68 @@ class NavDataset:
                 f"{list(map(str, roots))} says so (a dataset.json with a 'world' frame and each trajectory's "
                 "'scene', as `pignav-demo datagen` writes); use negative_prob 0 for these datasets"
             )
+        # for cross samples: each frame's partners in other drives (CSR over frames), metres along the path
+        self.cross_start = self.cross_goal = self.cross_metres = None
+        if cross_prob > 0:
+            self._index_pairs(per_root, roots)
 
     def __len__(self) -> int:
         return len(self.index)
+
+    def _index_pairs(self, per_root: list[tuple[Path, list[Trajectory]]], roots: list[str | Path]) -> None:
+        """The folders' ``pairs.json`` rows as frame -> partner frames (both ways), for the frames loaded here."""
+        src, dst, metres, found, base = [], [], [], False, 0
+        for path, trajs in per_root:
+            rows = read_pairs(path)
+            segments: dict[str, list[tuple[int, int, int]]] = {}  # folder -> (start, length, global offset)
+            for k, t in enumerate(trajs):
+                segments.setdefault(t.name.split("#")[0], []).append((t.start, len(t), int(self.offsets[base + k])))
+            base += len(trajs)
+            if rows is None:
+                continue
+            found = True
+            unknown = sorted({n for r in rows for n in (r[0], r[2]) if not (path / n / "traj_data.pkl").is_file()})
+            if unknown:
+                raise InvalidInputError(
+                    f"{path / PAIRS_FILE} names trajectories this folder does not have ({', '.join(unknown[:3])}"
+                    f"{', ...' if len(unknown) > 3 else ''}): it was written for another dataset; write it again "
+                    "with `pignav-demo pairs DIR`"
+                )
+            for a, i, b, j, d in rows:
+                fa, fb = _frame_of(segments, a, i), _frame_of(segments, b, j)
+                if fa >= 0 and fb >= 0:
+                    src += [fa, fb]
+                    dst += [fb, fa]
+                    metres += [d, d]
+        if not found:
+            raise InvalidInputError(
+                f"cross_prob {self.cross_prob} needs a {PAIRS_FILE} beside dataset.json, and none of "
+                f"{list(map(str, roots))} has one: write it with `pignav-demo pairs DIR` (frames of other drives "
+                "near each frame, with the path length between them), or use cross_prob 0"
+            )
+        src_a, dst_a, m_a = np.asarray(src, np.int64), np.asarray(dst, np.int64), np.asarray(metres, np.float64)
+        straight = np.linalg.norm(self.positions[src_a] - self.positions[dst_a], axis=1) if len(src_a) else m_a
+        wrong = np.flatnonzero(m_a < straight - 0.05)
+        if len(wrong):  # a path is never shorter than the straight line: the file was made for other trajectories
+            k = int(wrong[0])
+            raise InvalidInputError(
+                f"{len(wrong)} of the {PAIRS_FILE} pairs are closer along their path than in a straight line between "
+                f"the trajectories' positions (e.g. {m_a[k]:.2f} m against {straight[k]:.2f} m): the file does not "
+                "belong to these trajectories; write it again with `pignav-demo pairs DIR`"
+            )
+        order = np.argsort(src_a, kind="stable")
+        self.cross_goal, self.cross_metres = dst_a[order], m_a[order]
+        self.cross_start = np.searchsorted(src_a[order], np.arange(len(self.frames) + 1))
+
+    def _pick_cross(self, frame: int, rng: np.random.Generator) -> tuple[int, float] | None:
+        """(partner frame, metres along the path) for observation `frame`, or None (not drawn, or no partner)."""
+        if self.cross_start is None or rng.uniform() >= self.cross_prob:
+            return None
+        a, b = self.cross_start[frame], self.cross_start[frame + 1]
+        if a == b:
+            return None
+        k = int(rng.integers(a, b))
+        return int(self.cross_goal[k]), float(self.cross_metres[k])
 
     def pick_goal(self, i: int, rng: np.random.Generator) -> tuple[int, int, int]:
         traj_id, t = (int(v) for v in self.index[i])
@@ -483,12 +583,15 @@ class NavDataset:
         obs, goal, targets, context, missing, spacings = [], [], [], [], [], []
         K = self.context_frames
         back_key = {"backward": np.float32(0)} if self.backward_prob > 0 else {}
+        back_key |= {"cross": np.float32(0)} if self.cross_prob > 0 else {}
         for i in indices:
             traj_id, t, g = self.pick_goal(int(i), rng)
             off = self.offsets[traj_id]
             spacings.append(self.trajectories[traj_id].spacing)
             negative = self._pick_negative(traj_id, off + t, rng) if self.negative_prob > 0 else None
-            swap = negative is None and self.backward_prob > 0 and g > t and rng.uniform() < self.backward_prob
+            cross = self._pick_cross(off + t, rng) if negative is None and self.cross_prob > 0 else None
+            swap = (negative is None and cross is None and self.backward_prob > 0 and g > t
+                    and rng.uniform() < self.backward_prob)  # fmt: skip
             o = g if swap else t  # the observation's frame
             obs.append(self.frames[off + o])
             if K:
@@ -500,8 +603,13 @@ class NavDataset:
             if swap:  # the goal behind: its path distance is the only target
                 goal.append(self.frames[off + t])
                 forward = sample_targets(self.trajectories[traj_id], t, g, self.num_waypoints)
-                targets.append({**self._negative_targets(0.0), "distance": forward["distance"],
+                targets.append({**self._negative_targets(0.0), **back_key, "distance": forward["distance"],
                                 "negative": np.float32(0), "backward": np.float32(1)})  # fmt: skip
+            elif cross is not None:  # another drive's frame nearby: the path length between them is the target
+                j, metres = cross
+                goal.append(self.frames[j])
+                targets.append({**self._negative_targets(metres / self.trajectories[traj_id].spacing), **back_key,
+                                "negative": np.float32(0), "cross": np.float32(1)})  # fmt: skip
             elif negative is None:
                 goal.append(self.frames[off + g])
                 targets.append({**sample_targets(self.trajectories[traj_id], t, g, self.num_waypoints),
@@ -556,6 +664,15 @@ class NavDataset:
                 "negative": np.float32(1)}  # fmt: skip
 
 
+def _frame_of(segments: dict[str, list[tuple[int, int, int]]], name: str, i: int) -> int:
+    """The loaded frame index of frame `i` of trajectory folder `name`, given its segments (start, length, loaded
+    offset); -1 when it is not loaded (the other split, or a jump cut it away)."""
+    for start, n, off in segments.get(name, ()):
+        if start <= i < start + n:
+            return off + i - start
+    return -1
+
+
 def mirror_targets(targets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Targets of the left-right mirrored sample: y and sin(yaw) change sign; x, cos(yaw), distance do not.
 
@@ -563,7 +680,7 @@ def mirror_targets(targets: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """
     out = {}
     for name, value in targets.items():
-        if name in ("distance", "negative"):
+        if np.ndim(value) == 0:  # the distance and the sample's flags (negative, backward, cross)
             out[name] = value
         else:
             value = np.array(value, copy=True)

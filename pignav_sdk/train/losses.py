@@ -84,13 +84,17 @@ def loss_terms(
 
     Samples with ``target["negative"] == 1`` (a look-alike goal elsewhere; see `pignav_sdk.train.dataset`) count
     only in the distance term, as a one-sided penalty ``max(0, bound - pred)^2`` below their lower bound; samples
-    with ``target["backward"] == 1`` (observation and goal swapped) count only in the distance term, exactly; the
-    pose terms average over the other samples.
+    with ``target["backward"] == 1`` (observation and goal swapped) or ``target["cross"] == 1`` (the goal another
+    drive's frame nearby) count only in the distance term, exactly; the pose terms average over the other samples.
     """
     neg = target.get("negative")
     neg = None if neg is None else neg > 0.5  # all False: the same terms as without the mask
-    back = target.get("backward")  # read backward (the goal behind): the distance only, an exact target
-    skip = neg if back is None else (back > 0.5 if neg is None else neg | (back > 0.5))
+    # read backward (the goal behind) or across drives: the distance only, an exact target
+    skip = neg
+    for key in ("backward", "cross"):
+        flag = target.get(key)
+        if flag is not None:
+            skip = flag > 0.5 if skip is None else skip | (flag > 0.5)
     terms = {}
     pw = check_pose_weights(pose_weights)
     for name, p in pred.items():

@@ -67,6 +67,7 @@ class TrainConfig:
     negative_min_distance: float = 3.0  # metres (straight line) such a goal is at least from the observation
     negative_max_distance: float | None = None  # metres: cap of a negative's lower bound (None: max_goal_frames)
     backward_prob: float = 0.0  # share of the other samples read backward (images swapped; distance head only)
+    cross_prob: float = 0.0  # share of the other samples with another drive's nearby frame as goal (pairs.json)
     loss_weights: dict[str, float] = field(default_factory=dict)
     waypoint_weights: list[float] | None = None  # one weight per waypoint in the waypoints term (None: all 1)
     pose_weights: list[float] | None = None  # x, y, cos, sin inside every pose term (None: all 1, the paper)
@@ -100,6 +101,8 @@ class TrainConfig:
             raise ConfigError(f"negative_prob must be in [0, 1], got {self.negative_prob}")
         if not 0 <= self.backward_prob <= 1:
             raise ConfigError(f"backward_prob must be in [0, 1], got {self.backward_prob}")
+        if not 0 <= self.cross_prob <= 1:
+            raise ConfigError(f"cross_prob must be in [0, 1], got {self.cross_prob}")
         if not self.negative_min_distance > 0:
             raise ConfigError(f"negative_min_distance must be > 0 metres, got {self.negative_min_distance}")
         if self.val_data is not None:
@@ -330,8 +333,8 @@ def restore_run_state(run: Any, directory: Path) -> None:
 RESUME_KEEPS = ("batch_size", "lr", "weight_decay", "warmup_steps", "clip_grad", "seed", "val_fraction",
                 "max_goal_frames", "augment", "max_crop", "flip_prob", "negative_prob", "negative_min_distance",
                 "negative_max_distance", "loss_weights", "waypoint_weights", "pose_weights", "steps_per_epoch",
-                "val_data", "backward_prob")
-RESUME_ABSENT = {"val_data": None, "backward_prob": 0.0}  # what a saved run without the key ran with
+                "val_data", "backward_prob", "cross_prob")
+RESUME_ABSENT = {"val_data": None, "backward_prob": 0.0, "cross_prob": 0.0}  # what a saved run without the key ran with
 
 
 def _resolved(roots: list[str] | None) -> list[tuple[Path, float | None]] | None:
@@ -470,7 +473,7 @@ class Trainer:
             max_goal_frames=config.max_goal_frames, split="train", val_fraction=config.val_fraction, progress=progress,
             negative_prob=config.negative_prob, negative_min_distance=config.negative_min_distance,
             negative_max_distance=config.negative_max_distance, context_frames=mc.context_frames,
-            backward_prob=config.backward_prob,
+            backward_prob=config.backward_prob, cross_prob=config.cross_prob,
         )  # fmt: skip
         # resumed: the run's spacing was settled (and warned about) when it started
         given = self.resuming or config.spacing is not None

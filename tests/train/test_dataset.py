@@ -272,3 +272,61 @@ def test_backward_samples_swap_the_images_and_keep_the_path_distance(gnm_dataset
     assert "backward" not in plain.batch(idx, np.random.default_rng(4)).targets  # off: batches as before
     with pytest.raises(InvalidInputError, match="backward_prob"):
         NavDataset([gnm_dataset], image_size=32, split="all", progress=False, backward_prob=2.0)
+
+
+def _write_pairs(root, rows):
+    """A pairs.json for `root`: rows (name_a, i, name_b, j, metres)."""
+    names = sorted({n for r in rows for n in (r[0], r[2])})
+    pairs = [[names.index(a), i, names.index(b), j, d] for a, i, b, j, d in rows]
+    (root / "pairs.json").write_text(json.dumps({"trajectories": names, "pairs": pairs}))
+
+
+def test_cross_samples_take_another_drives_frame_and_its_path_length(gnm_dataset):
+    pos = {n: read_traj_data(gnm_dataset / n / "traj_data.pkl")[0] for n in ("traj_000", "traj_001")}
+    rows = [("traj_000", i, "traj_001", 29 - i, float(np.linalg.norm(pos["traj_000"][i] - pos["traj_001"][29 - i]))
+             + 0.5) for i in range(0, 30, 3)]  # fmt: skip
+    _write_pairs(gnm_dataset, rows)
+    ds = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, cross_prob=1.0, max_goal_frames=8)
+    names = [t.name.split("#")[0] for t in ds.trajectories]
+    sample = {(names[int(tr)], int(t)): k for k, (tr, t) in enumerate(ds.index)}
+    for (*_, d), (obs, goal) in [(r, e) for r in rows for e in ((r[:2], r[2:4]), (r[2:4], r[:2]))]:
+        k = sample[obs]  # read both ways: either frame is the observation
+        batch = ds.batch(np.array([k]), np.random.default_rng(0))
+        assert float(batch.targets["cross"][0]) == 1 and float(batch.targets["negative"][0]) == 0
+        assert float(batch.targets["distance"][0]) * 0.25 == pytest.approx(d, abs=1e-5)
+        ref, _ = preprocess_images(ds.frames[ds.offsets[names.index(goal[0])] + goal[1]][None], 32, ds.preprocess)
+        torch.testing.assert_close(batch.goal[0], ref[0])
+        assert (batch.targets["waypoints"][0] == 0).all() and (batch.targets["relative_pose"][0] == 0).all()
+    alone = sample[("traj_002", 4)]  # a frame without partners stays a plain sample
+    b = ds.batch(np.array([alone]), np.random.default_rng(0))
+    assert float(b.targets["cross"][0]) == 0 and float(b.targets["distance"][0]) > 0
+    half = NavDataset([gnm_dataset], image_size=32, split="all", progress=False, cross_prob=0.5, backward_prob=0.5)
+    mixed = half.batch(np.array([sample[r[:2]] for r in rows] * 8), np.random.default_rng(1), flip_prob=1.0)
+    cross, back = mixed.targets["cross"] == 1, mixed.targets["backward"] == 1
+    assert cross.any() and (~cross).any() and not (cross & back).any()  # mirrored too: flags stay as they are
+    plain = NavDataset([gnm_dataset], image_size=32, split="all", progress=False)
+    assert "cross" not in plain.batch(np.arange(4), np.random.default_rng(0)).targets  # off: batches as before
+
+
+def test_cross_samples_refuse_a_missing_or_foreign_pairs_file(gnm_dataset):
+    opts = dict(image_size=32, split="all", progress=False, cross_prob=0.5)
+    with pytest.raises(InvalidInputError, match="pignav-demo pairs"):
+        NavDataset([gnm_dataset], **opts)
+    with pytest.raises(InvalidInputError, match="cross_prob must be in"):
+        NavDataset([gnm_dataset], image_size=32, split="all", progress=False, cross_prob=1.5)
+    (gnm_dataset / "pairs.json").write_text(json.dumps({"pairs": [[0, 1, 1, 2, 1.0]]}))
+    with pytest.raises(InvalidInputError, match="not a pairs file"):
+        NavDataset([gnm_dataset], **opts)
+    _write_pairs(gnm_dataset, [("traj_000", 0, "traj_001", 0, -1.0)])
+    with pytest.raises(InvalidInputError, match="finite number of metres"):
+        NavDataset([gnm_dataset], **opts)
+    _write_pairs(gnm_dataset, [("traj_000", 0, "elsewhere_7", 0, 1.0)])
+    with pytest.raises(InvalidInputError, match="elsewhere_7"):
+        NavDataset([gnm_dataset], **opts)
+    pos = [read_traj_data(gnm_dataset / n / "traj_data.pkl")[0][0] for n in ("traj_000", "traj_001")]
+    straight = float(np.linalg.norm(pos[0] - pos[1]))
+    _write_pairs(gnm_dataset, [("traj_000", 0, "traj_001", 0, straight - 0.5)])  # shorter than the straight line
+    with pytest.raises(InvalidInputError, match="does not belong to these trajectories"):
+        NavDataset([gnm_dataset], **opts)
+    _write_pairs(gnm_dataset, [("traj_000", 0, "traj_001", 0, straight)])
+    assert len(NavDataset([gnm_dataset], **opts).cross_goal) == 2  # one pair, both ways

@@ -45,7 +45,7 @@ def test_only_present_heads_and_unknown_weight():
 
 def _three_samples(**flags):
     """Predictions and targets of three samples: pose errors D = 4 per pose (sample 0) and 4 * 81 (samples 1, 2),
-    predicted distances 1, 5, 2 against 3; `flags` add per-sample masks (negative=, backward=)."""
+    predicted distances 1, 5, 2 against 3; `flags` add per-sample masks (negative=, backward=, cross=)."""
     pred = {"waypoints": torch.zeros(3, 2, 4), "relative_pose": torch.zeros(3, 4),
             "distance": torch.tensor([1.0, 5.0, 2.0])}
     target = {
@@ -153,4 +153,17 @@ def test_backward_samples_count_only_in_the_distance_term_exactly():
     assert float(terms["waypoints"]) == pytest.approx(8)
     assert float(terms["relative_pose"]) == pytest.approx(16)
     del target["negative"]  # a backward mask alone
+    assert float(loss_terms(pred, target)["waypoints"]) == pytest.approx((8 + 2 * 4 * 81) / 2)
+
+
+def test_cross_samples_count_only_in_the_distance_term_exactly():
+    pred, target = _three_samples(negative=[0.0, 0.0, 1.0], backward=[0.0, 0.0, 0.0], cross=[0.0, 1.0, 0.0])
+    terms = loss_terms(pred, target)
+    # plain (1 - 3)^2 = 4; cross exact, above the target too: (5 - 3)^2 = 4; negative below its bound: 1
+    assert float(terms["distance"]) == pytest.approx(9 / 3)
+    assert float(terms["waypoints"]) == pytest.approx(8)  # pose terms over the plain sample only
+    assert float(terms["relative_pose"]) == pytest.approx(16)
+    target["backward"] = torch.tensor([1.0, 0.0, 0.0])  # with a backward sample too, only the negative is left
+    assert float(loss_terms(pred, target)["waypoints"]) == pytest.approx(0)
+    del target["negative"], target["backward"]  # a cross mask alone
     assert float(loss_terms(pred, target)["waypoints"]) == pytest.approx((8 + 2 * 4 * 81) / 2)

@@ -7,6 +7,7 @@ from safetensors.torch import load_file
 from pignav_sdk import ConfigError, PigNavConfig, Policy
 from pignav_sdk.cli import main as cli_main
 from pignav_sdk.train import TrainConfig, Trainer, train
+from pignav_sdk.train.dataset import read_traj_data
 
 TINY = PigNavConfig(size="custom", width=32, depth=2, num_heads=2, image_size=32, patch_size=8, head_hidden=32)
 
@@ -191,6 +192,24 @@ def test_backward_prob_trains_is_recorded_and_checked(gnm_dataset, tmp_path, cap
     assert cli_main([*args, "--backward-prob", "0.3"]) == 0
     assert cli_main([*args, "--resume", "--max-steps", "3", "--backward-prob", "0.6"]) == 2  # a resumed run keeps it
     assert "backward_prob" in capsys.readouterr().err
+
+
+def test_cross_prob_trains_is_recorded_and_checked(gnm_dataset, tmp_path, capsys):
+    pos = [read_traj_data(gnm_dataset / n / "traj_data.pkl")[0] for n in ("traj_000", "traj_001")]
+    pairs = [[0, i, 1, i, float(np.linalg.norm(pos[0][i] - pos[1][i])) + 0.2] for i in range(0, 30, 2)]
+    (gnm_dataset / "pairs.json").write_text(json.dumps({"trajectories": ["traj_000", "traj_001"], "pairs": pairs}))
+    out = train(cfg(gnm_dataset, tmp_path / "x", max_steps=2, cross_prob=0.5), TINY, progress=False)
+    prov = json.loads((out / "config.json").read_text())["provenance"]
+    assert prov["train_config"]["cross_prob"] == 0.5
+    with pytest.raises(Exception, match="cross_prob must be in"):
+        cfg(gnm_dataset, tmp_path / "y", cross_prob=-0.1)
+    args = _tiny_train_args(gnm_dataset, tmp_path / "c")
+    assert cli_main([*args, "--cross-prob", "0.3"]) == 0
+    assert cli_main([*args, "--resume", "--max-steps", "3"]) == 2  # a resumed run keeps it (0.3, not the default)
+    assert "cross_prob" in capsys.readouterr().err
+    (gnm_dataset / "pairs.json").unlink()
+    assert cli_main([*_tiny_train_args(gnm_dataset, tmp_path / "d"), "--cross-prob", "0.3"]) == 2
+    assert "pignav-demo pairs" in capsys.readouterr().err
 
 
 def test_validation_metres_use_each_datasets_spacing(gnm_dataset, tmp_path):

@@ -10,6 +10,7 @@
 # navigator read pairs; then also `pignav calibrate --direction both` on its data (the backward reading).
 # Session 43: TAG=ftv4op5b3 DW=0.2 LR=1e-4 STEPS=3000 TRAIN="--backward-prob 0.35" (the same over 3000 steps), and
 # run_nearneg.sh (from ftv4op5b3, negatives from 1 m). Later options in TRAIN override the ones above.
+# Session 44: run_cross.sh (from ftv4op5b3, with cross-drive pairs); CHECKS picks the checks and their order.
 set -euo pipefail
 source models/pignav-sim-apt0/eval/ftv4/recipe.sh   # HERE, C, t, rep, MIX
 MODEL=${MODEL:-runs/ftv4op5n/last}
@@ -33,11 +34,15 @@ t "train $run"
   --save-every 250 --seed 421 $TRAIN $resume && touch $run/done; }
 cp $run/log.jsonl $HERE/log_$TAG.jsonl
 M=$run/last
-t near-goal; [ -f $D/near_goal_hard_s0.json ] || python -m pignav_demo.diagnose --model $M --near-goal 50 --level hard --json $D/near_goal_hard_s0.json
-t calibrate; for dir in forward backward both; do [ -f $D/cal_camrear_$dir.json ] || pignav calibrate $M --data data/cam_rear \
-  --samples 2000 --direction $dir --quiet --json $D/cal_camrear_$dir.json; done
-t eval; [ -f $HERE/eval_${TAG}_s0.json ] || pignav-demo eval --model $M --scene 0 --level all --episodes 50 --json $HERE/eval_${TAG}_s0.json
-t map-scores; [ -f $D/map_scores_hard_s0.json ] || python -m pignav_demo.diagnose --model $M --map-scores 50 --level hard --json $D/map_scores_hard_s0.json
-t routes; [ -f $D/routes_hard_s0.json ] || python -m pignav_demo.diagnose --model $M --routes 50 --level hard --json $D/routes_hard_s0.json
-t topomap; [ -f $D/topomap_medium_s0.json ] || pignav-demo eval --model $M --scene 0 --level medium --episodes 50 --mode topomap --json $D/topomap_medium_s0.json
+# CHECKS: which checks, in this order (default all, as sessions 42-43 ran them)
+for check in ${CHECKS:-near-goal calibrate eval map-scores routes topomap}; do case $check in
+near-goal) t near-goal; [ -f $D/near_goal_hard_s0.json ] || python -m pignav_demo.diagnose --model $M --near-goal 50 --level hard --json $D/near_goal_hard_s0.json ;;
+calibrate) t calibrate; for dir in forward backward both; do [ -f $D/cal_camrear_$dir.json ] || pignav calibrate $M --data data/cam_rear \
+  --samples 2000 --direction $dir --quiet --json $D/cal_camrear_$dir.json; done ;;
+eval) t eval; [ -f $HERE/eval_${TAG}_s0.json ] || pignav-demo eval --model $M --scene 0 --level all --episodes 50 --json $HERE/eval_${TAG}_s0.json ;;
+map-scores) t map-scores; [ -f $D/map_scores_hard_s0.json ] || python -m pignav_demo.diagnose --model $M --map-scores 50 --level hard --json $D/map_scores_hard_s0.json ;;
+routes) t routes; [ -f $D/routes_hard_s0.json ] || python -m pignav_demo.diagnose --model $M --routes 50 --level hard --json $D/routes_hard_s0.json ;;
+topomap) t topomap; [ -f $D/topomap_medium_s0.json ] || pignav-demo eval --model $M --scene 0 --level medium --episodes 50 --mode topomap --json $D/topomap_medium_s0.json ;;
+*) echo "unknown check $check (near-goal calibrate eval map-scores routes topomap)" >&2; exit 2 ;;
+esac; done
 t DONE
