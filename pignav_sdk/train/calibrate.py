@@ -2,8 +2,11 @@
 
 The checkpoint's frames go through its own preprocessing; each pair is an observation and a goal up to
 ``max_goal_frames`` ahead on the same trajectory, whose true distance is the path length between them (the
-distance head's training target, in metres). The fitted `DistanceCalibration` goes into a copy of the checkpoint
-(weights unchanged, byte for byte); `Policy` applies it to every distance it predicts (`pignav_sdk.calibration`).
+distance head's training target, in metres). With ``cross=True`` the pairs are instead the folders' ``pairs.json``
+rows (`pignav_sdk.train.dataset.read_pairs`): frames of *other* drives near the observation, as a topological map
+compares a view with places recorded on other passes. The fitted `DistanceCalibration` goes into a copy of the
+checkpoint (weights unchanged, byte for byte); `Policy` applies it to every distance it predicts
+(`pignav_sdk.calibration`).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from ..calibration import (
 from ..checkpoint import read_config, resolve
 from ..errors import ConfigError, InvalidInputError
 from ..units import distance_to_metric
-from .dataset import NavDataset
+from .dataset import PAIRS_FILE, NavDataset
 
 #: Which way the pairs are read (`distance_pairs`' `direction`).
 DIRECTIONS = ("forward", "backward", "both")
@@ -38,14 +41,16 @@ DIRECTIONS = ("forward", "backward", "both")
 def distance_pairs(
     policy, data: list[str], *, samples: int = 4000, split: str = "val", val_fraction: float = 0.05,
     max_goal_frames: int = 40, batch_size: int = 128, seed: int = 0, progress: bool = True,
-    direction: str = "forward",
+    direction: str = "forward", cross: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(the head's metres, the true path metres) for `samples` observation / goal pairs of `data`'s `split`.
 
     `direction`: ``"forward"`` reads each pair as the training data shows it (the goal ahead on the drive);
     ``"backward"`` swaps the two images (the goal is where the robot came from, as a map scores a place from one
     seen later); ``"both"``: the mean of the two readings, the way topological maps and the navigator score a
-    place (`pignav_sdk.topomap`). The head's reading is raw: the policy's current calibration is not applied."""
+    place (`pignav_sdk.topomap`). `cross`: the observation's partner from another drive (the folders'
+    ``pairs.json``) as the goal, its path length the truth; observations without one are not drawn. The head's
+    reading is raw: the policy's current calibration is not applied."""
     if "distance" not in policy.config.heads:
         raise ConfigError("this checkpoint has no distance head (heads.distance off): there is nothing to calibrate")
     if direction not in DIRECTIONS:
@@ -61,13 +66,22 @@ def distance_pairs(
     try:
         ds = NavDataset(data, image_size=policy.image_size, preprocess=policy.config.preprocess,
                         num_waypoints=policy.config.num_waypoints, max_goal_frames=max_goal_frames, split=split,
-                        val_fraction=val_fraction, progress=progress, context_frames=policy.config.context_frames)
+                        val_fraction=val_fraction, progress=progress, context_frames=policy.config.context_frames,
+                        cross_prob=1.0 if cross else 0.0)  # fmt: skip
     except InvalidInputError as exc:
         if split == "val" and "no trajectories" in str(exc):
             raise InvalidInputError(f"{exc}; for data the checkpoint never trained on, use --split all") from None
         raise
     rng = np.random.default_rng(seed)
-    index = rng.choice(len(ds), size=samples, replace=len(ds) < samples)
+    eligible = np.arange(len(ds))
+    if cross:  # observations with a partner in another drive loaded here (both in this split)
+        frames = ds.offsets[ds.index[:, 0]] + ds.index[:, 1]
+        eligible = np.flatnonzero(np.diff(ds.cross_start)[frames] > 0)
+        if not len(eligible):
+            raise InvalidInputError(f"no pairs of the {PAIRS_FILE} files of {list(map(str, data))} have both frames "
+                                    f"in the {split!r} split; for data the checkpoint never trained on, use "
+                                    "--split all")  # fmt: skip
+    index = eligible[rng.choice(len(eligible), size=samples, replace=len(eligible) < samples)]
     pred, true = [], []
     bar = tqdm(total=samples, desc="calibrating", unit="pair", disable=not progress, file=sys.stderr)
     spacing = policy.metric_waypoint_spacing
@@ -91,7 +105,7 @@ def distance_pairs(
 def calibrate(
     policy, data: list[str], *, samples: int = 4000, knots: int = 12, split: str = "val", val_fraction: float = 0.05,
     max_goal_frames: int = 40, seed: int = 0, progress: bool = True, direction: str = "forward",
-    reference=None, reference_name: str | None = None,
+    reference=None, reference_name: str | None = None, cross: bool = False,
 ) -> CalibrationResult:
     """Fit `policy`'s distance calibration on `data`: the calibration, a report (errors per true-distance bin:
     the raw head, the calibration on the pairs it was fitted on, and a calibration fitted on half the pairs
@@ -100,9 +114,11 @@ def calibrate(
     `reference`: another `Policy` (with a distance head). The calibration then maps this head's reading onto the
     distance `reference` reports for the same true distance (through its own calibration, if it carries one), not
     onto the truth, so thresholds tuned with the reference mean the same for this checkpoint; the report's errors
-    are against the reference's readings of the same pairs. `reference_name` is recorded in the fit."""
+    are against the reference's readings of the same pairs. `reference_name` is recorded in the fit. `cross`: the
+    pairs of the folders' ``pairs.json`` (frames of other drives nearby; `distance_pairs`) instead of pairs along
+    one drive."""
     kw = dict(samples=samples, split=split, val_fraction=val_fraction, max_goal_frames=max_goal_frames, seed=seed,
-              progress=progress, direction=direction)  # fmt: skip
+              progress=progress, direction=direction, cross=cross)  # fmt: skip
     if reference is not None:  # before minutes of measuring
         if "distance" not in reference.config.heads:
             raise ConfigError("the reference has no distance head (heads.distance off): there is nothing to read")
@@ -122,6 +138,8 @@ def calibrate(
         target = ref_raw if cal is None else cal(ref_raw).astype(np.float64)  # what the reference reports
     fit = {"data": [str(d) for d in data], "split": split, "pairs": int(pred.size), "max_goal_frames": max_goal_frames,
            "seed": seed, "direction": direction}  # fmt: skip
+    if cross:
+        fit["pairs_from"] = PAIRS_FILE  # frames of other drives, not one drive's
     if reference is not None:
         fit["onto_reference"] = reference_name or "a Policy"
 
@@ -256,7 +274,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     result = calibrate(policy, args.data, samples=args.samples, knots=args.knots, split=args.split,
                        val_fraction=args.val_fraction, max_goal_frames=args.max_goal_frames, seed=args.seed,
                        progress=not args.quiet, direction=args.direction, reference=reference,
-                       reference_name=args.reference)  # fmt: skip
+                       reference_name=args.reference, cross=args.cross)  # fmt: skip
     cal, report = result.calibration, result.report
     print(_table(report))
     knots = ", ".join(f"{p:.2f}->{t:.2f}" for p, t in zip(cal.predicted, cal.true, strict=True))
@@ -268,7 +286,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         out = write_calibrated(source, Path(args.out), cal)
         print(f"wrote {out} (weights unchanged; Policy.from_pretrained({str(out)!r}) applies the calibration)")
     if args.plot:
-        print(f"wrote {plot_calibration(result, args.plot, f'{args.checkpoint} ({args.direction})')}")
+        title = f"{args.checkpoint} ({args.direction}{', other drives' if args.cross else ''})"
+        print(f"wrote {plot_calibration(result, args.plot, title)}")
     return 0
 
 
@@ -307,6 +326,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "what CKPT reports for the same true distance, so thresholds tuned with it (the bundled "
                         "stack's map and navigator defaults, tuned with pignav-sim-apt0) mean the same for this "
                         "checkpoint; both read the same pairs")
+    p.add_argument("--cross", action="store_true",
+                   help="read the folders' pairs.json instead (frames of other drives near the observation, with "
+                        "the path between them; `pignav-demo pairs` writes it): how the head ranks the nearby "
+                        "places of other passes, as a topological map compares them")
     p.add_argument("--seed", type=int, default=0, help="which pairs are drawn")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the calibration and report as JSON")
     p.add_argument("--plot", default=None, metavar="PNG",

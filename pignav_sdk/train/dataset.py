@@ -520,7 +520,8 @@ class NavDataset:
             if rows is None:
                 continue
             found = True
-            unknown = sorted({n for r in rows for n in (r[0], r[2]) if not (path / n / "traj_data.pkl").is_file()})
+            named = {n for r in rows for n in (r[0], r[2])}
+            unknown = sorted(n for n in named if not (path / n / "traj_data.pkl").is_file())
             if unknown:
                 raise InvalidInputError(
                     f"{path / PAIRS_FILE} names trajectories this folder does not have ({', '.join(unknown[:3])}"

@@ -9,9 +9,9 @@ import torch
 from pignav_sdk import PigNavConfig, Policy
 from pignav_sdk.calibration import DistanceCalibration, fit_distance_calibration
 from pignav_sdk.cli import main as cli_main
-from pignav_sdk.errors import ConfigError
+from pignav_sdk.errors import ConfigError, InvalidInputError
 from pignav_sdk.train.calibrate import calibrate, distance_pairs
-from pignav_sdk.train.dataset import load_trajectories
+from pignav_sdk.train.dataset import load_trajectories, read_traj_data
 from pignav_sdk.train.trainer import build_model
 
 TINY = dict(size="custom", width=32, depth=2, num_heads=2, image_size=32, patch_size=8, head_hidden=32)
@@ -145,3 +145,25 @@ def test_onto_a_reference_maps_readings_to_what_the_reference_reports(tmp_path, 
     context = Policy.from_config(PigNavConfig(**TINY, context_frames=1), seed=0).save_pretrained(tmp_path / "ctx")
     assert cli_main([*base, "--reference", str(context)]) == 2
     assert "context frames" in capsys.readouterr().err
+
+
+def test_cross_reads_the_pairs_of_other_drives(tmp_path, gnm_dataset, checkpoint, capsys):
+    pos = [read_traj_data(gnm_dataset / n / "traj_data.pkl")[0] for n in ("traj_000", "traj_001")]
+    metres = {i: float(np.linalg.norm(pos[0][i] - pos[1][i])) + 0.3 for i in range(0, 30, 2)}
+    rows = [[0, i, 1, i, d] for i, d in metres.items()]
+    (gnm_dataset / "pairs.json").write_text(json.dumps({"trajectories": ["traj_000", "traj_001"], "pairs": rows}))
+    policy = Policy.from_pretrained(checkpoint)
+    pred, true = distance_pairs(policy, [str(gnm_dataset)], samples=60, split="all", progress=False, cross=True)
+    assert pred.shape == (60,) and set(np.round(true, 4)) <= {round(d, 4) for d in metres.values()}  # only pairs
+    assert len(np.unique(np.round(true, 4))) > 5  # many of them, not one
+    along, _ = distance_pairs(policy, [str(gnm_dataset)], samples=60, split="all", progress=False)
+    assert not np.allclose(pred, along)  # another goal than along the drive
+    report = tmp_path / "cross.json"
+    args = ["calibrate", str(checkpoint), "--data", str(gnm_dataset), "--split", "all", "--samples", "120",
+            "--knots", "4", "--quiet", "--cross", "--direction", "both", "--json", str(report)]
+    assert cli_main(args) == 0
+    fit = json.loads(report.read_text())["calibration"]["fit"]
+    assert fit["pairs_from"] == "pairs.json" and fit["direction"] == "both"
+    with pytest.raises(InvalidInputError, match="both frames in the 'val' split"):
+        distance_pairs(policy, [str(gnm_dataset)], samples=10, split="val", val_fraction=0.4, progress=False,
+                       cross=True)  # fmt: skip

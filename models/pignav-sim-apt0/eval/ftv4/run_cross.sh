@@ -6,9 +6,18 @@
 # folders with pairs: cam_rear and contact_rear_2500, about a quarter of the mix's samples), backward 0.35, seed 441.
 # Map scores first (placement), then the policy alone; the map itself only if placement nears version 6's.
 # Run from the repository root:   bash models/pignav-sim-apt0/eval/ftv4/run_cross.sh
+# Second run (session 44): TAG=ftv4op5b3x2 CROSS=1.0 PAIRS="data/cam_rear data/contact_rear_2500
+# data/op_ftv4op5n_onpolicy data/op_ftv4op5n_collide": every sample of those folders a cross pair (about a third of
+# the mix's samples, the latest on-policy round's drives among them).
+# PAIRS: the folders that give cross pairs; the mix's other folders that have a pairs.json get it moved aside
+# (to pairs.json.off, restored when asked for again), so each run trains on the pairs it names.
 set -euo pipefail
-for d in data/cam_rear data/contact_rear_2500; do
-  [ -f $d/pairs.json ] || pignav-demo pairs $d --quiet
+PAIRS=${PAIRS:-data/cam_rear data/contact_rear_2500}
+for d in data/cam_rear data/contact_rear_2500 data/op_ftv4op5n_onpolicy data/op_ftv4op5n_collide; do
+  if [[ " $PAIRS " == *" $d "* ]]; then
+    [ -f $d/pairs.json ] || { [ -f $d/pairs.json.off ] && mv $d/pairs.json.off $d/pairs.json; } \
+      || pignav-demo pairs $d --quiet
+  elif [ -f $d/pairs.json ]; then mv $d/pairs.json $d/pairs.json.off; fi
 done
 MODEL=runs/ftv4op5b3/last TAG=${TAG:-ftv4op5b3x} STEPS=${STEPS:-1000} LR=1e-4 DW=0.2 \
   TRAIN="--cross-prob ${CROSS:-0.5} --backward-prob 0.35 --seed 441" CHECKS=${CHECKS:-"map-scores eval"} \
