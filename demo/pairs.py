@@ -91,7 +91,7 @@ def make_pairs(cfg: PairsConfig, *, progress: bool = True) -> dict:
     scene = np.array([rows[k][1] for k in traj])
     rng = np.random.default_rng(cfg.seed)
     chosen: set[tuple[int, int]] = set()
-    for f in range(len(xy)):
+    for f in tqdm(range(len(xy)), desc="drawing partners", unit="frame", disable=not progress):
         r = np.linalg.norm(xy - xy[f], axis=1)
         near = np.flatnonzero((r <= cfg.max_distance) & (traj != traj[f]) & (scene == scene[f]))
         if len(near) == 0:

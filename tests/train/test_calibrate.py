@@ -164,6 +164,7 @@ def test_cross_reads_the_pairs_of_other_drives(tmp_path, gnm_dataset, checkpoint
     assert cli_main(args) == 0
     fit = json.loads(report.read_text())["calibration"]["fit"]
     assert fit["pairs_from"] == "pairs.json" and fit["direction"] == "both"
+    # at 0.4, traj_001 is in the validation split and traj_000 is not: no pair has both frames there
     with pytest.raises(InvalidInputError, match="both frames in the 'val' split"):
         distance_pairs(policy, [str(gnm_dataset)], samples=10, split="val", val_fraction=0.4, progress=False,
                        cross=True)  # fmt: skip
