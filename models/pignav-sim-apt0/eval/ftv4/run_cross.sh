@@ -9,6 +9,8 @@
 # Second run (session 44): TAG=ftv4op5b3x2 CROSS=1.0 PAIRS="data/cam_rear data/contact_rear_2500
 # data/op_ftv4op5n_onpolicy data/op_ftv4op5n_collide": every sample of those folders a cross pair (about a third of
 # the mix's samples, the latest on-policy round's drives among them).
+# Third run (session 44): the second without the look-alike negatives, TAG=ftv4op5b3x3 EXTRA="--negative-prob 0"
+# CHECKS=map-scores (and the second's CROSS and PAIRS).
 # PAIRS: the folders that give cross pairs; the mix's other folders that have a pairs.json get it moved aside
 # (to pairs.json.off, restored when asked for again), so each run trains on the pairs it names.
 set -euo pipefail
@@ -20,5 +22,5 @@ for d in data/cam_rear data/contact_rear_2500 data/op_ftv4op5n_onpolicy data/op_
   elif [ -f $d/pairs.json ]; then mv $d/pairs.json $d/pairs.json.off; fi
 done
 MODEL=runs/ftv4op5b3/last TAG=${TAG:-ftv4op5b3x} STEPS=${STEPS:-1000} LR=1e-4 DW=0.2 \
-  TRAIN="--cross-prob ${CROSS:-0.5} --backward-prob 0.35 --seed 441" CHECKS=${CHECKS:-"map-scores eval"} \
+  TRAIN="--cross-prob ${CROSS:-0.5} --backward-prob 0.35 --seed 441 ${EXTRA:-}" CHECKS=${CHECKS:-"map-scores eval"} \
   bash models/pignav-sim-apt0/eval/ftv4/run_distfocus.sh

@@ -14,7 +14,7 @@ mkdir -p $OUT
   --clearance-weight 3 --quiet
 [ -f $D/pairs.json ] || pignav-demo pairs $D --quiet
 for m in pignav-sim-apt0:v6 runs/ftv4op5b3/last:ftv4op5b3 runs/ftv4op5b3x/last:ftv4op5b3x \
-         runs/ftv4op5b3x2/last:ftv4op5b3x2 runs/ftv4op5n/last:ftv4op5n; do
+         runs/ftv4op5b3x2/last:ftv4op5b3x2 runs/ftv4op5n/last:ftv4op5n runs/ftv4op5b3x3/last:ftv4op5b3x3; do
   model=${m%%:*} tag=${m##*:}
   [ -e $model ] || [ $model = pignav-sim-apt0 ] || { echo "skip $tag: $model not here"; continue; }
   for dir in both forward; do
