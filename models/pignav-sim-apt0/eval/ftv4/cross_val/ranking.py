@@ -29,7 +29,8 @@ from pignav_sdk.train.dataset import NavDataset
 from pignav_sdk.units import distance_to_metric
 
 MODELS = {"v6": "pignav-sim-apt0", "ftv4op5n": "runs/ftv4op5n/last", "ftv4op5b3": "runs/ftv4op5b3/last",
-          "ftv4op5b3x": "runs/ftv4op5b3x/last", "ftv4op5b3x2": "runs/ftv4op5b3x2/last"}  # fmt: skip
+          "ftv4op5b3x": "runs/ftv4op5b3x/last", "ftv4op5b3x2": "runs/ftv4op5b3x2/last",
+          "ftv4op5b3x3": "runs/ftv4op5b3x3/last"}  # fmt: skip
 DATA = "data/val_apt0_cross"
 MARGIN_M = 1.0
 
