@@ -78,6 +78,10 @@ def test_path_metres_is_the_straight_line_where_the_robot_fits(planner):
         q = p + rng.uniform(-0.3, 0.3, 2)
         if planner._los(p, q, planner.robot_free):
             assert path_metres(planner, p, q) == pytest.approx(math.hypot(*(q - p)))
+            # and the robot does fit there: clear of every obstacle by its radius all along the segment
+            s = np.linspace(0, 1, 50)[:, None]
+            line = p + s * (q - p)
+            assert planner.grid.clearance_at(line[:, 0], line[:, 1]).min() > planner.robot_radius
             return
     raise AssertionError("no clear straight line found")
 

@@ -1,13 +1,13 @@
 """Session 44: how each distance head ranks the nearby places of other drives, per view, as a map places the robot.
 
 On the held-out drives of `run_cross_val.sh` (data/val_apt0_cross and its pairs.json, frames no model trained on),
-each of OBS views with at least 4 partners in other drives is read against all its partners, forward (the view as
-observation) and backward (swapped), by every model: the same views and partners for all. Printed and written to
-ranking.json, per model and reading (forward, backward, their mean as the map reads both ways): the share of views
-whose predicted nearest partner is more than 1 m (along the path) farther than the truly nearest one ("misplaced"),
-and the mean per-view Spearman rank correlation with the true path lengths; and, per model, how often its forward
-and backward readings misplace the *same* views (the mean gains most when they do not). Then the mean of one model's
-forward reading and another's backward one, as a map that asked two heads would read.
+each of --views (300) views with at least 4 partners in other drives is read against all its partners, forward (the
+view as observation) and backward (swapped), by every model: the same views and partners for all. Printed and
+written to ranking.json, per model and reading (forward, backward, their mean as the map reads both ways): the share
+of views whose predicted nearest partner is more than 1 m (along the path) farther than the truly nearest one
+("misplaced"), and the mean per-view Spearman rank correlation with the true path lengths; and, per model, how often
+its forward and backward readings misplace the *same* views (the mean gains most when they do not). Then the mean of
+one model's forward reading and another's backward one, as a map that asked two heads would read.
 
     python models/pignav-sim-apt0/eval/ftv4/cross_val/ranking.py [--views 300]
 """
